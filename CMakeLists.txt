@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.22)
+project(odgs VERSION 0.1.0 LANGUAGES CXX)
+
+# ---------------------------------------------------------------------------
+# Build policy (see README "Developer notes"):
+#  * C++17, warnings on, no warnings in our code.
+#  * No -march=native / -mavx on code that shares Eigen objects with OpenGV
+#    (Debian's libopengv is SSE2-only; mixed alignment crashes on free).
+#    SIMD kernels live in their own translation units (odgs_simd_sources())
+#    that exchange plain arrays only, and are dispatched at run time.
+# ---------------------------------------------------------------------------
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(ODGS_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(ODGS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(ODGS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra)
+if(ODGS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio features2d video calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(opengv REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
+pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(OdgsLibrary)
+
+add_subdirectory(capture)
+add_subdirectory(tools/synth)
+add_subdirectory(slam)
+add_subdirectory(splat)
+add_subdirectory(runtime)
+
+if(ODGS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(ODGS_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "Google Benchmark not found: bench/ programs are not built")
+  endif()
+endif()

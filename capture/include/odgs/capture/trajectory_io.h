@@ -1,0 +1,22 @@
+#pragma once
+// TUM trajectories: one row "timestamp tx ty tz qx qy qz qw" per pose (T_wc), '#' comments.
+#include <string>
+#include <vector>
+
+#include "odgs/capture/pose.h"
+
+namespace odgs {
+
+struct StampedPose {
+  double timestamp = 0.0;
+  Pose T_wc;
+};
+
+// Reads a TUM file. Throws InputError naming file and line on: wrong column count,
+// non-numeric or NaN values, non-unit quaternion (|q| off by > 1e-3), timestamps that do
+// not strictly increase.
+std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order = QuatOrder::kXYZW);
+// Writes atomically (temp file + fsync + rename).
+void write_tum(const std::string& path, const std::vector<StampedPose>& poses);
+
+}  // namespace odgs

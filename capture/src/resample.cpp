@@ -1,0 +1,148 @@
+#include "odgs/capture/resample.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "odgs/capture/conventions.h"
+
+namespace odgs {
+namespace {
+
+template <typename Pix>
+void bilinear_erp(const cv::Mat& erp, double u, double v, float* out) {
+  const int W = erp.cols, H = erp.rows, C = erp.channels();
+  // Pixel centres sit at +0.5: convert to index space.
+  const double x = u - 0.5, y = v - 0.5;
+  const double fx = std::floor(x), fy = std::floor(y);
+  const double ax = x - fx, ay = y - fy;
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  auto fetch = [&](int xi, int yi, int c) -> float {
+    // Over a pole the sphere continues on the opposite meridian: reflect the row and
+    // move half a lap in longitude.
+    if (yi < 0) {
+      yi = -yi - 1;
+      xi += W / 2;
+    } else if (yi >= H) {
+      yi = 2 * H - yi - 1;
+      xi += W / 2;
+    }
+    xi %= W;
+    if (xi < 0) xi += W;
+    return static_cast<float>(erp.ptr<Pix>(yi)[xi * C + c]);
+  };
+  for (int c = 0; c < C; ++c) {
+    const double top = (1 - ax) * fetch(x0, y0, c) + ax * fetch(x0 + 1, y0, c);
+    const double bot = (1 - ax) * fetch(x0, y0 + 1, c) + ax * fetch(x0 + 1, y0 + 1, c);
+    out[c] = static_cast<float>((1 - ay) * top + ay * bot);
+  }
+}
+
+template <typename Pix>
+void bilinear_clamped(const cv::Mat& img, double u, double v, float* out) {
+  const int W = img.cols, H = img.rows, C = img.channels();
+  const double x = std::min(std::max(u - 0.5, 0.0), W - 1.0);
+  const double y = std::min(std::max(v - 0.5, 0.0), H - 1.0);
+  const int x0 = std::min(static_cast<int>(x), W - 1), y0 = std::min(static_cast<int>(y), H - 1);
+  const int x1 = std::min(x0 + 1, W - 1), y1 = std::min(y0 + 1, H - 1);
+  const double ax = x - x0, ay = y - y0;
+  for (int c = 0; c < C; ++c) {
+    const double top = (1 - ax) * img.ptr<Pix>(y0)[x0 * C + c] + ax * img.ptr<Pix>(y0)[x1 * C + c];
+    const double bot = (1 - ax) * img.ptr<Pix>(y1)[x0 * C + c] + ax * img.ptr<Pix>(y1)[x1 * C + c];
+    out[c] = static_cast<float>((1 - ay) * top + ay * bot);
+  }
+}
+
+void store(cv::Mat& dst, int row, int col, const float* val) {
+  const int C = dst.channels();
+  if (dst.depth() == CV_8U) {
+    for (int c = 0; c < C; ++c)
+      dst.ptr<uchar>(row)[col * C + c] = cv::saturate_cast<uchar>(std::lround(val[c]));
+  } else {
+    for (int c = 0; c < C; ++c) dst.ptr<float>(row)[col * C + c] = val[c];
+  }
+}
+
+void check_supported(const cv::Mat& img, const char* what) {
+  if (img.empty() || (img.depth() != CV_8U && img.depth() != CV_32F) || img.channels() > 4) {
+    throw std::invalid_argument(std::string(what) + ": need a non-empty CV_8U or CV_32F image with <= 4 channels");
+  }
+}
+
+}  // namespace
+
+void sample_erp_bilinear(const cv::Mat& erp, double u, double v, float* out) {
+  if (erp.depth() == CV_8U) {
+    bilinear_erp<uchar>(erp, u, v, out);
+  } else {
+    bilinear_erp<float>(erp, u, v, out);
+  }
+}
+
+cv::Mat erp_to_camera(const cv::Mat& erp, const CameraModel& target, const Eigen::Matrix3d& R_src_target) {
+  check_supported(erp, "erp_to_camera");
+  const Equirectangular src(erp.cols, erp.rows);
+  cv::Mat out(target.height(), target.width(), erp.type(), cv::Scalar::all(0));
+  float val[4];
+  for (int j = 0; j < out.rows; ++j) {
+    for (int i = 0; i < out.cols; ++i) {
+      const Eigen::Vector3d d = R_src_target * target.unproject({i + 0.5, j + 0.5});
+      Eigen::Vector2d p;
+      if (!src.project(d, &p)) continue;
+      sample_erp_bilinear(erp, p.x(), p.y(), val);
+      store(out, j, i, val);
+    }
+  }
+  return out;
+}
+
+std::array<cv::Mat, kNumCubeFaces> erp_to_cubemap(const cv::Mat& erp, int face_size) {
+  std::array<cv::Mat, kNumCubeFaces> faces;
+  const Pinhole face_cam = cube_face_camera(face_size);
+  for (int f = 0; f < kNumCubeFaces; ++f) {
+    faces[f] = erp_to_camera(erp, face_cam, cube_face_rotation(static_cast<CubeFace>(f)));
+  }
+  return faces;
+}
+
+CubeFace cube_face_of(const Eigen::Vector3d& d, int size, Eigen::Vector2d* pixel) {
+  const Eigen::Vector3d a = d.cwiseAbs();
+  CubeFace face;
+  if (a.z() >= a.x() && a.z() >= a.y()) {
+    face = d.z() > 0 ? CubeFace::kFront : CubeFace::kBack;
+  } else if (a.x() >= a.y()) {
+    face = d.x() > 0 ? CubeFace::kRight : CubeFace::kLeft;
+  } else {
+    face = d.y() < 0 ? CubeFace::kUp : CubeFace::kDown;
+  }
+  const Eigen::Vector3d local = cube_face_rotation(face).transpose() * d;
+  cube_face_camera(size).project(local, pixel);
+  return face;
+}
+
+cv::Mat cubemap_to_erp(const std::array<cv::Mat, kNumCubeFaces>& faces, int width) {
+  const int size = faces[0].cols;
+  for (const auto& f : faces) {
+    check_supported(f, "cubemap_to_erp");
+    if (f.cols != size || f.rows != size || f.type() != faces[0].type())
+      throw std::invalid_argument("cubemap_to_erp: faces must be square, equal size and type");
+  }
+  const Equirectangular erp(width, width / 2);
+  cv::Mat out(erp.height(), erp.width(), faces[0].type(), cv::Scalar::all(0));
+  float val[4];
+  for (int j = 0; j < out.rows; ++j) {
+    for (int i = 0; i < out.cols; ++i) {
+      Eigen::Vector2d p;
+      const CubeFace face = cube_face_of(erp.unproject({i + 0.5, j + 0.5}), size, &p);
+      const cv::Mat& img = faces[static_cast<int>(face)];
+      if (img.depth() == CV_8U) {
+        bilinear_clamped<uchar>(img, p.x(), p.y(), val);
+      } else {
+        bilinear_clamped<float>(img, p.x(), p.y(), val);
+      }
+      store(out, j, i, val);
+    }
+  }
+  return out;
+}
+
+}  // namespace odgs

@@ -1,0 +1,62 @@
+#include "text_rows.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "odgs/capture/error.h"
+
+namespace odgs {
+
+std::vector<TextRow> read_text_rows(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path, 0, "cannot open file");
+  std::vector<TextRow> rows;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream s(line);
+    TextRow row;
+    row.line = n;
+    for (std::string f; s >> f;) row.fields.push_back(f);
+    if (!row.fields.empty()) rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+double parse_finite(const std::string& path, const TextRow& row, std::size_t index, const char* what) {
+  const std::string& text = row.fields.at(index);
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
+    throw InputError(path, row.line, std::string(what) + " '" + text + "' is not a finite number");
+  }
+  return v;
+}
+
+long long parse_integer(const std::string& path, const TextRow& row, std::size_t index, const char* what) {
+  const std::string& text = row.fields.at(index);
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (end == text.c_str() || *end != '\0' || errno == ERANGE) {
+    throw InputError(path, row.line, std::string(what) + " '" + text + "' is not an integer");
+  }
+  return v;
+}
+
+void expect_columns(const std::string& path, const TextRow& row, std::size_t n, const char* layout) {
+  if (row.fields.size() != n) {
+    throw InputError(path, row.line,
+                     "expected " + std::to_string(n) + " columns (" + layout + "), found " +
+                         std::to_string(row.fields.size()));
+  }
+}
+
+}  // namespace odgs

@@ -1,0 +1,162 @@
+#include "command.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::runtime {
+
+Args::Args(int argc, char** argv) {
+  if (argc > 0) command_ = argv[0];
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a.rfind("--", 0) == 0 && a.size() > 2) {
+      std::string key = a.substr(2);
+      const auto eq = key.find('=');
+      if (eq != std::string::npos) {
+        values_[key.substr(0, eq)].push_back(key.substr(eq + 1));
+        continue;
+      }
+      // Collect following values until the next option. A negative number is a value.
+      std::vector<std::string> vals;
+      while (i + 1 < argc) {
+        const std::string next = argv[i + 1];
+        const bool is_option = next.rfind("--", 0) == 0 && next.size() > 2 && !std::isdigit(static_cast<unsigned char>(next[2]));
+        if (is_option) break;
+        vals.push_back(next);
+        ++i;
+      }
+      if (vals.empty()) {
+        flags_.insert(key);
+      } else {
+        auto& dst = values_[key];
+        dst.insert(dst.end(), vals.begin(), vals.end());
+      }
+    } else {
+      positional_.push_back(a);
+    }
+  }
+}
+
+bool Args::flag(const std::string& name) {
+  used_.insert(name);
+  if (values_.count(name)) throw InputError("odgs " + command_ + ": --" + name + " takes no value");
+  return flags_.count(name) > 0;
+}
+
+bool Args::has(const std::string& name) const {
+  return values_.count(name) > 0 || flags_.count(name) > 0;
+}
+
+std::string Args::get(const std::string& name, const std::string& fallback) {
+  used_.insert(name);
+  const auto it = values_.find(name);
+  if (it == values_.end()) {
+    if (flags_.count(name)) throw InputError("odgs " + command_ + ": --" + name + " needs a value");
+    return fallback;
+  }
+  if (it->second.size() != 1) throw InputError("odgs " + command_ + ": --" + name + " takes exactly one value");
+  return it->second[0];
+}
+
+std::string Args::require(const std::string& name) {
+  if (!has(name)) throw InputError("odgs " + command_ + ": --" + name + " is required (see odgs " + command_ + " --help)");
+  return get(name, "");
+}
+
+static double to_double(const std::string& cmd, const std::string& name, const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !std::isfinite(v))
+    throw InputError("odgs " + cmd + ": --" + name + " value '" + text + "' is not a finite number");
+  return v;
+}
+
+double Args::get_double(const std::string& name, double fallback) {
+  const std::string s = get(name, "");
+  return s.empty() ? fallback : to_double(command_, name, s);
+}
+
+long long Args::get_int(const std::string& name, long long fallback) {
+  const std::string s = get(name, "");
+  if (s.empty()) return fallback;
+  char* end = nullptr;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (end == s.c_str() || *end != '\0') throw InputError("odgs " + command_ + ": --" + name + " value '" + s + "' is not an integer");
+  return v;
+}
+
+std::vector<double> Args::get_doubles(const std::string& name, std::size_t count) {
+  used_.insert(name);
+  const auto it = values_.find(name);
+  if (it == values_.end()) return {};
+  if (it->second.size() != count)
+    throw InputError("odgs " + command_ + ": --" + name + " takes " + std::to_string(count) + " numbers, got " +
+                     std::to_string(it->second.size()));
+  std::vector<double> out;
+  for (const auto& s : it->second) out.push_back(to_double(command_, name, s));
+  return out;
+}
+
+void Args::finish() const {
+  for (const auto& kv : values_)
+    if (!used_.count(kv.first)) throw InputError("odgs " + command_ + ": unknown option --" + kv.first + " (see odgs " + command_ + " --help)");
+  for (const auto& f : flags_)
+    if (!used_.count(f)) throw InputError("odgs " + command_ + ": unknown option --" + f + " (see odgs " + command_ + " --help)");
+  if (!positional_.empty()) throw InputError("odgs " + command_ + ": unexpected argument '" + positional_[0] + "'");
+}
+
+static std::map<std::string, Command>& registry() {
+  static std::map<std::string, Command> r;
+  return r;
+}
+
+bool register_command(Command command) {
+  registry()[command.name] = std::move(command);
+  return true;
+}
+
+const std::map<std::string, Command>& commands() { return registry(); }
+
+static void print_help() {
+  std::cout << "odgs — omnidirectional Gaussian-splatting mapping node\n\n"
+               "usage: odgs <command> [options]      odgs <command> --help\n\ncommands:\n";
+  for (const auto& kv : registry()) {
+    std::string pad(kv.first.size() < 10 ? 10 - kv.first.size() : 1, ' ');
+    std::cout << "  " << kv.first << pad << kv.second.summary << "\n";
+  }
+}
+
+int run_main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h" || std::string(argv[1]) == "help") {
+    print_help();
+    return argc < 2 ? 2 : 0;
+  }
+  const auto it = registry().find(argv[1]);
+  if (it == registry().end()) {
+    std::cerr << "odgs: unknown command '" << argv[1] << "'\n";
+    print_help();
+    return 2;
+  }
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::cout << "odgs " << it->first << " — " << it->second.summary << "\n\n" << it->second.usage << "\n";
+      return 0;
+    }
+  }
+  try {
+    Args args(argc - 1, argv + 1);
+    return it->second.run(args);
+  } catch (const InputError& e) {
+    std::cerr << "odgs " << it->first << ": error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "odgs " << it->first << ": internal error: " << e.what() << "\n";
+    return 3;
+  }
+}
+
+}  // namespace odgs::runtime

@@ -1,0 +1,3 @@
+#include "command.h"
+
+int main(int argc, char** argv) { return odgs::runtime::run_main(argc, argv); }

@@ -1,0 +1,3 @@
+# splat: Gaussian model, rasterizers (CPU; CUDA later), loss, optimiser, Trainer. Depends on capture.
+odgs_add_library(odgs_splat ${CMAKE_CURRENT_SOURCE_DIR})
+odgs_link(odgs_splat PUBLIC odgs_capture Threads::Threads)

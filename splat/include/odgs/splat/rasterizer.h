@@ -1,0 +1,76 @@
+#pragma once
+// Rasterizer contract shared by every backend (CPU now, CUDA later): forward renders a
+// GaussianModel through a camera model at a pose; backward turns image gradients into
+// parameter gradients using state kept from the last forward.
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/pose.h"
+#include "odgs/splat/gaussian_model.h"
+
+namespace odgs::splat {
+
+struct RenderOptions {
+  float near = 0.2f;                        // cull Gaussians with radial distance r <= near
+  std::array<float, 3> background{0, 0, 0};  // RGB in [0, 1]
+  int threads = 0;                          // 0 = hardware concurrency; results identical for any value
+  bool render_depth = true;
+  // Further knobs (cos-latitude clamp, tile cap) are documented where they are defined.
+};
+
+struct RenderStats {
+  std::size_t visible = 0;            // Gaussians that touched at least one tile
+  std::size_t culled_near = 0;        // r <= near
+  std::size_t culled_nonfinite = 0;   // a NaN/Inf parameter
+  std::size_t culled_degenerate = 0;  // det <= 0 and similar
+  std::size_t pole_clamped = 0;       // cos(lat) clamped near the poles
+  std::size_t tile_capped = 0;        // tile count hit the per-Gaussian cap
+  std::uint64_t pairs_evaluated = 0;  // Gaussian-pixel evaluations in the blend
+};
+
+struct RenderOutput {
+  int width = 0, height = 0;
+  std::vector<float> rgb;        // H*W*3, row-major, RGB in [0, 1] (background included)
+  std::vector<float> alpha;      // H*W accumulated opacity
+  std::vector<float> depth;      // H*W expected radial depth, sum_i w_i r_i (not divided by alpha)
+  std::vector<std::int32_t> n_contrib;  // H*W number of Gaussians blended
+  // Per Gaussian (size N): screen radius in pixels (0 = not visible), latitude of the
+  // mean in this camera (radians, 0 for pinhole), visibility flag.
+  std::vector<float> radius_px;
+  std::vector<float> latitude;
+  std::vector<std::uint8_t> visible;
+  RenderStats stats;
+};
+
+// dL/d(image). Null pointers mean "no loss on that output".
+struct ImageGradients {
+  const float* dL_drgb = nullptr;    // H*W*3
+  const float* dL_dalpha = nullptr;  // H*W
+  const float* dL_ddepth = nullptr;  // H*W
+};
+
+// Same layout as GaussianModel, plus the screen-space mean gradient for densification.
+struct GaussianGradients {
+  std::vector<float> mean, log_scale, quat, opacity, sh;
+  std::vector<float> mean2d_px;  // 2N: dL/d(u, v) in pixel units
+  void resize_zero(std::size_t n);
+  std::vector<float>& buffer(Param p);
+};
+
+class Rasterizer {
+ public:
+  virtual ~Rasterizer() = default;
+  virtual std::string name() const = 0;
+  virtual void forward(const GaussianModel& model, const CameraModel& camera, const Pose& T_wc,
+                       const RenderOptions& options, RenderOutput* out) = 0;
+  // Gradients of the loss for the model/camera/pose of the last forward call. Overwrites `grads`.
+  virtual void backward(const GaussianModel& model, const ImageGradients& dL_dimage, GaussianGradients* grads) = 0;
+};
+
+std::unique_ptr<Rasterizer> make_cpu_rasterizer();
+
+}  // namespace odgs::splat

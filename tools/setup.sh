@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages odgs needs (idempotent) and builds Release into build/.
+#   tools/setup.sh [--with-vm-tests] [--no-build] [--sanitize]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config
+  libeigen3-dev libopencv-dev libyaml-cpp-dev libceres-dev libopengv-dev
+  libcamera-dev libv4l-dev libnanoflann-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+VM_PACKAGES=(qemu-system-x86 linux-image-amd64 busybox-static cpio v4l2loopback-dkms v4l-utils)
+
+build=1
+sanitize=OFF
+for arg in "$@"; do
+  case "$arg" in
+    --with-vm-tests) PACKAGES+=("${VM_PACKAGES[@]}") ;;
+    --no-build) build=0 ;;
+    --sanitize) sanitize=ON ;;
+    -h|--help) sed -n '2,3p' "$0"; exit 0 ;;
+    *) echo "setup.sh: unknown option $arg" >&2; exit 2 ;;
+  esac
+done
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup.sh: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
+else
+  echo "setup.sh: all Debian packages present"
+fi
+
+if ((build)); then
+  builddir=build
+  [ "$sanitize" = ON ] && builddir=build-sanitize
+  if [ ! -f "$builddir/CMakeCache.txt" ]; then
+    cmake -S . -B "$builddir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DODGS_SANITIZE="$sanitize"
+  fi
+  cmake --build "$builddir" -j "$(nproc)"
+  echo "setup.sh: built $builddir/odgs"
+fi
