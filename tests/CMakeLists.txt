@@ -16,3 +16,7 @@ odgs_add_test_suite(synth odgs_synth)
 odgs_add_test_suite(slam odgs_slam odgs_synth)
 odgs_add_test_suite(splat odgs_splat odgs_synth)
 odgs_add_test_suite(runtime odgs_runtime)
+
+# The CLI lists its subcommands.
+add_test(NAME odgs_help COMMAND odgs --help)
+set_tests_properties(odgs_help PROPERTIES PASS_REGULAR_EXPRESSION "commands:" LABELS runtime)

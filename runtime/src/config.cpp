@@ -1,0 +1,78 @@
+#include "config.h"
+
+#include <cstdlib>
+#include <filesystem>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::runtime {
+
+ConfigSection::ConfigSection(YAML::Node node, std::string file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
+
+std::string ConfigSection::where(const std::string& key) const {
+  return "key '" + (path_.empty() ? key : path_ + "." + key) + "'";
+}
+
+bool ConfigSection::has(const std::string& key) const { return node_.IsMap() && node_[key].IsDefined(); }
+
+YAML::Node ConfigSection::child(const std::string& key) const {
+  if (!has(key)) throw InputError(file_, 0, where(key) + " is missing");
+  return node_[key];
+}
+
+template <typename T>
+static T convert(const YAML::Node& n, const std::string& file, const std::string& where, const char* type) {
+  try {
+    return n.as<T>();
+  } catch (const YAML::Exception&) {
+    throw InputError(file, n.Mark().line + 1, where + " must be " + type);
+  }
+}
+
+double ConfigSection::get_double(const std::string& key) const { return convert<double>(child(key), file_, where(key), "a number"); }
+int ConfigSection::get_int(const std::string& key) const { return convert<int>(child(key), file_, where(key), "an integer"); }
+bool ConfigSection::get_bool(const std::string& key) const { return convert<bool>(child(key), file_, where(key), "true or false"); }
+std::string ConfigSection::get_string(const std::string& key) const {
+  return convert<std::string>(child(key), file_, where(key), "a string");
+}
+double ConfigSection::get_double(const std::string& key, double fallback) const { return has(key) ? get_double(key) : fallback; }
+int ConfigSection::get_int(const std::string& key, int fallback) const { return has(key) ? get_int(key) : fallback; }
+bool ConfigSection::get_bool(const std::string& key, bool fallback) const { return has(key) ? get_bool(key) : fallback; }
+std::string ConfigSection::get_string(const std::string& key, const std::string& fallback) const {
+  return has(key) ? get_string(key) : fallback;
+}
+
+ConfigSection ConfigSection::section(const std::string& key) const {
+  const YAML::Node n = child(key);
+  if (!n.IsMap()) throw InputError(file_, n.Mark().line + 1, where(key) + " must be a mapping");
+  return ConfigSection(n, file_, path_.empty() ? key : path_ + "." + key);
+}
+
+void ConfigSection::check_keys(const std::set<std::string>& allowed) const {
+  if (!node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string k = kv.first.as<std::string>();
+    if (!allowed.count(k)) {
+      std::string list;
+      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      throw InputError(file_, kv.first.Mark().line + 1, "unknown " + where(k) + " (allowed: " + list + ")");
+    }
+  }
+}
+
+ConfigSection load_config(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError(path, 0, "configuration file is missing");
+  try {
+    return ConfigSection(YAML::LoadFile(path), path, "");
+  } catch (const YAML::ParserException& e) {
+    throw InputError(path, e.mark.line + 1, std::string("YAML syntax error: ") + e.msg);
+  }
+}
+
+std::string default_config_path() {
+  if (const char* env = std::getenv("ODGS_CONFIG")) return env;
+  return std::string(ODGS_SOURCE_DIR) + "/config/default.yaml";
+}
+
+}  // namespace odgs::runtime

@@ -1,0 +1,67 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "command.h"
+#include "odgs/capture/error.h"
+
+using odgs::InputError;
+using odgs::runtime::Args;
+using ::testing::HasSubstr;
+
+namespace {
+
+Args make(std::vector<std::string> words) {
+  static std::vector<std::string> storage;
+  storage = std::move(words);
+  static std::vector<char*> argv;
+  argv.clear();
+  for (auto& w : storage) argv.push_back(w.data());
+  return Args(static_cast<int>(argv.size()), argv.data());
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Args, ParsesValuesFlagsAndNegativeNumbers) {
+  Args a = make({"render", "--map", "m.ply", "--pose", "1", "-2.5", "3", "0", "0", "0", "1", "--verbose", "--erp=512"});
+  EXPECT_EQ(a.command(), "render");
+  EXPECT_EQ(a.get("map", ""), "m.ply");
+  const auto pose = a.get_doubles("pose", 7);
+  ASSERT_EQ(pose.size(), 7u);
+  EXPECT_DOUBLE_EQ(pose[1], -2.5);
+  EXPECT_TRUE(a.flag("verbose"));
+  EXPECT_EQ(a.get_int("erp", 0), 512);
+  EXPECT_EQ(a.get_double("missing", 4.5), 4.5);
+  EXPECT_NO_THROW(a.finish());
+}
+
+TEST(Args, RejectsUnknownOptionsAndBadNumbers) {
+  Args a = make({"train", "--itertions", "5", "--log", "x"});
+  a.get("log", "");
+  EXPECT_THAT(error_of([&] { a.finish(); }), HasSubstr("unknown option --itertions"));
+
+  Args b = make({"train", "--iterations", "five"});
+  EXPECT_THAT(error_of([&] { b.get_int("iterations", 0); }), HasSubstr("is not an integer"));
+
+  Args c = make({"train"});
+  EXPECT_THAT(error_of([&] { c.require("log"); }), HasSubstr("--log is required"));
+
+  Args d = make({"render", "--pinhole", "1", "2"});
+  EXPECT_THAT(error_of([&] { d.get_doubles("pinhole", 6); }), HasSubstr("takes 6 numbers, got 2"));
+
+  Args e = make({"render", "--out"});
+  EXPECT_THAT(error_of([&] { e.get("out", ""); }), HasSubstr("--out needs a value"));
+
+  Args f = make({"render", "stray"});
+  EXPECT_THAT(error_of([&] { f.finish(); }), HasSubstr("unexpected argument 'stray'"));
+}
