@@ -42,7 +42,7 @@ Args::Args(int argc, char** argv) {
 
 bool Args::flag(const std::string& name) {
   used_.insert(name);
-  if (values_.count(name)) throw InputError("odgs " + command_ + ": --" + name + " takes no value");
+  if (values_.count(name)) throw InputError("--" + name + " takes no value");
   return flags_.count(name) > 0;
 }
 
@@ -54,15 +54,15 @@ std::string Args::get(const std::string& name, const std::string& fallback) {
   used_.insert(name);
   const auto it = values_.find(name);
   if (it == values_.end()) {
-    if (flags_.count(name)) throw InputError("odgs " + command_ + ": --" + name + " needs a value");
+    if (flags_.count(name)) throw InputError("--" + name + " needs a value");
     return fallback;
   }
-  if (it->second.size() != 1) throw InputError("odgs " + command_ + ": --" + name + " takes exactly one value");
+  if (it->second.size() != 1) throw InputError("--" + name + " takes exactly one value");
   return it->second[0];
 }
 
 std::string Args::require(const std::string& name) {
-  if (!has(name)) throw InputError("odgs " + command_ + ": --" + name + " is required (see odgs " + command_ + " --help)");
+  if (!has(name)) throw InputError("--" + name + " is required (see odgs " + command_ + " --help)");
   return get(name, "");
 }
 
@@ -70,7 +70,7 @@ static double to_double(const std::string& cmd, const std::string& name, const s
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (end == text.c_str() || *end != '\0' || !std::isfinite(v))
-    throw InputError("odgs " + cmd + ": --" + name + " value '" + text + "' is not a finite number");
+    throw InputError("--" + name + " value '" + text + "' is not a finite number");
   return v;
 }
 
@@ -84,7 +84,7 @@ long long Args::get_int(const std::string& name, long long fallback) {
   if (s.empty()) return fallback;
   char* end = nullptr;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (end == s.c_str() || *end != '\0') throw InputError("odgs " + command_ + ": --" + name + " value '" + s + "' is not an integer");
+  if (end == s.c_str() || *end != '\0') throw InputError("--" + name + " value '" + s + "' is not an integer");
   return v;
 }
 
@@ -93,19 +93,26 @@ std::vector<double> Args::get_doubles(const std::string& name, std::size_t count
   const auto it = values_.find(name);
   if (it == values_.end()) return {};
   if (it->second.size() != count)
-    throw InputError("odgs " + command_ + ": --" + name + " takes " + std::to_string(count) + " numbers, got " +
+    throw InputError("--" + name + " takes " + std::to_string(count) + " numbers, got " +
                      std::to_string(it->second.size()));
   std::vector<double> out;
   for (const auto& s : it->second) out.push_back(to_double(command_, name, s));
   return out;
 }
 
+std::string Args::take_positional() {
+  if (positional_.empty()) return "";
+  std::string first = positional_.front();
+  positional_.erase(positional_.begin());
+  return first;
+}
+
 void Args::finish() const {
   for (const auto& kv : values_)
-    if (!used_.count(kv.first)) throw InputError("odgs " + command_ + ": unknown option --" + kv.first + " (see odgs " + command_ + " --help)");
+    if (!used_.count(kv.first)) throw InputError("unknown option --" + kv.first + " (see odgs " + command_ + " --help)");
   for (const auto& f : flags_)
-    if (!used_.count(f)) throw InputError("odgs " + command_ + ": unknown option --" + f + " (see odgs " + command_ + " --help)");
-  if (!positional_.empty()) throw InputError("odgs " + command_ + ": unexpected argument '" + positional_[0] + "'");
+    if (!used_.count(f)) throw InputError("unknown option --" + f + " (see odgs " + command_ + " --help)");
+  if (!positional_.empty()) throw InputError("unexpected argument '" + positional_[0] + "'");
 }
 
 static std::map<std::string, Command>& registry() {

@@ -29,18 +29,25 @@ struct SynthOptions {
   void check() const;            // throws InputError naming the field
 };
 
-// Surface hit of a ray: distance along the (unit) ray and sRGB colour (0..1, BGR order).
+// Surface hit of a ray: distance along the (unit) ray, sRGB colour (0..1, BGR order) and
+// the unit surface normal facing the ray origin.
 struct Hit {
   double range = 0.0;
   float bgr[3] = {0, 0, 0};
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   bool hit = false;
+  int surface = -1;  // id of the surface hit (distinct per wall / box face), -1 = none
 };
 
 class Scene {
  public:
   virtual ~Scene() = default;
   virtual Hit intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& unit_dir) const = 0;
+  // Range only (no shading), 0 when nothing is hit. Default: intersect().range.
+  virtual double trace_range(const Eigen::Vector3d& origin, const Eigen::Vector3d& unit_dir) const;
+  // Distance from `p` to the nearest surface; negative inside solid geometry or outside
+  // the enclosure. Default: minimum ray range over a fixed sphere of directions (approximate).
+  virtual double clearance(const Eigen::Vector3d& p) const;
   // Axis-aligned bounds of the free space where cameras may move (world frame).
   virtual Eigen::AlignedBox3d free_space() const = 0;
   // Points on the scene surfaces with their colour (for initialising Gaussian models in
@@ -49,19 +56,41 @@ class Scene {
                               std::vector<Eigen::Vector3f>* rgb) const = 0;
 };
 
+// The procedural scene of options.scene / options.seed. The layout does not depend on
+// options.trajectory: every trajectory of a seed sees the same scene.
+//   room:     interior [0, 8] x [0, 6] x [0, 3] m, 7-10 boxes along the walls and corners.
+//   corridor: L-shaped, bounds [0, 14] x [0, 10] x [0, 3]; 3 m wide legs along y = [0, 3]
+//             and x = [11, 14]; 10-13 boxes along the walls.
 std::unique_ptr<Scene> make_scene(const SynthOptions& options);
-// Camera-to-world poses of the configured trajectory (num_frames of them).
+// Camera-to-world poses of the configured trajectory (num_frames of them), at least
+// kMinClearance from every surface of `scene` (checked: throws std::logic_error otherwise).
+//   roam:     forward along the scene's track at 1 m/s (0.1 m per frame at 10 fps; the
+//             corridor's open track shortens the step when it would run out), heading
+//             along the path with yaw sway and pitch/roll wobble, height 0.88-1.12 m.
+//   ego:      circle of radius 0.5 m at 1 m height, camera facing outwards, level.
+//   rotation: pure yaw in place at 1 m height.
+// ego / rotation turn by min(2 pi / num_frames, 0.15 rad) per frame.
+constexpr double kMinClearance = 0.5;
 std::vector<Pose> make_trajectory(const SynthOptions& options, const Scene& scene);
 
-// Ray traced ERP image (CV_8UC3 BGR, width x width/2) and range (CV_32F metres).
+// Ray traced ERP image (CV_8UC3 BGR, width x width/2) and range (CV_32F metres) of the
+// ray through each pixel centre; colour averages samples_per_axis^2 stratified rays (fixed
+// pattern). threads <= 0 = hardware concurrency; the result does not depend on it.
+// Either output may be null.
 void render_erp(const Scene& scene, const Pose& T_wc, int width, int samples_per_axis, int threads,
                 cv::Mat* bgr, cv::Mat* range);
+// Same for any camera model (range is along the ray, not z-depth).
 void render_camera(const Scene& scene, const CameraModel& camera, const Pose& T_wc, int samples_per_axis,
                    int threads, cv::Mat* bgr, cv::Mat* range);
 
 using Progress = std::function<void(int done, int total)>;
-// Writes a full log to `dir` (images/, depth/, gt.txt, persp/). `poses` overrides the
-// trajectory when non-empty (tests build hard cases: pure rotation, fast yaw ...).
+// Writes a full log to `dir` (images/, depth/, gt.txt, persp/, synth.json) through
+// odgs::LogWriter; timestamps are k / fps. Perspective views (front/right/back/left cube
+// faces, persp_size^2) of every persp_every-th frame are named NNNNNN_<face>.png with
+// T_wc = T_wc_erp * cube_face_rotation(face). `poses` overrides the trajectory when
+// non-empty (tests build hard cases: pure rotation, fast yaw ...); its size then sets the
+// number of frames. Throws InputError when dir/images/ already holds files. Same options
+// (and poses) => byte-identical files.
 void write_synth_log(const std::string& dir, const SynthOptions& options, const std::vector<Pose>& poses = {},
                      const Progress& progress = {});
 
