@@ -41,6 +41,13 @@ Pose parse_pose_columns(const std::string& path, const TextRow& row, std::size_t
 
 }  // namespace
 
+void LogReadOptions::check() const {
+  if (!(fps_without_gt > 0) || !std::isfinite(fps_without_gt)) {
+    throw InputError("log read options: fps_without_gt must be a finite number > 0, got " +
+                     std::to_string(fps_without_gt));
+  }
+}
+
 bool Log360::all_frames_have_poses() const {
   return std::all_of(frames.begin(), frames.end(), [](const LogFrame& f) { return f.T_wc.has_value(); });
 }
@@ -101,10 +108,12 @@ void write_depth_png(const std::string& path, const cv::Mat& range_m) {
 }
 
 Log360 read_log(const std::string& dir, const LogReadOptions& options) {
+  options.check();
   Log360 log;
   log.root = dir;
   const fs::path root(dir);
   const fs::path images = root / "images";
+  if (!fs::is_directory(root)) throw InputError(dir, 0, "log directory does not exist");
   if (!fs::is_directory(images)) throw InputError(images.string(), 0, "log has no images/ directory");
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(images))
@@ -140,6 +149,35 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
                          std::to_string(log.height));
   }
 
+  // Frames whose timestamp comes from a file (timestamps.txt or gt.txt) rather than index/fps.
+  std::vector<bool> file_time(log.frames.size(), false);
+  std::string time_source;  // the file that set the timestamps, for the image-order check
+  const fs::path times = root / "timestamps.txt";
+  if (fs::exists(times)) {
+    const std::string path = times.string();
+    time_source = path;
+    double last_t = -INFINITY;
+    int last_line = 0;
+    for (const TextRow& row : read_text_rows(path)) {
+      expect_columns(path, row, 2, "timestamp frame_id");
+      const double t = parse_finite(path, row, 0, "timestamp");
+      const std::int64_t id = parse_integer(path, row, 1, "frame_id");
+      if (!(t > last_t)) {
+        throw InputError(path, row.line, "timestamp " + row.fields[0] + " does not increase (line " +
+                                             std::to_string(last_line) + " has " + std::to_string(last_t) + ")");
+      }
+      last_t = t;
+      last_line = row.line;
+      const auto it = index_of_id.find(id);
+      if (it == index_of_id.end()) {
+        throw InputError(path, row.line, "frame_id " + std::to_string(id) + " has no image in " + images.string());
+      }
+      if (file_time[it->second]) throw InputError(path, row.line, "frame_id " + std::to_string(id) + " appears twice");
+      file_time[it->second] = true;
+      log.frames[it->second].timestamp = t;
+    }
+  }
+
   const fs::path gt = root / "gt.txt";
   if (fs::exists(gt)) {
     const std::string path = gt.string();
@@ -162,14 +200,27 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
       LogFrame& f = log.frames[it->second];
       if (f.T_wc) throw InputError(path, row.line, "frame_id " + std::to_string(id) + " appears twice");
       f.T_wc = parse_pose_columns(path, row, 2, options.quat_order);
-      f.timestamp = t;
-    }
-    // Timestamps must also increase in image order (frames without a row keep index/fps
-    // only when no frame has a pose).
-    for (std::size_t i = 1; i < log.frames.size(); ++i) {
-      if (log.frames[i].T_wc && log.frames[i - 1].T_wc && !(log.frames[i].timestamp > log.frames[i - 1].timestamp)) {
-        throw InputError(path, 0, "timestamps are not increasing in image order at " + log.frames[i].name);
+      if (file_time[it->second] && std::abs(f.timestamp - t) > 1e-6) {
+        throw InputError(path, row.line, "timestamp " + row.fields[0] + " of frame_id " + std::to_string(id) +
+                                             " disagrees with " + times.string() + " (" +
+                                             std::to_string(f.timestamp) + ")");
       }
+      f.timestamp = t;
+      file_time[it->second] = true;
+    }
+    if (time_source.empty()) time_source = path;
+  }
+  // Timestamps read from files must also increase in image order. Frames without a file
+  // timestamp keep index / fps_without_gt (only meaningful when no file gives times).
+  {
+    std::size_t prev = log.frames.size();
+    for (std::size_t i = 0; i < log.frames.size(); ++i) {
+      if (!file_time[i]) continue;
+      if (prev < log.frames.size() && !(log.frames[i].timestamp > log.frames[prev].timestamp)) {
+        throw InputError(time_source, 0, "timestamps are not increasing in image order at " + log.frames[i].name +
+                                             " (after " + log.frames[prev].name + ")");
+      }
+      prev = i;
     }
   }
   if (options.require_poses) {
@@ -186,6 +237,10 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
       v.name = row.fields[0];
       v.image_path = (root / "persp" / v.name).string();
       v.frame_id = parse_integer(path, row, 1, "frame_id");
+      if (index_of_id.find(v.frame_id) == index_of_id.end()) {
+        throw InputError(path, row.line,
+                         "frame_id " + std::to_string(v.frame_id) + " has no image in " + images.string());
+      }
       const double fx = parse_finite(path, row, 2, "fx"), fy = parse_finite(path, row, 3, "fy");
       const double cx = parse_finite(path, row, 4, "cx"), cy = parse_finite(path, row, 5, "cy");
       const long long w = parse_integer(path, row, 6, "width"), h = parse_integer(path, row, 7, "height");
@@ -211,6 +266,21 @@ std::string LogWriter::add_frame(const cv::Mat& image_bgr, double timestamp, con
   char name[32];
   std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(next_id_));
   const fs::path img = fs::path(dir_) / "images" / name;
+  if (image_bgr.empty() || image_bgr.cols != 2 * image_bgr.rows) {
+    throw InputError(img.string(), 0, "ERP image must be non-empty with width = 2 x height, got " +
+                                          std::to_string(image_bgr.cols) + "x" + std::to_string(image_bgr.rows));
+  }
+  if (!frames_.empty() && image_bgr.size() != size_) {
+    throw InputError(img.string(), 0, "image is " + std::to_string(image_bgr.cols) + "x" + std::to_string(image_bgr.rows) +
+                                          ", the log's first frame is " + std::to_string(size_.width) + "x" +
+                                          std::to_string(size_.height));
+  }
+  if (!frames_.empty() && !(timestamp > frames_.back().timestamp)) {
+    throw InputError(img.string(), 0, "timestamp " + std::to_string(timestamp) + " does not increase (previous " +
+                                          std::to_string(frames_.back().timestamp) + ")");
+  }
+  if (!std::isfinite(timestamp)) throw InputError(img.string(), 0, "timestamp is not finite");
+  size_ = image_bgr.size();
   if (!cv::imwrite(img.string(), image_bgr)) throw InputError(img.string(), 0, "cannot write image");
   LogFrame f;
   f.name = name;
@@ -244,6 +314,18 @@ void LogWriter::add_view(const std::string& name, const cv::Mat& image_bgr, std:
 
 void LogWriter::finish() {
   char buf[512];
+  // gt.txt carries the times of posed frames; when some frame has no pose, every
+  // frame's time also goes to timestamps.txt so that no timestamp is lost.
+  const bool all_posed = std::all_of(frames_.begin(), frames_.end(), [](const LogFrame& f) { return f.T_wc.has_value(); });
+  if (!all_posed) {
+    std::ostringstream s;
+    s << "# timestamp_s frame_id\n";
+    for (const auto& f : frames_) {
+      std::snprintf(buf, sizeof buf, "%.6f %lld\n", f.timestamp, static_cast<long long>(f.frame_id));
+      s << buf;
+    }
+    write_file_atomic((fs::path(dir_) / "timestamps.txt").string(), s.str());
+  }
   if (any_pose_) {
     std::ostringstream s;
     s << "# timestamp_s frame_id tx ty tz qx qy qz qw  (T_wc: camera x right, y down, z forward -> world z up, metres)\n";

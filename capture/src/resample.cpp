@@ -52,6 +52,37 @@ void bilinear_clamped(const cv::Mat& img, double u, double v, float* out) {
   }
 }
 
+// Bilinear sample of cube face `face` at the continuous face pixel (u, v). Taps past the
+// face border are taken from the face that the tap's direction falls on (bilinear there),
+// so the stitched ERP has no seams along cube edges.
+template <typename Pix>
+void bilinear_cube(const std::array<cv::Mat, kNumCubeFaces>& faces, int face, double u, double v, float* out) {
+  const cv::Mat& img = faces[face];
+  const int S = img.cols, C = img.channels();
+  const double x = u - 0.5, y = v - 0.5;
+  const double fx = std::floor(x), fy = std::floor(y);
+  const double ax = x - fx, ay = y - fy;
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  float taps[4][4];
+  for (int k = 0; k < 4; ++k) {
+    const int xi = x0 + (k & 1), yi = y0 + (k >> 1);
+    if (xi >= 0 && yi >= 0 && xi < S && yi < S) {
+      for (int c = 0; c < C; ++c) taps[k][c] = static_cast<float>(img.ptr<Pix>(yi)[xi * C + c]);
+      continue;
+    }
+    const Eigen::Vector3d d = cube_face_rotation(static_cast<CubeFace>(face)) *
+                              Eigen::Vector3d((xi + 0.5) / (0.5 * S) - 1.0, (yi + 0.5) / (0.5 * S) - 1.0, 1.0);
+    Eigen::Vector2d p;
+    const int other = static_cast<int>(cube_face_of(d, S, &p));
+    bilinear_clamped<Pix>(faces[other], p.x(), p.y(), taps[k]);
+  }
+  for (int c = 0; c < C; ++c) {
+    const double top = (1 - ax) * taps[0][c] + ax * taps[1][c];
+    const double bot = (1 - ax) * taps[2][c] + ax * taps[3][c];
+    out[c] = static_cast<float>((1 - ay) * top + ay * bot);
+  }
+}
+
 void store(cv::Mat& dst, int row, int col, const float* val) {
   const int C = dst.channels();
   if (dst.depth() == CV_8U) {
@@ -73,8 +104,10 @@ void check_supported(const cv::Mat& img, const char* what) {
 void sample_erp_bilinear(const cv::Mat& erp, double u, double v, float* out) {
   if (erp.depth() == CV_8U) {
     bilinear_erp<uchar>(erp, u, v, out);
-  } else {
+  } else if (erp.depth() == CV_32F) {
     bilinear_erp<float>(erp, u, v, out);
+  } else {
+    throw std::invalid_argument("sample_erp_bilinear: need a CV_8U or CV_32F image");
   }
 }
 
@@ -133,11 +166,10 @@ cv::Mat cubemap_to_erp(const std::array<cv::Mat, kNumCubeFaces>& faces, int widt
     for (int i = 0; i < out.cols; ++i) {
       Eigen::Vector2d p;
       const CubeFace face = cube_face_of(erp.unproject({i + 0.5, j + 0.5}), size, &p);
-      const cv::Mat& img = faces[static_cast<int>(face)];
-      if (img.depth() == CV_8U) {
-        bilinear_clamped<uchar>(img, p.x(), p.y(), val);
+      if (faces[0].depth() == CV_8U) {
+        bilinear_cube<uchar>(faces, static_cast<int>(face), p.x(), p.y(), val);
       } else {
-        bilinear_clamped<float>(img, p.x(), p.y(), val);
+        bilinear_cube<float>(faces, static_cast<int>(face), p.x(), p.y(), val);
       }
       store(out, j, i, val);
     }

@@ -62,6 +62,7 @@ inline T wrap_erp_dx(T dx, int width) {
   const T half = T(0.5) * w;
   dx = std::fmod(dx + half, w);
   if (dx < T(0)) dx += w;
+  if (dx >= w) dx -= w;  // a tiny negative fmod result + w can round up to w
   return dx - half;
 }
 

@@ -4,6 +4,8 @@
 //   DIR/gt.txt                      optional: "timestamp frame_id tx ty tz qx qy qz qw" (T_wc)
 //   DIR/depth/NNNNNN.png            optional: 16-bit ray range in mm (0 = no hit)
 //   DIR/persp/views.txt             optional: "file frame_id fx fy cx cy w h tx ty tz qx qy qz qw"
+//   DIR/timestamps.txt              optional: "timestamp frame_id" (our extension: written by
+//                                   LogWriter when some frame has no pose, so times survive)
 // frame_id is the numeric stem of the image file (or its index when stems are not numeric).
 #include <opencv2/core.hpp>
 #include <cstdint>
@@ -19,8 +21,9 @@ namespace odgs {
 
 struct LogReadOptions {
   QuatOrder quat_order = QuatOrder::kXYZW;  // public 360VO files are ambiguous
-  double fps_without_gt = 10.0;             // timestamps = index / fps when gt.txt is absent
+  double fps_without_gt = 10.0;             // timestamp = index / fps for frames without a file time
   bool require_poses = false;               // every frame must have a gt row
+  void check() const;                       // throws InputError (fps_without_gt must be > 0)
 };
 
 struct LogFrame {
@@ -67,7 +70,9 @@ void write_depth_png(const std::string& path, const cv::Mat& range_m);
 class LogWriter {
  public:
   explicit LogWriter(const std::string& dir);
-  // Returns the file name used ("%06d.png" of the running index).
+  // Returns the file name used ("%06d.png" of the running index). Throws InputError
+  // when the image is empty, not W = 2H, of another size than the first frame, or when
+  // the timestamp does not increase (the reader would reject the log).
   std::string add_frame(const cv::Mat& image_bgr, double timestamp, const std::optional<Pose>& T_wc,
                         const cv::Mat& range_m = cv::Mat());
   void add_view(const std::string& name, const cv::Mat& image_bgr, std::int64_t frame_id,
@@ -80,6 +85,7 @@ class LogWriter {
   std::vector<LogFrame> frames_;
   std::vector<PerspectiveView> views_;
   bool any_pose_ = false;
+  cv::Size size_;
 };
 
 // Writes `data` to `path` atomically: temp file in the same directory, fsync, rename.

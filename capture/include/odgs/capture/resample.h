@@ -21,6 +21,7 @@ cv::Mat erp_to_camera(const cv::Mat& erp, const CameraModel& target,
 std::array<cv::Mat, kNumCubeFaces> erp_to_cubemap(const cv::Mat& erp, int face_size);
 
 // Stitches six faces (as produced by erp_to_cubemap) back into a width x width/2 ERP image.
+// Bilinear; taps past a face border come from the neighbouring face (no seams at cube edges).
 cv::Mat cubemap_to_erp(const std::array<cv::Mat, kNumCubeFaces>& faces, int width);
 
 // Bearing -> (face, continuous pixel on that face) for faces of `size` pixels.
