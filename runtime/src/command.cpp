@@ -66,7 +66,7 @@ std::string Args::require(const std::string& name) {
   return get(name, "");
 }
 
-static double to_double(const std::string& cmd, const std::string& name, const std::string& text) {
+static double to_double(const std::string& name, const std::string& text) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
   if (end == text.c_str() || *end != '\0' || !std::isfinite(v))
@@ -76,7 +76,7 @@ static double to_double(const std::string& cmd, const std::string& name, const s
 
 double Args::get_double(const std::string& name, double fallback) {
   const std::string s = get(name, "");
-  return s.empty() ? fallback : to_double(command_, name, s);
+  return s.empty() ? fallback : to_double(name, s);
 }
 
 long long Args::get_int(const std::string& name, long long fallback) {
@@ -96,7 +96,7 @@ std::vector<double> Args::get_doubles(const std::string& name, std::size_t count
     throw InputError("--" + name + " takes " + std::to_string(count) + " numbers, got " +
                      std::to_string(it->second.size()));
   std::vector<double> out;
-  for (const auto& s : it->second) out.push_back(to_double(command_, name, s));
+  for (const auto& s : it->second) out.push_back(to_double(name, s));
   return out;
 }
 
