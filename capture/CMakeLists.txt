@@ -7,3 +7,5 @@ if(LIBCAMERA_FOUND)
   target_link_libraries(odgs_capture PRIVATE PkgConfig::LIBCAMERA)
   target_compile_definitions(odgs_capture PUBLIC ODGS_HAVE_LIBCAMERA=1)
 endif()
+# The dual-fisheye calibration (dual_fisheye.cpp) is YAML; capture must not depend on runtime.
+target_link_libraries(odgs_capture PRIVATE yaml-cpp)

@@ -20,3 +20,27 @@ odgs_add_test_suite(runtime odgs_runtime)
 # The CLI lists its subcommands.
 add_test(NAME odgs_help COMMAND odgs --help)
 set_tests_properties(odgs_help PROPERTIES PASS_REGULAR_EXPRESSION "commands:" LABELS runtime)
+
+# --- capture VM integration test (issue 5; tools/vm/run_vm_test.sh, capture.md §3f) -----
+# Boots Debian's stock kernel in QEMU (TCG) with vivid + v4l2loopback and runs odgs's real
+# V4L2 backend against them. Label `vm`; exits 77 (SKIP) when qemu or the kernel debs from
+# `tools/setup.sh --with-vm-tests` are missing, so the default suite never needs it.
+# Not in sanitizer builds: the in-VM probe is linked -static, which ASan cannot do.
+if(NOT ODGS_SANITIZE)
+set(_odgs_vm_probe_sources
+  ${PROJECT_SOURCE_DIR}/tools/vm/vm_probe.cpp
+  ${PROJECT_SOURCE_DIR}/capture/src/v4l2_capture.cpp ${PROJECT_SOURCE_DIR}/capture/src/v4l2_sys.cpp
+  ${PROJECT_SOURCE_DIR}/capture/src/v4l2_devices.cpp ${PROJECT_SOURCE_DIR}/capture/src/raw_frame.cpp
+  ${PROJECT_SOURCE_DIR}/capture/src/euroc_writer.cpp ${PROJECT_SOURCE_DIR}/capture/src/euroc_csv.cpp
+  ${PROJECT_SOURCE_DIR}/capture/src/stream_recorder.cpp)
+add_executable(capture_vm_probe ${_odgs_vm_probe_sources})   # static, OpenCV-free: runs inside the VM
+target_include_directories(capture_vm_probe PRIVATE ${PROJECT_SOURCE_DIR}/capture/include)
+target_link_options(capture_vm_probe PRIVATE -static -pthread)
+add_executable(capture_vm_host capture/vm/vm_host.cpp)
+target_link_libraries(capture_vm_host PRIVATE odgs_capture)
+add_test(NAME capture_vm
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tools/vm/run_vm_test.sh
+          --probe $<TARGET_FILE:capture_vm_probe> --host-tool $<TARGET_FILE:capture_vm_host>
+          --work ${CMAKE_CURRENT_BINARY_DIR}/capture_vm)
+set_tests_properties(capture_vm PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 330)
+endif()

@@ -10,13 +10,16 @@ PACKAGES=(
   libcamera-dev libv4l-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )
-VM_PACKAGES=(qemu-system-x86 linux-image-amd64 busybox-static cpio v4l2loopback-dkms v4l-utils)
+# Host tools of the VM test. The guest kernel, its headers and v4l2loopback-dkms are only
+# downloaded and extracted (tools/vm/fetch_vm_debs.sh), never installed on the host.
+VM_PACKAGES=(qemu-system-x86 busybox-static cpio v4l-utils)
+with_vm=0
 
 build=1
 sanitize=OFF
 for arg in "$@"; do
   case "$arg" in
-    --with-vm-tests) PACKAGES+=("${VM_PACKAGES[@]}") ;;
+    --with-vm-tests) PACKAGES+=("${VM_PACKAGES[@]}"); with_vm=1 ;;
     --no-build) build=0 ;;
     --sanitize) sanitize=ON ;;
     -h|--help) sed -n '2,3p' "$0"; exit 0 ;;
@@ -36,6 +39,10 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y --no-install-recommends "${missing[@]}"
 else
   echo "setup.sh: all Debian packages present"
+fi
+
+if ((with_vm)); then
+  tools/vm/fetch_vm_debs.sh
 fi
 
 if ((build)); then

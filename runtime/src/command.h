@@ -25,6 +25,9 @@ class Args {
   // Values of an option that takes several numbers ("--pinhole fx fy cx cy w h").
   std::vector<double> get_doubles(const std::string& name, std::size_t count);
   const std::vector<std::string>& positional() const { return positional_; }
+  // Removes and returns the first positional argument ("" when none), e.g. the metric of
+  // `odgs eval ate`, so finish() does not reject it.
+  std::string take_positional();
   void finish() const;  // throws InputError on unused options
 
  private:
