@@ -14,12 +14,24 @@
 
 namespace odgs::splat {
 
+// Which blend kernel the float CPU rasterizer uses. kAuto = the best the CPU supports
+// (AVX-512, else AVX2, else scalar). The SIMD kernels use a polynomial exp and differ
+// from the scalar kernel by ~1e-6 relative; each kernel alone is deterministic and
+// bit-identical for any thread count. (Added by the rasterizer helper; additive.)
+enum class BlendKernel { kAuto = 0, kScalar, kAvx2, kAvx512 };
+
 struct RenderOptions {
-  float near = 0.2f;                        // cull Gaussians with radial distance r <= near
+  float near = 0.2f;                        // cull Gaussians with radial distance r <= near (pinhole: z <= near)
   std::array<float, 3> background{0, 0, 0};  // RGB in [0, 1]
   int threads = 0;                          // 0 = hardware concurrency; results identical for any value
-  bool render_depth = true;
-  // Further knobs (cos-latitude clamp, tile cap) are documented where they are defined.
+  bool render_depth = true;                 // false: depth output left empty (and no depth gradient)
+  // --- added by the rasterizer helper (additive) ---
+  // Per-Gaussian tile cap as a fraction of the tile grid: a footprint covering more tiles
+  // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
+  float max_tile_fraction = 0.5f;
+  BlendKernel kernel = BlendKernel::kAuto;
+  // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
+  void check() const;  // throws std::invalid_argument naming the field
 };
 
 struct RenderStats {
@@ -71,6 +83,12 @@ class Rasterizer {
   virtual void backward(const GaussianModel& model, const ImageGradients& dL_dimage, GaussianGradients* grads) = 0;
 };
 
+// CPU rasterizer (splat/src/raster/): exact ODGS ERP + pinhole EWA, forward and backward,
+// seam wrap, multithreaded and bit-identical for any thread count (docs/rasterizer.md).
 std::unique_ptr<Rasterizer> make_cpu_rasterizer();
+
+// Normalised (expected) radial depth depth / alpha per pixel; 0 where alpha < min_alpha.
+// (Added by the rasterizer helper; additive.)
+std::vector<float> normalised_depth(const RenderOutput& out, float min_alpha = 1e-3f);
 
 }  // namespace odgs::splat

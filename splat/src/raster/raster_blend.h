@@ -1,0 +1,189 @@
+#pragma once
+// Per-tile blend kernels (forward: front-to-back compositing; backward: back-to-front
+// replay, 3DGS). Plain arrays only: the same interface serves the scalar template (float
+// and double) and the AVX2 / AVX-512 float kernels in raster_blend_avx2.cpp /
+// raster_blend_avx512.cpp (no Eigen across this boundary, see the SIMD policy).
+//
+// Blending constants (3DGS): alpha = min(0.99, o exp(power)); entries with power > 0 or
+// alpha < 1/255 are skipped; a pixel stops before the entry that would bring its
+// transmittance below 1e-4. ERP: dx = u - px is wrapped into [-W/2, W/2) per pixel.
+#include <cmath>
+#include <cstdint>
+
+namespace odgs::splat::raster {
+
+constexpr double kAlphaMax = 0.99;
+constexpr double kAlphaMin = 1.0 / 255.0;
+constexpr double kTransmittanceMin = 1e-4;
+// power below this gives alpha = o e^power < 1/255 for any opacity o <= 1: skipped before
+// the exp (exact, and it avoids denormal arithmetic).
+constexpr double kPowerMin = -5.55;
+
+// Scratch ints per list entry the SIMD forward kernels need (one list per row block).
+constexpr int kBlendScratchPerEntry = 32;
+
+// Gradient slots per (tile, Gaussian) entry.
+enum GradSlot : int { kGu = 0, kGv, kGa, kGb, kGc, kGop, kGr, kGg, kGbl, kGdepth, kNumGradSlots };
+
+// One tile's Gaussians, front to back, structure of arrays (n entries each).
+// Entries are records of kEntryStride scalars (one 64-byte line for float): field f of
+// entry j is L.f[kEntryStride * j], the pointers being the field offsets in the first record.
+// ex, ey: conservative half-extents (pixels) of the region where power >= kPowerMin,
+// i.e. where the entry can reach alpha >= 1/255; the SIMD kernels skip row blocks
+// outside it (exact: such entries are skipped by the alpha test anyway).
+constexpr int kEntryStride = 16;
+template <typename T>
+struct TileList {
+  int n = 0;
+  const T *u, *v, *ca, *cb, *cc, *op, *cr, *cg, *cbl, *depth, *ex, *ey;
+};
+
+template <typename T>
+struct TileForwardArgs {
+  int x0, y0, tw, th;  // first pixel and size of the tile (partial at the borders)
+  int stride;          // image width
+  T wrap_w;            // W for ERP (dx wrapped), 0 for pinhole
+  T bg[3];
+  // Outputs at pixel (x, y): index y * stride + x. depth may be null.
+  T *rgb, *alpha, *depth;
+  std::int32_t *n_contrib, *last;  // blended count; 1 + list index of the last blended entry
+  T* final_T;
+  std::int32_t* scratch;  // >= kBlendScratchPerEntry * n ints, for the SIMD kernels' row-block lists
+  std::uint64_t pairs;    // out: Gaussian-pixel evaluations performed
+};
+
+template <typename T>
+struct TileBackwardArgs {
+  int x0, y0, tw, th, stride;
+  T wrap_w;
+  T bg[3];
+  const T *dL_drgb, *dL_dalpha, *dL_ddepth;  // may be null
+  const std::int32_t* last;
+  const T* final_T;
+  T* grad[kNumGradSlots];  // out: per list entry (n each), overwritten
+  std::uint64_t pairs;     // out: Gaussian-pixel evaluations performed
+};
+
+// ---------------------------------------------------------------------------------------
+// Scalar reference kernels (also the double-precision path).
+template <typename T>
+inline T wrap_dx(T dx, T w) {
+  if (w > T(0)) {
+    const T half = T(0.5) * w;
+    if (dx >= half)
+      dx -= w;
+    else if (dx < -half)
+      dx += w;
+  }
+  return dx;
+}
+
+template <typename T>
+void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
+  std::uint64_t pairs = 0;
+  for (int py = 0; py < a->th; ++py) {
+    for (int px = 0; px < a->tw; ++px) {
+      const int x = a->x0 + px, y = a->y0 + py;
+      const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
+      T Tr = 1, C[3] = {0, 0, 0}, D = 0;
+      std::int32_t last = 0, cnt = 0;
+      int j = 0;
+      for (; j < L.n; ++j) {
+        const T dx = wrap_dx(L.u[kEntryStride * j] - fx, a->wrap_w), dy = L.v[kEntryStride * j] - fy;
+        const T power = T(-0.5) * (L.ca[kEntryStride * j] * dx * dx + L.cc[kEntryStride * j] * dy * dy) - L.cb[kEntryStride * j] * dx * dy;
+        if (power > T(0) || power < T(kPowerMin)) continue;
+        const T araw = L.op[kEntryStride * j] * std::exp(power);
+        const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+        if (alpha < T(kAlphaMin)) continue;
+        const T test = Tr * (T(1) - alpha);
+        if (test < T(kTransmittanceMin)) {
+          ++j;
+          break;
+        }
+        const T w = alpha * Tr;
+        C[0] += w * L.cr[kEntryStride * j], C[1] += w * L.cg[kEntryStride * j], C[2] += w * L.cbl[kEntryStride * j];
+        D += w * L.depth[kEntryStride * j];
+        Tr = test;
+        last = j + 1;
+        ++cnt;
+      }
+      pairs += static_cast<std::uint64_t>(j);
+      const std::size_t i = static_cast<std::size_t>(y) * a->stride + x;
+      for (int c = 0; c < 3; ++c) a->rgb[3 * i + c] = C[c] + Tr * a->bg[c];
+      a->alpha[i] = T(1) - Tr;
+      if (a->depth) a->depth[i] = D;
+      a->n_contrib[i] = cnt;
+      a->last[i] = last;
+      a->final_T[i] = Tr;
+    }
+  }
+  a->pairs = pairs;
+}
+
+template <typename T>
+void blend_backward_scalar(const TileList<T>& L, TileBackwardArgs<T>* a) {
+  for (int k = 0; k < kNumGradSlots; ++k)
+    for (int j = 0; j < L.n; ++j) a->grad[k][j] = 0;
+  T* const* g = a->grad;
+  std::uint64_t pairs = 0;
+  for (int py = 0; py < a->th; ++py) {
+    for (int px = 0; px < a->tw; ++px) {
+      const int x = a->x0 + px, y = a->y0 + py;
+      const std::size_t i = static_cast<std::size_t>(y) * a->stride + x;
+      const int last = a->last[i];
+      if (last == 0) continue;
+      const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
+      const T T_final = a->final_T[i];
+      T dLc[3] = {0, 0, 0};
+      if (a->dL_drgb)
+        for (int c = 0; c < 3; ++c) dLc[c] = a->dL_drgb[3 * i + c];
+      const T dLA = a->dL_dalpha ? a->dL_dalpha[i] : T(0);
+      const T dLD = a->dL_ddepth ? a->dL_ddepth[i] : T(0);
+      // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
+      // dA/dalpha_j = T_final / (1 - alpha_j).
+      const T kk = T_final * (dLA - (a->bg[0] * dLc[0] + a->bg[1] * dLc[1] + a->bg[2] * dLc[2]));
+      T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0;
+      pairs += static_cast<std::uint64_t>(last);
+      for (int j = last - 1; j >= 0; --j) {
+        const T dx = wrap_dx(L.u[kEntryStride * j] - fx, a->wrap_w), dy = L.v[kEntryStride * j] - fy;
+        const T power = T(-0.5) * (L.ca[kEntryStride * j] * dx * dx + L.cc[kEntryStride * j] * dy * dy) - L.cb[kEntryStride * j] * dx * dy;
+        if (power > T(0) || power < T(kPowerMin)) continue;
+        const T G = std::exp(power);
+        const T araw = L.op[kEntryStride * j] * G;
+        const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+        if (alpha < T(kAlphaMin)) continue;
+        const T om = T(1) - alpha, inv_om = T(1) / om;
+        const T Tj = Tr * inv_om;
+        const T w = alpha * Tj;
+        const T col[3] = {L.cr[kEntryStride * j], L.cg[kEntryStride * j], L.cbl[kEntryStride * j]};
+        g[kGr][j] += w * dLc[0], g[kGg][j] += w * dLc[1], g[kGbl][j] += w * dLc[2];
+        g[kGdepth][j] += w * dLD;
+        T dal = (col[0] - acc[0]) * dLc[0] + (col[1] - acc[1]) * dLc[1] + (col[2] - acc[2]) * dLc[2] +
+                (L.depth[kEntryStride * j] - accD) * dLD;
+        dal = dal * Tj + kk * inv_om;
+        for (int c = 0; c < 3; ++c) acc[c] = alpha * col[c] + om * acc[c];
+        accD = alpha * L.depth[kEntryStride * j] + om * accD;
+        Tr = Tj;
+        if (araw < T(kAlphaMax)) {
+          const T dpow = alpha * dal;
+          g[kGop][j] += G * dal;
+          g[kGu][j] += dpow * -(L.ca[kEntryStride * j] * dx + L.cb[kEntryStride * j] * dy);
+          g[kGv][j] += dpow * -(L.cc[kEntryStride * j] * dy + L.cb[kEntryStride * j] * dx);
+          g[kGa][j] += dpow * T(-0.5) * dx * dx;
+          g[kGb][j] += dpow * -(dx * dy);
+          g[kGc][j] += dpow * T(-0.5) * dy * dy;
+        }
+      }
+    }
+  }
+  a->pairs = pairs;
+}
+
+// SIMD float kernels (defined only in the ISA-specific translation units; call only
+// after checking the CPU).
+void blend_forward_avx2(const TileList<float>& L, TileForwardArgs<float>* a);
+void blend_backward_avx2(const TileList<float>& L, TileBackwardArgs<float>* a);
+void blend_forward_avx512(const TileList<float>& L, TileForwardArgs<float>* a);
+void blend_backward_avx512(const TileList<float>& L, TileBackwardArgs<float>* a);
+
+}  // namespace odgs::splat::raster
