@@ -5,3 +5,129 @@
 log:
   quat_order: xyzw        # order of the 4 quaternion numbers in gt.txt / views.txt rows: xyzw | wxyz
   fps_without_gt: 10.0    # timestamps = index / fps for logs without gt.txt
+
+# --- train: Gaussian-splatting trainer (splat/trainer.h, `odgs train`) ------------------
+# Iteration numbers are written for a run of `reference_iterations` (3DGS's 30k) and are
+# scaled linearly to the actual run length (--iterations N, or the estimate of how many
+# iterations --budget-seconds allows). Learning rates are 3DGS's defaults.
+train:
+  iterations: 30000             # run length when neither --iterations nor --budget-seconds is given
+  reference_iterations: 30000   # run length the iteration numbers in this section are written for
+  budget_slowdown: 1.5          # budget runs: expected mean s/it over the run / s/it of the first iterations
+  hold_out_every: 8             # frames 0, 8, 16 ... are held out for evaluation (0 = none)
+  camera_model: erp             # erp (ODGS) | cubemap (3DGS on the 6 cube faces of each frame, the P6 baseline)
+  cubemap_face_size: 0          # cube-face size in pixels; 0 = ERP width / 4 (same resolution at face centres)
+  trajectory_max_dt: 0.005      # --trajectory: max |t_frame - t_pose| in seconds when matching TUM poses
+  seed: 0                       # view order, splitting and random init; same seed => same result
+  sh_degree: 3                  # maximum spherical-harmonics degree
+  sh_increase_interval: 1000    # raise the active SH degree by one every N iterations
+  extent_floor: 1.0             # scene extent = max(1.1 x camera spread, this), metres (egocentric logs have a tiny spread)
+  extent_from_points: true      # also raise the extent to the median distance of the initial points from the cameras' centre
+  progress_every: 100           # print a progress line every N iterations
+  csv_every: 10                 # append a row to OUT/train_log.csv every N iterations
+  lr:
+    mean: 1.6e-4                # position, initial (times the scene extent)
+    mean_final: 1.6e-6          # position, final (times the scene extent), exponential decay
+    mean_delay_mult: 0.01       # 3DGS position_lr_delay_mult (only used with mean_delay_steps > 0)
+    mean_delay_steps: 0         # warm-up steps of the position rate
+    mean_max_steps: 30000       # length of the position decay
+    sh_dc: 2.5e-3               # SH DC (base colour)
+    sh_rest: 1.25e-4            # higher SH coefficients (DC / 20)
+    opacity: 0.05               # opacity logit
+    log_scale: 5.0e-3           # log scale
+    quat: 1.0e-3                # rotation quaternion
+    adam_beta1: 0.9             # Adam first-moment decay
+    adam_beta2: 0.999           # Adam second-moment decay
+    adam_eps: 1.0e-15           # Adam epsilon (3DGS)
+  loss:
+    ssim_lambda: 0.2            # loss = (1 - l) L1 + l (1 - SSIM), 11x11 Gaussian window, sigma 1.5
+    cos_latitude_weighting: false  # weight pixels by cos(latitude) (neither ODGS nor OmniGS train with it)
+    mask_top_fraction: 0.0      # ignore rays in the top fraction of the sphere (ERP rows from the top)
+    mask_bottom_fraction: 0.0   # ignore the bottom fraction (a robot's own body; 360Roam uses 0.063)
+  render:
+    near: 0.2                   # cull Gaussians closer than this radial distance, metres
+    background: [0.0, 0.0, 0.0] # RGB in [0, 1]
+    threads: 0                  # rasterizer threads; 0 = all cores
+  init:
+    knn: 3                      # initial scale = RMS distance to the k nearest points
+    opacity: 0.1                # initial alpha
+    min_scale: 1.0e-7           # floor of the initial scale, metres
+    max_scale: 0.0              # cap of the initial scale, metres (0 = none)
+    random_points: 20000        # without --init: random points in the cameras' box padded by random_padding
+    random_padding: 2.0         # metres added on every side of the camera bounding box
+  densify:
+    start_iteration: 500        # first clone/split
+    stop_iteration: 15000       # last clone/split (statistics stop accumulating)
+    interval: 100               # iterations between clone/split/prune rounds
+    min_interval: 50            # the scaled interval never drops below this (new Gaussians need time to settle)
+    opacity_reset_interval: 3000  # reset alpha to min(alpha, reset_opacity) every N iterations (0 = never)
+    min_opacity_reset_interval: 500  # the scaled reset interval never drops below this (opacity needs time to recover)
+    reset_opacity: 0.01         # alpha after a reset
+    grad_threshold_min: 1.0e-4  # tau_min: ODGS latitude-aware threshold at the equator (NDC-scaled mean2D gradient)
+    grad_threshold_max: 2.0e-4  # tau_max: threshold at the poles, tau = tau_min + (1 - cos lat)(tau_max - tau_min)
+    grad_threshold_pinhole: 2.0e-4  # 3DGS's constant threshold for pinhole / cube-face training views
+    percent_dense: 0.01         # clone if max scale <= percent_dense x extent, else split
+    split_count: 2              # children per split
+    prune_min_opacity: 0.005    # prune below this alpha
+    big_prune_after: 3000       # screen/world size pruning only after this iteration
+    prune_max_screen_radius: 20.0  # prune when the max screen radius exceeds this (pixels; 0 = off)
+    prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
+    max_gaussians: 0            # Gaussian budget (0 = unlimited); strongest gradients densify first
+    explained_l1: 0.0           # no densification of Gaussians whose views' mean L1 is below this (0 = off)
+    weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
+    weight_prune_views: 16      # training views rendered per sweep
+    min_blend_weight: 0.5       # prune when the total blending weight over all training views is below this (pixels)
+
+# --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
+# Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);
+# search_radius_px and grid_cell_px are pixels of a 512-wide ERP and scale with the width.
+slam:
+  features:
+    detector: erp               # erp: ORB on the seam-padded ERP image | cube: ORB on the 6 cube faces
+    max_features: 1500          # keypoints per frame after grid bucketing
+    fast_threshold: 12          # FAST corner threshold (grey levels)
+    pyramid_levels: 4           # ORB pyramid levels
+    scale_factor: 1.2           # ORB pyramid scale step
+    grid_cell_px: 16            # bucketing cell side (px at 512 wide) so features cover the sphere
+    max_abs_lat_deg: 70         # no features beyond this latitude (ERP stretch > 2.9x near the poles)
+    mask_top_fraction: 0.0      # mask rows [0, f*H) (robot body / mount above the camera)
+    mask_bottom_fraction: 0.0   # mask rows [(1-f)*H, H) (robot body below the camera)
+  min_features: 60              # a frame with fewer features gets no pose (lost / still initialising)
+  ransac_px: 1.0                # RANSAC inlier angle for the 5-point / rotation-only models (P3P uses 2x)
+  search_radius_px: 12          # projection-matching window around the predicted position (wraps in u)
+  max_descriptor_distance: 64   # ORB Hamming distance cap (of 256 bits)
+  match_ratio: 0.85             # Lowe ratio: best < ratio x second best
+  init_min_matches: 80          # fewer matches to the initial reference: restart from this frame
+  init_min_points: 60           # initialise only with this many triangulated points ...
+  init_min_parallax_deg: 1.5    # ... whose median parallax exceeds this (no init on pure rotation)
+  init_rotation_inlier_ratio: 0.9  # wait while a rotation-only model explains this share of the 5-point inliers
+  min_tracked_points: 30        # fewer inliers after pose refinement: tracking failed
+  local_keyframes: 10           # covisible keyframes whose points form the local map
+  keyframe_max_interval: 8      # new keyframe at least every N frames
+  keyframe_track_ratio: 0.5     # ... or when tracked points drop below this share of the reference keyframe's
+  keyframe_min_parallax_deg: 6.0  # ... or when baseline / median point distance to the last keyframe exceeds this
+  triangulation_min_parallax_deg: 1.0  # new points need this parallax between the two rays
+  triangulation_neighbours: 5   # covisible keyframes matched against a new keyframe
+  ba_window: 6                  # free keyframes in the local bundle adjustment
+  ba_iterations: 6              # Levenberg-Marquardt iterations per pass (two passes)
+  ba_max_time_s: 0.0            # time cap per local BA pass, 0 = none (a cap trades determinism for latency)
+  local_ba: true                # run the local bundle adjustment at each keyframe
+  reloc_min_inliers: 30         # P3P inliers needed to relocalise a lost frame
+  reloc_max_keyframes: 40       # keyframes tried when relocalising (most recent first)
+
+# --- capture: live V4L2 cameras (capture/v4l2_capture.h, `odgs record`) ---------------------
+capture:
+  device: /dev/video0         # V4L2 node; prefer /dev/v4l/by-id/...-video-index0 (survives re-enumeration)
+  pixel_format: MJPG          # fourcc asked for: MJPG (recorded byte for byte) | YUYV (recorded as PNG)
+  width: 1280                 # requested frame size; the driver may adjust it (read back and reported)
+  height: 720
+  fps: 30.0                   # requested frame rate (0 = keep the driver's); confirmed with G_PARM
+  buffers: 4                  # mmap buffers asked for; fewer granted is accepted
+  poll_timeout_s: 1.0         # poll() waits max(this, 3 frame periods) before counting a timeout
+  timeouts_before_restart: 3  # consecutive poll timeouts before STREAMOFF/STREAMON
+  restarts_before_reopen: 2   # stream restarts without a frame before closing and reopening the device
+  eio_before_restart: 5       # consecutive EIO from VIDIOC_DQBUF before a stream restart
+  backoff_initial_s: 0.5      # reopen back-off after an unplug (ENODEV), doubling ...
+  backoff_max_s: 5.0          # ... up to this
+  reconnect_timeout_s: 0.0    # give up after this long without the device (0 = keep trying until stopped)
+  reject_stale: true          # drop buffers stamped before STREAMON (drivers with monotonic stamps only)

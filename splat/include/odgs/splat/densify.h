@@ -1,0 +1,75 @@
+#pragma once
+// Adaptive density control of 3DGS with ODGS's latitude-aware gradient threshold
+//   tau(phi) = tau_min + (1 - cos phi) (tau_max - tau_min),
+// plus compactness controls: a Gaussian budget, and no densification where the training
+// error of the views that see a Gaussian is already explained. Every operation keeps the
+// model, the Adam moments and the statistics aligned (same size, same order).
+#include <cstddef>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "odgs/splat/gaussian_model.h"
+#include "odgs/splat/optimizer.h"
+#include "odgs/splat/rasterizer.h"
+
+namespace odgs::splat {
+
+struct DensifyOptions {
+  int start_iteration = 500;          // first densification
+  int stop_iteration = 15000;         // no densification after this
+  int interval = 100;                 // iterations between densifications
+  int opacity_reset_interval = 3000;  // opacity reset to min(alpha, reset_opacity); 0 = never
+  float reset_opacity = 0.01f;
+  float grad_threshold_min = 1e-4f;   // tau_min: at the equator of an ERP view
+  float grad_threshold_max = 2e-4f;   // tau_max: at the poles
+  float grad_threshold_pinhole = 2e-4f;  // 3DGS's constant threshold for pinhole / cube-face views
+  float percent_dense = 0.01f;        // clone when max scale <= percent_dense * extent, else split
+  int split_count = 2;                // children per split Gaussian
+  float min_opacity = 0.005f;         // prune below this alpha
+  int big_prune_after = 3000;         // screen/world size pruning starts after this iteration
+  float max_screen_radius = 20.0f;    // prune when the max screen radius (px) exceeds this; 0 = off
+  float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
+  std::size_t max_gaussians = 0;      // budget (0 = unlimited); highest gradients densify first
+  float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
+  void check() const;                 // throws InputError naming the field
+};
+
+// Running statistics between densifications (3DGS xyz_gradient_accum, denom, max_radii2D).
+struct DensifyStats {
+  std::vector<float> grad_accum;  // sum of |dL/dmean2d| in NDC units (pixel gradient * (W/2, H/2))
+  std::vector<float> denom;       // number of views in which the Gaussian was visible
+  std::vector<float> max_radius;  // max screen radius (px) over those views
+  std::vector<float> threshold;   // gradient threshold of the last view that saw it (tau(phi))
+  std::vector<float> error_accum; // sum of the L1 error of the views that saw it
+
+  std::size_t size() const { return denom.size(); }
+  void reset(std::size_t n);
+  void append_zero(std::size_t count);
+  void keep_only(const std::vector<std::uint8_t>& keep);
+  // Adds one training view's statistics: visibility, radius and latitude from `render`,
+  // mean2d gradients from `grads`, and the view's L1 error.
+  void accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera, float view_l1,
+                  const DensifyOptions& options);
+};
+
+struct DensifyResult {
+  std::size_t cloned = 0, split = 0, pruned = 0, skipped_explained = 0, skipped_budget = 0;
+};
+
+// Latitude-aware threshold (latitude in radians).
+float latitude_threshold(float latitude, const DensifyOptions& options);
+
+// Clone / split from the accumulated statistics, then prune (opacity; screen and world
+// size once `prune_big`). `extent` is the scene extent in metres. Resets the statistics.
+DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
+                                const DensifyOptions& options, float extent, bool prune_big, std::mt19937_64* rng);
+
+// Removes the Gaussians whose keep[i] == 0 from model, moments and statistics.
+void remove_gaussians(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
+                      const std::vector<std::uint8_t>& keep);
+
+// 3DGS opacity reset: alpha = min(alpha, reset_opacity), opacity moments zeroed.
+void reset_opacity(GaussianModel* model, AdamOptimizer* adam, float reset_opacity);
+
+}  // namespace odgs::splat

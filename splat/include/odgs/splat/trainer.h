@@ -1,0 +1,157 @@
+#pragma once
+// The 3DGS / ODGS optimisation loop as a reusable object: it owns the Gaussian model, the
+// Adam state and the densification statistics, and is stepped one iteration at a time,
+// grown (add_gaussians, add_view), densified / pruned and evaluated. `odgs train` is a thin
+// CLI over it; the incremental mapper drives the same object frame by frame.
+//
+// Schedules (densification window, opacity reset, SH degree increase, position learning
+// rate decay) are written for `reference_iterations` (30k, as 3DGS) and scaled to the
+// schedule length given by set_schedule_length() (a run of --iterations N, or the
+// estimate of how many iterations a wall-clock budget allows).
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/densify.h"
+#include "odgs/splat/gaussian_model.h"
+#include "odgs/splat/init.h"
+#include "odgs/splat/loss.h"
+#include "odgs/splat/optimizer.h"
+#include "odgs/splat/rasterizer.h"
+
+namespace odgs::splat {
+
+struct TrainerOptions {
+  LearningRates lr;                  // initial rates; lr.mean is multiplied by the scene extent
+  float mean_lr_final = 1.6e-6f;     // final position rate (times the extent), exponential decay
+  float mean_lr_delay_mult = 0.01f;  // 3DGS position_lr_delay_mult (only with mean_lr_delay_steps > 0)
+  int mean_lr_delay_steps = 0;
+  int mean_lr_max_steps = 30000;     // decay length (scaled with the schedule)
+  AdamOptions adam;
+  LossOptions loss;
+  DensifyOptions densify;
+  int sh_degree = 3;                 // maximum SH degree
+  int sh_increase_interval = 1000;   // raise the active degree every N iterations (scaled)
+  RenderOptions render;
+  std::uint64_t seed = 0;
+  float extent_floor = 1.0f;         // scene extent = max(camera extent, this) in metres
+  long long reference_iterations = 30000;  // run length the iteration numbers above are written for
+  int min_densify_interval = 50;     // the scaled densification interval never drops below this
+  int min_opacity_reset_interval = 500;  // nor the opacity reset interval below this (opacity needs time to recover)
+  // Compactness: prune Gaussians whose total blending weight over the training views
+  // (estimated from `weight_prune_views` random views) is below min_blend_weight pixels.
+  // Gaussians that none of the swept views sees are kept.
+  int weight_prune_interval = 3000;  // iterations between sweeps (scaled, >= 10 x weight_prune_views); 0 = off
+  int weight_prune_views = 16;
+  float min_blend_weight = 0.5f;
+  void check() const;  // throws InputError naming the field
+};
+
+// Seconds spent in each part of step() since construction (for the per-iteration breakdown).
+struct TrainerTimings {
+  double render = 0, loss = 0, backward = 0, optimizer = 0, densify = 0;
+  double total() const { return render + loss + backward + optimizer + densify; }
+};
+
+struct StepResult {
+  long long iteration = 0;
+  double loss = 0.0;
+  double psnr = 0.0;  // of the training view just fitted
+  std::size_t num_gaussians = 0;
+  int view = -1;
+  bool densified = false;
+  DensifyResult densify;
+  std::size_t weight_pruned = 0;
+};
+
+struct ViewMetrics {
+  std::string name;
+  double psnr = 0.0, ssim = 0.0;
+  double ws_psnr = std::numeric_limits<double>::quiet_NaN();  // ERP views only
+};
+
+struct EvalResult {
+  std::vector<ViewMetrics> views;
+  double psnr = std::numeric_limits<double>::quiet_NaN();
+  double ssim = std::numeric_limits<double>::quiet_NaN();
+  double ws_psnr = std::numeric_limits<double>::quiet_NaN();
+  bool empty() const { return views.empty(); }
+};
+
+// Receives each rendered evaluation image (float RGB, the view's size).
+using EvalSink = std::function<void(const View& view, const std::vector<float>& rgb)>;
+
+class Trainer {
+ public:
+  Trainer(const TrainerOptions& options, std::unique_ptr<Rasterizer> rasterizer);
+
+  // Training views. The extent (for learning rates and densification) follows the views
+  // unless set_extent() fixed it.
+  void add_view(View view);
+  const std::vector<View>& views() const { return views_; }
+  void set_extent(float extent);
+  float extent() const;
+
+  // Replaces the model (optimiser moments and statistics restart at zero).
+  void set_model(GaussianModel model);
+  // Appends Gaussians with zero moments and statistics (incremental mapping).
+  void add_gaussians(const GaussianModel& more);
+  const GaussianModel& model() const { return model_; }
+  const AdamOptimizer& optimizer() const { return adam_; }
+  const DensifyStats& stats() const { return stats_; }
+
+  void set_schedule_length(long long iterations);
+  long long schedule_length() const { return schedule_length_; }
+  // An iteration number of the options scaled to the schedule length.
+  long long scaled(long long reference_value) const;
+
+  // One iteration on the next view of a shuffled order. Throws std::logic_error without
+  // views or Gaussians.
+  StepResult step();
+  long long iteration() const { return iteration_; }
+
+  DensifyResult densify_and_prune(bool prune_big);
+  // Blending-weight sweep (see TrainerOptions); returns the number pruned.
+  std::size_t prune_by_blend_weight();
+
+  // Renders the model (RGB) through a camera; a view of an ERP frame in cubemap mode is
+  // rendered as six faces of `face_size` stitched back to ERP.
+  std::vector<float> render_rgb(const CameraModel& camera, const Pose& T_wc);
+  std::vector<float> render_view(const View& view, CameraMode mode, int face_size);
+  EvalResult evaluate(const std::vector<View>& views, CameraMode mode, int face_size, const EvalSink& sink = {});
+
+  void save(const std::string& path) const;
+  const TrainerTimings& timings() const { return timings_; }
+  const TrainerOptions& options() const { return options_; }
+
+ private:
+  const std::vector<float>* weights_for(const View& view);
+  int next_view();
+
+  TrainerOptions options_;
+  std::unique_ptr<Rasterizer> raster_;
+  std::vector<View> views_;
+  std::vector<const std::vector<float>*> view_weights_;
+  std::map<std::string, std::vector<float>> weight_cache_;
+  GaussianModel model_;
+  AdamOptimizer adam_;
+  DensifyStats stats_;
+  GaussianGradients grads_;
+  RenderOutput render_;
+  std::vector<float> dL_drgb_;
+  std::vector<int> order_;
+  std::mt19937_64 rng_;
+  long long iteration_ = 0;
+  long long schedule_length_ = 30000;
+  float extent_override_ = -1.0f;
+  TrainerTimings timings_;
+};
+
+}  // namespace odgs::splat

@@ -1,0 +1,302 @@
+#include "odgs/splat/dataset.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+#include "odgs/capture/resample.h"
+#include "odgs/capture/trajectory_io.h"
+
+namespace odgs::splat {
+
+namespace fs = std::filesystem;
+
+CameraMode parse_camera_mode(const std::string& name) {
+  if (name == "erp") return CameraMode::kErp;
+  if (name == "cubemap") return CameraMode::kCubemap;
+  throw InputError("camera model '" + name + "' is not one of: erp, cubemap");
+}
+
+const char* to_string(CameraMode mode) { return mode == CameraMode::kErp ? "erp" : "cubemap"; }
+
+void DatasetOptions::check() const {
+  if (hold_out_every < 0 || hold_out_every == 1) throw InputError("dataset: hold_out_every must be 0 (none) or >= 2");
+  if (cubemap_face_size < 0) throw InputError("dataset: cubemap_face_size must be >= 0");
+  if (!(trajectory_max_dt > 0)) throw InputError("dataset: trajectory_max_dt must be > 0");
+}
+
+bool is_held_out(std::size_t index, int hold_out_every) {
+  return hold_out_every > 0 && index % static_cast<std::size_t>(hold_out_every) == 0;
+}
+
+std::vector<float> bgr8_to_rgb(const cv::Mat& bgr) {
+  if (bgr.type() != CV_8UC3) throw std::invalid_argument("bgr8_to_rgb: need CV_8UC3");
+  std::vector<float> out(static_cast<std::size_t>(bgr.rows) * bgr.cols * 3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const uchar* row = bgr.ptr<uchar>(y);
+    float* dst = out.data() + static_cast<std::size_t>(y) * bgr.cols * 3;
+    for (int x = 0; x < bgr.cols; ++x)
+      for (int c = 0; c < 3; ++c) dst[x * 3 + c] = row[x * 3 + 2 - c] / 255.0f;
+  }
+  return out;
+}
+
+cv::Mat rgb_to_bgr8(const float* rgb, int width, int height) {
+  cv::Mat out(height, width, CV_8UC3);
+  for (int y = 0; y < height; ++y) {
+    uchar* row = out.ptr<uchar>(y);
+    const float* src = rgb + static_cast<std::size_t>(y) * width * 3;
+    for (int x = 0; x < width; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const float v = std::min(1.0f, std::max(0.0f, src[x * 3 + 2 - c]));
+        row[x * 3 + c] = static_cast<uchar>(std::lround(v * 255.0f));
+      }
+  }
+  return out;
+}
+
+cv::Mat rgb_to_mat32(const float* rgb, int width, int height) {
+  cv::Mat out(height, width, CV_32FC3);
+  std::copy(rgb, rgb + static_cast<std::size_t>(width) * height * 3, out.ptr<float>(0));
+  return out;
+}
+
+float camera_extent(const std::vector<View>& views) {
+  if (views.empty()) return 0.0f;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& v : views) mean += v.T_wc.t;
+  mean /= static_cast<double>(views.size());
+  double r = 0.0;
+  for (const auto& v : views) r = std::max(r, (v.T_wc.t - mean).norm());
+  return static_cast<float>(1.1 * r);
+}
+
+Eigen::AlignedBox3f camera_bounds(const std::vector<View>& views) {
+  Eigen::AlignedBox3f box;
+  for (const auto& v : views) box.extend(v.T_wc.t.cast<float>());
+  return box;
+}
+
+namespace {
+
+// The six cube faces of one ERP frame as training views.
+void add_cube_faces(const View& erp_view, const cv::Mat& bgr, int face_size, std::vector<View>* out) {
+  const auto faces = erp_to_cubemap(bgr, face_size);
+  const auto cam = std::make_shared<Pinhole>(cube_face_camera(face_size));
+  const std::string stem = fs::path(erp_view.name).stem().string();
+  for (int f = 0; f < kNumCubeFaces; ++f) {
+    View v;
+    v.name = stem + "_" + to_string(static_cast<CubeFace>(f)) + ".png";
+    v.camera = cam;
+    v.R_frame_cam = cube_face_rotation(static_cast<CubeFace>(f));
+    v.T_wc = erp_view.T_wc * Pose(Eigen::Quaterniond(v.R_frame_cam), Eigen::Vector3d::Zero());
+    v.rgb = bgr8_to_rgb(faces[f]);
+    v.frame = erp_view.frame;
+    v.face = f;
+    out->push_back(std::move(v));
+  }
+}
+
+void add_frame(Dataset* ds, View view, const cv::Mat& bgr, std::size_t index, const DatasetOptions& options) {
+  if (is_held_out(index, options.hold_out_every)) {
+    view.rgb = bgr8_to_rgb(bgr);
+    ds->test.push_back(std::move(view));
+  } else if (ds->mode == CameraMode::kCubemap) {
+    add_cube_faces(view, bgr, ds->face_size, &ds->train);
+  } else {
+    view.rgb = bgr8_to_rgb(bgr);
+    ds->train.push_back(std::move(view));
+  }
+}
+
+Dataset load_log(const std::string& dir, const DatasetOptions& options) {
+  LogReadOptions ro;
+  ro.quat_order = options.quat_order;
+  const Log360 log = read_log(dir, ro);
+  if (log.frames.empty()) throw InputError(dir, 0, "log has no images");
+  std::vector<std::optional<Pose>> poses(log.frames.size());
+  if (!options.trajectory.empty()) {
+    const auto tum = read_tum(options.trajectory, options.quat_order);
+    if (tum.empty()) throw InputError(options.trajectory, 0, "trajectory has no poses");
+    for (std::size_t i = 0; i < log.frames.size(); ++i) {
+      const double t = log.frames[i].timestamp;
+      const auto it = std::lower_bound(tum.begin(), tum.end(), t,
+                                       [](const StampedPose& p, double v) { return p.timestamp < v; });
+      const StampedPose* best = nullptr;
+      if (it != tum.end()) best = &*it;
+      if (it != tum.begin() && (!best || std::abs((it - 1)->timestamp - t) < std::abs(best->timestamp - t)))
+        best = &*(it - 1);
+      if (!best || std::abs(best->timestamp - t) > options.trajectory_max_dt)
+        throw InputError(options.trajectory, 0,
+                         "no pose within " + std::to_string(options.trajectory_max_dt) + " s of frame " +
+                             log.frames[i].name + " (timestamp " + std::to_string(t) + ")");
+      poses[i] = best->T_wc;
+    }
+  } else {
+    std::vector<std::string> missing;
+    for (std::size_t i = 0; i < log.frames.size(); ++i) {
+      poses[i] = log.frames[i].T_wc;
+      if (!poses[i]) missing.push_back(log.frames[i].name);
+    }
+    if (!missing.empty()) {
+      std::string list;
+      for (std::size_t k = 0; k < std::min<std::size_t>(5, missing.size()); ++k) list += (k ? ", " : "") + missing[k];
+      if (missing.size() > 5) list += ", ...";
+      throw InputError((fs::path(dir) / "gt.txt").string(), 0,
+                       std::to_string(missing.size()) + " of " + std::to_string(log.frames.size()) +
+                           " frames have no pose (" + list + "); give --trajectory or complete gt.txt");
+    }
+  }
+  Dataset ds;
+  ds.source = dir;
+  ds.kind = "360vo";
+  ds.width = log.width;
+  ds.height = log.height;
+  ds.erp = true;
+  ds.mode = options.camera_mode;
+  ds.face_size = options.cubemap_face_size > 0 ? options.cubemap_face_size : std::max(8, log.width / 4);
+  ds.num_frames = log.frames.size();
+  const auto cam = log.camera();
+  for (std::size_t i = 0; i < log.frames.size(); ++i) {
+    const cv::Mat bgr = read_image_checked(log.frames[i].image_path, log.width, log.height);
+    View v;
+    v.name = log.frames[i].name;
+    v.camera = cam;
+    v.T_wc = *poses[i];
+    v.frame = static_cast<int>(i);
+    add_frame(&ds, std::move(v), bgr, i, options);
+  }
+  for (std::size_t k = 0; k < log.views.size(); ++k) {
+    const PerspectiveView& pv = log.views[k];
+    View v;
+    v.name = pv.name;
+    v.camera = std::make_shared<Pinhole>(pv.camera);
+    v.T_wc = pv.T_wc;
+    v.rgb = bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
+    v.frame = -1;
+    ds.persp.push_back(std::move(v));
+  }
+  return ds;
+}
+
+double json_double(const YAML::Node& n, const std::string& file, const std::string& field) {
+  try {
+    return n.as<double>();
+  } catch (const YAML::Exception&) {
+    throw InputError(file, n.Mark().line + 1, "field '" + field + "' must be a number");
+  }
+}
+
+// Per-frame value, falling back to the top level.
+YAML::Node lookup(const YAML::Node& frame, const YAML::Node& root, const std::string& key) {
+  if (frame[key]) return frame[key];
+  return root[key];
+}
+
+Dataset load_transforms(const std::string& path, const DatasetOptions& options) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path, 0, "cannot open transforms.json");
+  } catch (const YAML::Exception& e) {
+    throw InputError(path, e.mark.line + 1, std::string("JSON syntax error: ") + e.msg);
+  }
+  const YAML::Node frames = root["frames"];
+  if (!frames || !frames.IsSequence() || frames.size() == 0) throw InputError(path, 0, "field 'frames' is missing or empty");
+  const fs::path base = fs::path(path).parent_path();
+  Dataset ds;
+  ds.source = path;
+  ds.kind = "transforms.json";
+  ds.mode = options.camera_mode;
+  ds.num_frames = frames.size();
+  if (root["ply_file_path"]) ds.init_ply = (base / root["ply_file_path"].as<std::string>()).string();
+  const Eigen::Matrix3d gl_to_cv = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const YAML::Node f = frames[i];
+    const std::string where = "frames[" + std::to_string(i) + "]";
+    if (!f["file_path"]) throw InputError(path, f.Mark().line + 1, where + ".file_path is missing");
+    const std::string model_name = lookup(f, root, "camera_model") ? lookup(f, root, "camera_model").as<std::string>() : "OPENCV";
+    auto num = [&](const std::string& key, bool required) {
+      const YAML::Node n = lookup(f, root, key);
+      if (!n) {
+        if (required) throw InputError(path, f.Mark().line + 1, where + ": field '" + key + "' is missing (per frame or top level)");
+        return 0.0;
+      }
+      return json_double(n, path, key);
+    };
+    for (const char* k : {"k1", "k2", "k3", "k4", "p1", "p2"})
+      if (num(k, false) != 0.0)
+        throw InputError(path, f.Mark().line + 1, where + ": distortion '" + std::string(k) + "' is not supported (undistort first)");
+    const std::string image_path = (base / f["file_path"].as<std::string>()).string();
+    const cv::Mat bgr = read_image_checked(image_path);
+    const int w = static_cast<int>(num("w", false) > 0 ? num("w", false) : bgr.cols);
+    const int h = static_cast<int>(num("h", false) > 0 ? num("h", false) : bgr.rows);
+    if (w != bgr.cols || h != bgr.rows)
+      throw InputError(image_path, 0, "image is " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+                                          " but transforms.json says " + std::to_string(w) + "x" + std::to_string(h));
+    View v;
+    v.name = fs::path(image_path).filename().string();
+    v.frame = static_cast<int>(i);
+    if (model_name == "EQUIRECTANGULAR") {
+      v.camera = std::make_shared<Equirectangular>(w, h);
+    } else if (model_name == "PINHOLE" || model_name == "OPENCV" || model_name == "SIMPLE_PINHOLE") {
+      if (options.camera_mode == CameraMode::kCubemap)
+        throw InputError(path, 0, "--camera-model cubemap needs EQUIRECTANGULAR frames, this data set is " + model_name);
+      const double fx = num("fl_x", true);
+      const double fy = lookup(f, root, "fl_y") ? num("fl_y", true) : fx;
+      v.camera = std::make_shared<Pinhole>(fx, fy, num("cx", true), num("cy", true), w, h);
+    } else {
+      throw InputError(path, f.Mark().line + 1, where + ": camera_model '" + model_name +
+                                                   "' is not supported (PINHOLE, OPENCV without distortion, EQUIRECTANGULAR)");
+    }
+    const YAML::Node tm = f["transform_matrix"];
+    if (!tm || !tm.IsSequence() || tm.size() < 3)
+      throw InputError(path, f.Mark().line + 1, where + ".transform_matrix must be a 4x4 (or 3x4) matrix");
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    for (int r = 0; r < 3; ++r) {
+      if (!tm[r].IsSequence() || tm[r].size() != 4)
+        throw InputError(path, tm.Mark().line + 1, where + ".transform_matrix row " + std::to_string(r) + " must have 4 numbers");
+      for (int c = 0; c < 4; ++c) T(r, c) = json_double(tm[r][c], path, where + ".transform_matrix");
+    }
+    // OpenGL/Blender camera (x right, y up, z back) -> OpenCV (x right, y down, z forward).
+    Eigen::Matrix3d R = T.block<3, 3>(0, 0) * gl_to_cv;
+    const double det = R.determinant();
+    if (!(std::abs(det - 1.0) < 1e-3))
+      throw InputError(path, tm.Mark().line + 1, where + ".transform_matrix rotation is not orthonormal (det " + std::to_string(det) + ")");
+    v.T_wc = Pose(Eigen::Quaterniond(R), T.block<3, 1>(0, 3));
+    if (i == 0) {
+      ds.width = w, ds.height = h;
+      ds.erp = v.is_erp();
+      ds.face_size = options.cubemap_face_size > 0 ? options.cubemap_face_size : std::max(8, w / 4);
+    } else if (v.is_erp() != ds.erp) {
+      throw InputError(path, f.Mark().line + 1, where + ": mixing ERP and pinhole frames is not supported");
+    }
+    add_frame(&ds, std::move(v), bgr, i, options);
+  }
+  return ds;
+}
+
+}  // namespace
+
+Dataset load_dataset(const std::string& path, const DatasetOptions& options) {
+  options.check();
+  if (!fs::exists(path)) throw InputError(path, 0, "data set does not exist");
+  Dataset ds;
+  if (fs::is_regular_file(path) && fs::path(path).extension() == ".json") {
+    ds = load_transforms(path, options);
+  } else if (fs::is_directory(path) && !fs::exists(fs::path(path) / "gt.txt") && fs::exists(fs::path(path) / "transforms.json")) {
+    ds = load_transforms((fs::path(path) / "transforms.json").string(), options);
+  } else {
+    ds = load_log(path, options);
+  }
+  if (ds.train.empty()) throw InputError(path, 0, "no training frames after the hold-out split");
+  return ds;
+}
+
+}  // namespace odgs::splat

@@ -1,0 +1,193 @@
+#include "odgs/splat/densify.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::splat {
+
+namespace {
+
+template <class T>
+void keep_rows(std::vector<T>* v, const std::vector<std::uint8_t>& keep) {
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) (*v)[out++] = (*v)[i];
+  v->resize(out);
+}
+
+float max_scale_of(const GaussianModel& m, std::size_t i) {
+  const float* s = &m.log_scale[i * 3];
+  return std::exp(std::max(s[0], std::max(s[1], s[2])));
+}
+
+}  // namespace
+
+void DensifyOptions::check() const {
+  auto fail = [](const std::string& f, const std::string& why) { throw InputError("densify: " + f + " " + why); };
+  if (interval < 1) fail("interval", "must be >= 1");
+  if (start_iteration < 0 || stop_iteration < start_iteration) fail("stop_iteration", "must be >= start_iteration >= 0");
+  if (opacity_reset_interval < 0) fail("opacity_reset_interval", "must be >= 0");
+  if (!(reset_opacity > 0 && reset_opacity < 1)) fail("reset_opacity", "must be in (0, 1)");
+  if (!(grad_threshold_min > 0) || grad_threshold_max < grad_threshold_min)
+    fail("grad_threshold_max", "must be >= grad_threshold_min > 0");
+  if (!(grad_threshold_pinhole > 0)) fail("grad_threshold_pinhole", "must be > 0");
+  if (!(percent_dense > 0)) fail("percent_dense", "must be > 0");
+  if (split_count < 2) fail("split_count", "must be >= 2");
+  if (!(min_opacity >= 0 && min_opacity < 1)) fail("min_opacity", "must be in [0, 1)");
+  if (max_screen_radius < 0) fail("max_screen_radius", "must be >= 0");
+  if (max_world_size < 0) fail("max_world_size", "must be >= 0");
+  if (explained_l1 < 0) fail("explained_l1", "must be >= 0");
+}
+
+float latitude_threshold(float latitude, const DensifyOptions& o) {
+  return o.grad_threshold_min + (1.0f - std::cos(latitude)) * (o.grad_threshold_max - o.grad_threshold_min);
+}
+
+void DensifyStats::reset(std::size_t n) {
+  grad_accum.assign(n, 0.0f);
+  denom.assign(n, 0.0f);
+  max_radius.assign(n, 0.0f);
+  threshold.assign(n, 0.0f);
+  error_accum.assign(n, 0.0f);
+}
+
+void DensifyStats::append_zero(std::size_t count) {
+  const std::size_t n = size() + count;
+  grad_accum.resize(n, 0.0f);
+  denom.resize(n, 0.0f);
+  max_radius.resize(n, 0.0f);
+  threshold.resize(n, 0.0f);
+  error_accum.resize(n, 0.0f);
+}
+
+void DensifyStats::keep_only(const std::vector<std::uint8_t>& keep) {
+  if (keep.size() != size()) throw std::invalid_argument("DensifyStats::keep_only: mask size differs");
+  keep_rows(&grad_accum, keep);
+  keep_rows(&denom, keep);
+  keep_rows(&max_radius, keep);
+  keep_rows(&threshold, keep);
+  keep_rows(&error_accum, keep);
+}
+
+void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera,
+                              float view_l1, const DensifyOptions& options) {
+  const std::size_t n = size();
+  if (render.visible.size() != n || grads.mean2d_px.size() != 2 * n)
+    throw std::invalid_argument("DensifyStats::accumulate: render/gradient sizes differ from the statistics");
+  const float sx = 0.5f * render.width, sy = 0.5f * render.height;  // pixel -> NDC gradient units
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!render.visible[i] || render.radius_px[i] <= 0.0f) continue;
+    const float gx = grads.mean2d_px[2 * i] * sx, gy = grads.mean2d_px[2 * i + 1] * sy;
+    grad_accum[i] += std::sqrt(gx * gx + gy * gy);
+    denom[i] += 1.0f;
+    max_radius[i] = std::max(max_radius[i], render.radius_px[i]);
+    threshold[i] = erp_camera ? latitude_threshold(render.latitude[i], options) : options.grad_threshold_pinhole;
+    error_accum[i] += view_l1;
+  }
+}
+
+void remove_gaussians(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
+                      const std::vector<std::uint8_t>& keep) {
+  model->keep_only(keep);
+  if (adam) adam->keep_only(keep);
+  if (stats) stats->keep_only(keep);
+}
+
+void reset_opacity(GaussianModel* model, AdamOptimizer* adam, float value) {
+  const float cap = inverse_sigmoid(value);
+  for (auto& o : model->opacity) o = std::min(o, cap);
+  if (adam) adam->reset_moments(Param::kOpacity);
+}
+
+DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
+                                const DensifyOptions& options, float extent, bool prune_big, std::mt19937_64* rng) {
+  const std::size_t n = model->size();
+  if (stats->size() != n || !adam->consistent_with(*model))
+    throw std::invalid_argument("densify_and_prune: model, moments and statistics differ in size");
+  DensifyResult result;
+  // Candidates: mean NDC gradient at or above the Gaussian's threshold.
+  std::vector<std::size_t> candidates;
+  std::vector<float> score(n, 0.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (stats->denom[i] <= 0.0f) continue;
+    const float g = stats->grad_accum[i] / stats->denom[i];
+    if (!(g >= stats->threshold[i])) continue;
+    if (options.explained_l1 > 0.0f && stats->error_accum[i] / stats->denom[i] < options.explained_l1) {
+      ++result.skipped_explained;
+      continue;
+    }
+    score[i] = g / stats->threshold[i];
+    candidates.push_back(i);
+  }
+  // Budget: each clone or split adds one Gaussian net; strongest gradients first.
+  if (options.max_gaussians > 0) {
+    const std::size_t room = options.max_gaussians > n ? options.max_gaussians - n : 0;
+    if (candidates.size() > room) {
+      std::stable_sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return score[a] > score[b]; });
+      result.skipped_budget = candidates.size() - room;
+      candidates.resize(room);
+      std::sort(candidates.begin(), candidates.end());
+    }
+  }
+  const float dense_size = options.percent_dense * extent;
+  std::vector<std::uint8_t> keep(n, 1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  GaussianModel added;
+  added.max_sh_degree = model->max_sh_degree;
+  added.active_sh_degree = model->active_sh_degree;
+  for (const std::size_t i : candidates) {
+    if (max_scale_of(*model, i) <= dense_size) {
+      added.append_from(*model, i);  // clone: an exact copy; both follow their own gradients from now on
+      ++result.cloned;
+      continue;
+    }
+    // Split: children sampled from the parent's Gaussian, scale / (0.8 N).
+    const float* q = &model->quat[i * 4];
+    const Eigen::Matrix3f R = Eigen::Quaternionf(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+    const float* ls = &model->log_scale[i * 3];
+    const Eigen::Vector3f s(std::exp(ls[0]), std::exp(ls[1]), std::exp(ls[2]));
+    const float shrink = std::log(0.8f * options.split_count);
+    for (int c = 0; c < options.split_count; ++c) {
+      const Eigen::Vector3f sample(normal(*rng) * s.x(), normal(*rng) * s.y(), normal(*rng) * s.z());
+      const Eigen::Vector3f p = R * sample;
+      const std::size_t j = added.size();
+      added.append_from(*model, i);
+      for (int a = 0; a < 3; ++a) {
+        added.mean[j * 3 + a] += p[a];
+        added.log_scale[j * 3 + a] = ls[a] - shrink;
+      }
+    }
+    keep[i] = 0;
+    ++result.split;
+  }
+  // Append the new Gaussians (zero moments and statistics), drop the split parents.
+  const std::size_t n_added = added.size();
+  for (std::size_t j = 0; j < n_added; ++j) model->append_from(added, j);
+  adam->append_zero(n_added);
+  stats->append_zero(n_added);
+  keep.resize(n + n_added, 1);
+  // Prune: low opacity; after big_prune_after also huge screen or world footprint.
+  const float min_logit = options.min_opacity > 0 ? inverse_sigmoid(options.min_opacity) : -INFINITY;
+  for (std::size_t i = 0; i < model->size(); ++i) {
+    if (!keep[i]) continue;
+    bool prune = model->opacity[i] < min_logit || !std::isfinite(model->opacity[i]);
+    if (prune_big) {
+      if (options.max_screen_radius > 0 && stats->max_radius[i] > options.max_screen_radius) prune = true;
+      if (options.max_world_size > 0 && max_scale_of(*model, i) > options.max_world_size * extent) prune = true;
+    }
+    if (prune) {
+      keep[i] = 0;
+      ++result.pruned;
+    }
+  }
+  remove_gaussians(model, adam, stats, keep);
+  stats->reset(model->size());
+  return result;
+}
+
+}  // namespace odgs::splat

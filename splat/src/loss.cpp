@@ -1,0 +1,146 @@
+#include "odgs/splat/loss.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <thread>
+
+#include "odgs/capture/conventions.h"
+#include "odgs/capture/error.h"
+
+namespace odgs::splat {
+
+namespace ssim_avx2 {
+double ssim_channel(const float* k, const float* x, const float* y, int c, int W, int H, const float* weights,
+                    float norm, float* grad, float* scratch);
+}  // namespace ssim_avx2
+
+namespace {
+
+#include "loss_ssim.inl"
+
+struct GaussianWindow {
+  float w[kSsimWindow];
+  GaussianWindow() {
+    double sum = 0.0, tmp[kSsimWindow];
+    for (int i = 0; i < kSsimWindow; ++i) {
+      const double d = i - kSsimHalf;
+      tmp[i] = std::exp(-d * d / (2.0 * 1.5 * 1.5));
+      sum += tmp[i];
+    }
+    for (int i = 0; i < kSsimWindow; ++i) w[i] = static_cast<float>(tmp[i] / sum);
+  }
+};
+
+const float* ssim_window() {
+  static const GaussianWindow g;
+  return g.w;
+}
+
+bool cpu_has_avx2() {
+  static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return yes;
+}
+
+double ssim_channel(const float* x, const float* y, int c, int W, int H, const float* weights, float norm,
+                    float* grad) {
+  std::vector<float> scratch(static_cast<std::size_t>(W) * H * 11 + W + 2 * kSsimHalf);
+  if (cpu_has_avx2()) return ssim_avx2::ssim_channel(ssim_window(), x, y, c, W, H, weights, norm, grad, scratch.data());
+  return ssim_channel_kernel(ssim_window(), x, y, c, W, H, weights, norm, grad, scratch.data());
+}
+
+}  // namespace
+
+void LossOptions::check() const {
+  if (!(ssim_lambda >= 0.0f && ssim_lambda <= 1.0f)) throw InputError("loss: ssim_lambda must be in [0, 1]");
+  if (!(mask_top_fraction >= 0.0f && mask_bottom_fraction >= 0.0f && mask_top_fraction + mask_bottom_fraction < 1.0f))
+    throw InputError("loss: mask_top_fraction and mask_bottom_fraction must be >= 0 and sum to < 1");
+}
+
+std::vector<float> loss_pixel_weights(const CameraModel& camera, const Eigen::Matrix3d& R_erp_cam,
+                                      const LossOptions& options) {
+  if (options.uniform()) return {};
+  const int W = camera.width(), H = camera.height();
+  std::vector<float> w(static_cast<std::size_t>(W) * H);
+  const double top = kPi<double> / 2 - options.mask_top_fraction * kPi<double>;
+  const double bottom = -kPi<double> / 2 + options.mask_bottom_fraction * kPi<double>;
+  for (int y = 0; y < H; ++y) {
+    for (int x = 0; x < W; ++x) {
+      const Eigen::Vector3d d = R_erp_cam * camera.unproject({x + 0.5, y + 0.5});
+      double lon, lat;
+      bearing_to_lonlat(d.x(), d.y(), d.z(), &lon, &lat);
+      float v = options.cos_latitude_weighting ? static_cast<float>(std::cos(lat)) : 1.0f;
+      if ((options.mask_top_fraction > 0 && lat > top) || (options.mask_bottom_fraction > 0 && lat < bottom)) v = 0.0f;
+      w[static_cast<std::size_t>(y) * W + x] = v;
+    }
+  }
+  return w;
+}
+
+double ssim(const float* x, const float* y, int W, int H, const float* weights, float* dmean_dx) {
+  const std::size_t n = static_cast<std::size_t>(W) * H;
+  double wsum = 0.0;
+  if (weights) {
+    for (std::size_t i = 0; i < n; ++i) wsum += weights[i];
+  } else {
+    wsum = static_cast<double>(n);
+  }
+  if (wsum <= 0.0) {
+    if (dmean_dx) std::fill(dmean_dx, dmean_dx + n * 3, 0.0f);
+    return 1.0;
+  }
+  const float norm = static_cast<float>(1.0 / (3.0 * wsum));
+  // One thread per colour channel for images large enough to pay for the threads.
+  double sums[3] = {0, 0, 0};
+  if (n >= 16384) {
+    std::thread t1([&] { sums[1] = ssim_channel(x, y, 1, W, H, weights, norm, dmean_dx); });
+    std::thread t2([&] { sums[2] = ssim_channel(x, y, 2, W, H, weights, norm, dmean_dx); });
+    sums[0] = ssim_channel(x, y, 0, W, H, weights, norm, dmean_dx);
+    t1.join();
+    t2.join();
+  } else {
+    for (int c = 0; c < 3; ++c) sums[c] = ssim_channel(x, y, c, W, H, weights, norm, dmean_dx);
+  }
+  const double total = sums[0] + sums[1] + sums[2];
+  return total / (3.0 * wsum);
+}
+
+LossValue photometric_loss(const float* render, const float* target, int W, int H, const float* weights,
+                           const LossOptions& options, float* dL_drender) {
+  const std::size_t n = static_cast<std::size_t>(W) * H;
+  const float lambda = options.ssim_lambda;
+  double wsum = 0.0;
+  if (weights) {
+    for (std::size_t i = 0; i < n; ++i) wsum += weights[i];
+  } else {
+    wsum = static_cast<double>(n);
+  }
+  LossValue out;
+  if (wsum <= 0.0) {
+    if (dL_drender) std::fill(dL_drender, dL_drender + n * 3, 0.0f);
+    return out;
+  }
+  const float l1_scale = static_cast<float>((1.0 - lambda) / (3.0 * wsum));
+  double l1 = 0.0;
+  if (lambda > 0.0f) {
+    out.ssim = ssim(render, target, W, H, weights, dL_drender);
+    if (dL_drender)
+      for (std::size_t i = 0; i < n * 3; ++i) dL_drender[i] *= -lambda;
+  } else if (dL_drender) {
+    std::fill(dL_drender, dL_drender + n * 3, 0.0f);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const float wp = weights ? weights[i] : 1.0f;
+    if (wp == 0.0f) continue;
+    for (int c = 0; c < 3; ++c) {
+      const float d = render[i * 3 + c] - target[i * 3 + c];
+      l1 += static_cast<double>(wp) * std::fabs(d);
+      if (dL_drender) dL_drender[i * 3 + c] += l1_scale * wp * (d > 0 ? 1.0f : (d < 0 ? -1.0f : 0.0f));
+    }
+  }
+  out.l1 = l1 / (3.0 * wsum);
+  out.loss = (1.0 - lambda) * out.l1 + lambda * (1.0 - out.ssim);
+  return out;
+}
+
+}  // namespace odgs::splat

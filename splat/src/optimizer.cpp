@@ -1,0 +1,151 @@
+#include "odgs/splat/optimizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::splat {
+
+namespace adam_avx2 {
+void adam_range(float* param, const float* grad, float* m, float* v, long n, float lr, float b1, float b2, float bc1,
+                float bc2_sqrt, float eps);
+}  // namespace adam_avx2
+
+namespace {
+
+void check_lr(float v, const char* name) {
+  if (!std::isfinite(v) || v < 0.0f)
+    throw InputError(std::string("learning rate ") + name + " must be finite and >= 0 (got " + std::to_string(v) + ")");
+}
+
+// Plain Adam on a contiguous range; bias corrections are folded into step size / eps.
+void adam_range(float* param, const float* grad, float* m, float* v, std::size_t n, float lr, float b1, float b2,
+                float bc1, float bc2_sqrt, float eps) {
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2 && n >= 8) {
+    adam_avx2::adam_range(param, grad, m, v, static_cast<long>(n), lr, b1, b2, bc1, bc2_sqrt, eps);
+    return;
+  }
+  const float step_size = lr / bc1;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float g = grad[i];
+    m[i] = b1 * m[i] + (1.0f - b1) * g;
+    v[i] = b2 * v[i] + (1.0f - b2) * g * g;
+    param[i] -= step_size * m[i] / (std::sqrt(v[i]) / bc2_sqrt + eps);
+  }
+}
+
+}  // namespace
+
+void LearningRates::check() const {
+  check_lr(mean, "mean");
+  check_lr(log_scale, "log_scale");
+  check_lr(quat, "quat");
+  check_lr(opacity, "opacity");
+  check_lr(sh_dc, "sh_dc");
+  check_lr(sh_rest, "sh_rest");
+}
+
+void AdamOptions::check() const {
+  if (!(beta1 >= 0.0f && beta1 < 1.0f)) throw InputError("adam beta1 must be in [0, 1)");
+  if (!(beta2 >= 0.0f && beta2 < 1.0f)) throw InputError("adam beta2 must be in [0, 1)");
+  if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError("adam eps must be > 0");
+}
+
+AdamOptimizer::AdamOptimizer(const AdamOptions& options) : options_(options) { options_.check(); }
+
+void AdamOptimizer::reset(std::size_t n) {
+  steps_ = 0;
+  for (int p = 0; p < kNumParams; ++p) {
+    exp_avg_[p].assign(n * kParamWidth[p], 0.0f);
+    exp_avg_sq_[p].assign(n * kParamWidth[p], 0.0f);
+  }
+}
+
+void AdamOptimizer::step(GaussianModel* model, const GaussianGradients& grads, const LearningRates& lr) {
+  const std::size_t n = model->size();
+  if (!consistent_with(*model)) throw std::invalid_argument("AdamOptimizer::step: moments do not match the model size");
+  ++steps_;
+  const float b1 = options_.beta1, b2 = options_.beta2;
+  const float bc1 = 1.0f - std::pow(b1, static_cast<float>(steps_));
+  const float bc2_sqrt = std::sqrt(1.0f - std::pow(b2, static_cast<float>(steps_)));
+  const float lrs[kNumParams] = {lr.mean, lr.log_scale, lr.quat, lr.opacity, lr.sh_dc};
+  for (int p = 0; p < kNumParams; ++p) {
+    const Param param = static_cast<Param>(p);
+    auto& buf = model->buffer(param);
+    const auto& g = const_cast<GaussianGradients&>(grads).buffer(param);
+    if (g.size() != buf.size())
+      throw std::invalid_argument("AdamOptimizer::step: gradient buffer " + std::to_string(p) + " has " +
+                                  std::to_string(g.size()) + " floats, model " + std::to_string(buf.size()));
+    if (param != Param::kSh) {
+      adam_range(buf.data(), g.data(), exp_avg_[p].data(), exp_avg_sq_[p].data(), buf.size(), lrs[p], b1, b2, bc1,
+                 bc2_sqrt, options_.eps);
+      continue;
+    }
+    // SH: DC (3 floats) and rest (45 floats) have separate learning rates.
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t o = i * kShFloats;
+      adam_range(buf.data() + o, g.data() + o, exp_avg_[p].data() + o, exp_avg_sq_[p].data() + o, 3, lr.sh_dc, b1,
+                 b2, bc1, bc2_sqrt, options_.eps);
+      adam_range(buf.data() + o + 3, g.data() + o + 3, exp_avg_[p].data() + o + 3, exp_avg_sq_[p].data() + o + 3,
+                 kShFloats - 3, lr.sh_rest, b1, b2, bc1, bc2_sqrt, options_.eps);
+    }
+  }
+}
+
+void AdamOptimizer::append_zero(std::size_t count) {
+  for (int p = 0; p < kNumParams; ++p) {
+    exp_avg_[p].resize(exp_avg_[p].size() + count * kParamWidth[p], 0.0f);
+    exp_avg_sq_[p].resize(exp_avg_sq_[p].size() + count * kParamWidth[p], 0.0f);
+  }
+}
+
+void AdamOptimizer::keep_only(const std::vector<std::uint8_t>& keep) {
+  if (keep.size() != size()) throw std::invalid_argument("AdamOptimizer::keep_only: mask size differs from moments");
+  for (int p = 0; p < kNumParams; ++p) {
+    const std::size_t w = kParamWidth[p];
+    for (auto* buf : {&exp_avg_[p], &exp_avg_sq_[p]}) {
+      std::size_t out = 0;
+      for (std::size_t i = 0; i < keep.size(); ++i) {
+        if (!keep[i]) continue;
+        if (out != i)
+          for (std::size_t k = 0; k < w; ++k) (*buf)[out * w + k] = (*buf)[i * w + k];
+        ++out;
+      }
+      buf->resize(out * w);
+    }
+  }
+}
+
+void AdamOptimizer::reset_moments(Param p) {
+  auto& m = exp_avg_[static_cast<int>(p)];
+  auto& v = exp_avg_sq_[static_cast<int>(p)];
+  std::fill(m.begin(), m.end(), 0.0f);
+  std::fill(v.begin(), v.end(), 0.0f);
+}
+
+bool AdamOptimizer::consistent_with(const GaussianModel& model) const {
+  for (int p = 0; p < kNumParams; ++p) {
+    const std::size_t want = model.size() * kParamWidth[p];
+    if (exp_avg_[p].size() != want || exp_avg_sq_[p].size() != want) return false;
+  }
+  return true;
+}
+
+float exponential_lr(long long step, float lr_init, float lr_final, long long max_steps, float delay_mult,
+                     long long delay_steps) {
+  if (step < 0 || (lr_init == 0.0f && lr_final == 0.0f)) return 0.0f;
+  double delay_rate = 1.0;
+  if (delay_steps > 0) {
+    const double x = std::min(1.0, static_cast<double>(step) / static_cast<double>(delay_steps));
+    delay_rate = delay_mult + (1.0 - delay_mult) * std::sin(0.5 * 3.14159265358979323846 * x);
+  }
+  const double t = max_steps > 0 ? std::min(1.0, std::max(0.0, static_cast<double>(step) / max_steps)) : 1.0;
+  const double log_lerp = std::exp(std::log(lr_init) * (1.0 - t) + std::log(lr_final) * t);
+  return static_cast<float>(delay_rate * log_lerp);
+}
+
+}  // namespace odgs::splat

@@ -1,0 +1,321 @@
+#include "odgs/splat/ply.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+
+namespace odgs::splat {
+
+namespace {
+
+enum class PlyFormat { kAscii, kBinaryLE, kBinaryBE };
+
+struct PlyProperty {
+  std::string name;
+  std::string type;  // scalar type ("float", "uchar" ...); list properties are rejected
+  int size = 0;      // bytes in binary files
+};
+
+struct PlyElement {
+  std::string name;
+  std::size_t count = 0;
+  std::vector<PlyProperty> props;
+  int find(const std::string& n) const {
+    for (std::size_t i = 0; i < props.size(); ++i)
+      if (props[i].name == n) return static_cast<int>(i);
+    return -1;
+  }
+};
+
+struct PlyHeader {
+  PlyFormat format = PlyFormat::kAscii;
+  std::vector<PlyElement> elements;
+  std::size_t data_offset = 0;
+};
+
+int type_size(const std::string& t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "cannot open PLY file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+PlyHeader parse_header(const std::string& path, const std::string& data) {
+  if (data.compare(0, 3, "ply") != 0) throw InputError(path, 1, "not a PLY file (missing 'ply' magic)");
+  PlyHeader h;
+  std::size_t pos = 0;
+  int line_no = 0;
+  bool have_format = false;
+  while (true) {
+    const std::size_t eol = data.find('\n', pos);
+    if (eol == std::string::npos) throw InputError(path, line_no + 1, "PLY header has no end_header");
+    std::string line = data.substr(pos, eol - pos);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    pos = eol + 1;
+    ++line_no;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (key == "ply" || key == "comment" || key == "obj_info" || key.empty()) continue;
+    if (key == "end_header") break;
+    if (key == "format") {
+      std::string f;
+      ls >> f;
+      if (f == "ascii") h.format = PlyFormat::kAscii;
+      else if (f == "binary_little_endian") h.format = PlyFormat::kBinaryLE;
+      else if (f == "binary_big_endian") h.format = PlyFormat::kBinaryBE;
+      else throw InputError(path, line_no, "unknown PLY format '" + f + "'");
+      have_format = true;
+    } else if (key == "element") {
+      PlyElement e;
+      long long count = -1;
+      ls >> e.name >> count;
+      if (count < 0) throw InputError(path, line_no, "bad element line '" + line + "'");
+      e.count = static_cast<std::size_t>(count);
+      h.elements.push_back(e);
+    } else if (key == "property") {
+      if (h.elements.empty()) throw InputError(path, line_no, "property before any element");
+      PlyProperty p;
+      ls >> p.type;
+      if (p.type == "list") {
+        std::string ct, vt;
+        ls >> ct >> vt >> p.name;
+        p.size = -1;
+      } else {
+        ls >> p.name;
+        p.size = type_size(p.type);
+        if (p.size == 0) throw InputError(path, line_no, "unknown property type '" + p.type + "'");
+      }
+      h.elements.back().props.push_back(p);
+    } else {
+      throw InputError(path, line_no, "unexpected PLY header line '" + line + "'");
+    }
+  }
+  if (!have_format) throw InputError(path, 0, "PLY header has no format line");
+  h.data_offset = pos;
+  return h;
+}
+
+double read_binary_scalar(const char* p, const std::string& type, bool big_endian) {
+  char buf[8];
+  const int n = type_size(type);
+  std::memcpy(buf, p, n);
+  if (big_endian) std::reverse(buf, buf + n);
+  if (type == "float" || type == "float32") { float v; std::memcpy(&v, buf, 4); return v; }
+  if (type == "double" || type == "float64") { double v; std::memcpy(&v, buf, 8); return v; }
+  if (type == "uchar" || type == "uint8") return static_cast<unsigned char>(buf[0]);
+  if (type == "char" || type == "int8") return static_cast<signed char>(buf[0]);
+  if (type == "short" || type == "int16") { std::int16_t v; std::memcpy(&v, buf, 2); return v; }
+  if (type == "ushort" || type == "uint16") { std::uint16_t v; std::memcpy(&v, buf, 2); return v; }
+  if (type == "int" || type == "int32") { std::int32_t v; std::memcpy(&v, buf, 4); return v; }
+  std::uint32_t v;
+  std::memcpy(&v, buf, 4);
+  return v;
+}
+
+// Returns the vertex element's rows as doubles (row-major, props.size() per row).
+std::vector<double> read_vertex_rows(const std::string& path, const std::string& data, const PlyHeader& h,
+                                     const PlyElement** vertex_out) {
+  std::size_t offset = h.data_offset;
+  for (const auto& e : h.elements) {
+    const bool is_vertex = e.name == "vertex";
+    for (const auto& p : e.props)
+      if (p.size < 0 && (is_vertex || h.format != PlyFormat::kAscii))
+        throw InputError(path, 0, "list property '" + p.name + "' in element '" + e.name + "' is not supported");
+    if (!is_vertex) {
+      if (h.format == PlyFormat::kAscii) throw InputError(path, 0, "element '" + e.name + "' before 'vertex' is not supported");
+      std::size_t row = 0;
+      for (const auto& p : e.props) row += p.size;
+      offset += row * e.count;
+      continue;
+    }
+    *vertex_out = &e;
+    const std::size_t np = e.props.size();
+    std::vector<double> rows(np * e.count);
+    if (h.format == PlyFormat::kAscii) {
+      std::istringstream in(data.substr(offset));
+      for (std::size_t i = 0; i < e.count; ++i)
+        for (std::size_t k = 0; k < np; ++k)
+          if (!(in >> rows[i * np + k]))
+            throw InputError(path, 0, "vertex " + std::to_string(i) + ": truncated or non-numeric ASCII data");
+    } else {
+      std::size_t row = 0;
+      for (const auto& p : e.props) row += p.size;
+      if (data.size() < offset + row * e.count)
+        throw InputError(path, 0, "truncated: header declares " + std::to_string(e.count) + " vertices of " +
+                                      std::to_string(row) + " bytes, file has " + std::to_string(data.size() - offset) +
+                                      " data bytes");
+      const bool be = h.format == PlyFormat::kBinaryBE;
+      for (std::size_t i = 0; i < e.count; ++i) {
+        const char* p = data.data() + offset + i * row;
+        for (std::size_t k = 0; k < np; ++k) {
+          rows[i * np + k] = read_binary_scalar(p, e.props[k].type, be);
+          p += e.props[k].size;
+        }
+      }
+    }
+    return rows;
+  }
+  throw InputError(path, 0, "PLY has no 'vertex' element");
+}
+
+int sh_degree_for_rest(int rest, const std::string& path) {
+  for (int d = 0; d <= kMaxShDegree; ++d)
+    if (((d + 1) * (d + 1) - 1) * 3 == rest) return d;
+  throw InputError(path, 0, "unsupported number of f_rest properties: " + std::to_string(rest) + " (0, 9, 24 or 45)");
+}
+
+}  // namespace
+
+std::string encode_gaussian_ply(const GaussianModel& model) {
+  if (!model.consistent()) throw std::invalid_argument("encode_gaussian_ply: inconsistent model buffers");
+  const int deg = model.max_sh_degree;
+  const int coeffs = (deg + 1) * (deg + 1);
+  const int rest = (coeffs - 1) * 3;
+  std::ostringstream h;
+  h << "ply\nformat binary_little_endian 1.0\nelement vertex " << model.size() << "\n";
+  for (const char* n : {"x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"}) h << "property float " << n << "\n";
+  for (int i = 0; i < rest; ++i) h << "property float f_rest_" << i << "\n";
+  for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
+    h << "property float " << n << "\n";
+  h << "end_header\n";
+  std::string out = h.str();
+  const std::size_t row_floats = 9 + rest + 8;
+  std::vector<float> row(row_floats);
+  const std::size_t header = out.size();
+  out.resize(header + model.size() * row_floats * 4);
+  char* dst = &out[header];
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    std::size_t k = 0;
+    for (int a = 0; a < 3; ++a) row[k++] = model.mean[i * 3 + a];
+    for (int a = 0; a < 3; ++a) row[k++] = 0.0f;
+    const float* sh = &model.sh[i * kShFloats];
+    for (int c = 0; c < 3; ++c) row[k++] = sh[c];
+    for (int c = 0; c < 3; ++c)
+      for (int j = 1; j < coeffs; ++j) row[k++] = sh[j * 3 + c];
+    row[k++] = model.opacity[i];
+    for (int a = 0; a < 3; ++a) row[k++] = model.log_scale[i * 3 + a];
+    for (int a = 0; a < 4; ++a) row[k++] = model.quat[i * 4 + a];
+    std::memcpy(dst, row.data(), row_floats * 4);  // x86-64 is little endian
+    dst += row_floats * 4;
+  }
+  return out;
+}
+
+void save_gaussian_ply(const std::string& path, const GaussianModel& model) {
+  write_file_atomic(path, encode_gaussian_ply(model));
+}
+
+bool is_gaussian_ply(const std::string& path) {
+  const std::string data = read_file(path);
+  const PlyHeader h = parse_header(path, data);
+  for (const auto& e : h.elements)
+    if (e.name == "vertex") return e.find("f_dc_0") >= 0 && e.find("opacity") >= 0 && e.find("rot_0") >= 0;
+  return false;
+}
+
+GaussianModel load_gaussian_ply(const std::string& path) {
+  const std::string data = read_file(path);
+  const PlyHeader h = parse_header(path, data);
+  if (h.format != PlyFormat::kBinaryLE) throw InputError(path, 0, "Gaussian PLY must be binary_little_endian");
+  const PlyElement* vertex = nullptr;
+  for (const auto& e : h.elements)
+    if (e.name == "vertex") vertex = &e;
+  if (!vertex) throw InputError(path, 0, "PLY has no 'vertex' element");
+  int rest = 0;
+  while (vertex->find("f_rest_" + std::to_string(rest)) >= 0) ++rest;
+  const int deg = sh_degree_for_rest(rest, path);
+  std::vector<int> idx;
+  auto need = [&](const std::string& n) {
+    const int i = vertex->find(n);
+    if (i < 0) throw InputError(path, 0, "Gaussian PLY lacks property '" + n + "'");
+    if (vertex->props[i].type != "float" && vertex->props[i].type != "float32")
+      throw InputError(path, 0, "property '" + n + "' must be float, is " + vertex->props[i].type);
+    return i;
+  };
+  const int coeffs = (deg + 1) * (deg + 1);
+  for (const char* n : {"x", "y", "z", "f_dc_0", "f_dc_1", "f_dc_2"}) idx.push_back(need(n));
+  for (int i = 0; i < rest; ++i) idx.push_back(need("f_rest_" + std::to_string(i)));
+  for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
+    idx.push_back(need(n));
+  // Byte offsets of each property inside a row (floats read bit-exactly, no double round trip).
+  std::vector<std::size_t> offs(vertex->props.size());
+  std::size_t row = 0, offset = h.data_offset;
+  for (std::size_t k = 0; k < vertex->props.size(); ++k) {
+    if (vertex->props[k].size < 0) throw InputError(path, 0, "list properties are not supported in a Gaussian PLY");
+    offs[k] = row;
+    row += vertex->props[k].size;
+  }
+  for (const auto& e : h.elements) {
+    if (&e == vertex) break;
+    std::size_t r = 0;
+    for (const auto& p : e.props) r += p.size;
+    offset += r * e.count;
+  }
+  if (data.size() < offset + row * vertex->count)
+    throw InputError(path, 0, "truncated: header declares " + std::to_string(vertex->count) + " Gaussians");
+  GaussianModel m;
+  m.max_sh_degree = deg;
+  m.active_sh_degree = deg;
+  m.resize(vertex->count);
+  auto get = [&](std::size_t i, int prop) {
+    float v;
+    std::memcpy(&v, data.data() + offset + i * row + offs[prop], 4);
+    return v;
+  };
+  for (std::size_t i = 0; i < vertex->count; ++i) {
+    std::size_t k = 0;
+    for (int a = 0; a < 3; ++a) m.mean[i * 3 + a] = get(i, idx[k++]);
+    float* sh = &m.sh[i * kShFloats];
+    for (int c = 0; c < 3; ++c) sh[c] = get(i, idx[k++]);
+    for (int c = 0; c < 3; ++c)
+      for (int j = 1; j < coeffs; ++j) sh[j * 3 + c] = get(i, idx[k++]);
+    m.opacity[i] = get(i, idx[k++]);
+    for (int a = 0; a < 3; ++a) m.log_scale[i * 3 + a] = get(i, idx[k++]);
+    for (int a = 0; a < 4; ++a) m.quat[i * 4 + a] = get(i, idx[k++]);
+  }
+  return m;
+}
+
+PointCloud read_point_cloud(const std::string& path) {
+  const std::string data = read_file(path);
+  const PlyHeader h = parse_header(path, data);
+  const PlyElement* v = nullptr;
+  const std::vector<double> rows = read_vertex_rows(path, data, h, &v);
+  const int ix = v->find("x"), iy = v->find("y"), iz = v->find("z");
+  if (ix < 0 || iy < 0 || iz < 0) throw InputError(path, 0, "vertex element lacks x, y or z");
+  int ir = v->find("red"), ig = v->find("green"), ib = v->find("blue");
+  if (ir < 0 || ig < 0 || ib < 0) ir = ig = ib = -1;
+  const bool byte_colour = ir >= 0 && v->props[ir].size == 1;
+  const std::size_t np = v->props.size();
+  PointCloud pc;
+  pc.xyz.reserve(v->count);
+  for (std::size_t i = 0; i < v->count; ++i) {
+    const double* r = &rows[i * np];
+    if (!std::isfinite(r[ix]) || !std::isfinite(r[iy]) || !std::isfinite(r[iz]))
+      throw InputError(path, 0, "vertex " + std::to_string(i) + " has a non-finite coordinate");
+    pc.xyz.emplace_back(static_cast<float>(r[ix]), static_cast<float>(r[iy]), static_cast<float>(r[iz]));
+    if (ir >= 0) {
+      const float s = byte_colour ? 1.0f / 255.0f : 1.0f;
+      pc.rgb.emplace_back(static_cast<float>(r[ir]) * s, static_cast<float>(r[ig]) * s, static_cast<float>(r[ib]) * s);
+    }
+  }
+  return pc;
+}
+
+}  // namespace odgs::splat

@@ -1,0 +1,279 @@
+#include "odgs/splat/trainer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/resample.h"
+#include "odgs/splat/metrics.h"
+#include "odgs/splat/ply.h"
+
+namespace odgs::splat {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+}  // namespace
+
+void TrainerOptions::check() const {
+  lr.check();
+  adam.check();
+  loss.check();
+  densify.check();
+  if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train: mean_lr_final must be >= 0");
+  if (mean_lr_max_steps < 1) throw InputError("train: mean_lr_max_steps must be >= 1");
+  if (sh_degree < 0 || sh_degree > kMaxShDegree) throw InputError("train: sh_degree must be in 0..3");
+  if (sh_increase_interval < 1) throw InputError("train: sh_increase_interval must be >= 1");
+  if (!(extent_floor > 0)) throw InputError("train: extent_floor must be > 0");
+  if (reference_iterations < 1) throw InputError("train: reference_iterations must be >= 1");
+  if (min_densify_interval < 1) throw InputError("train: min_densify_interval must be >= 1");
+  if (min_opacity_reset_interval < 1) throw InputError("train: min_opacity_reset_interval must be >= 1");
+  if (weight_prune_interval < 0 || weight_prune_views < 1 || min_blend_weight < 0)
+    throw InputError("train: weight_prune_interval >= 0, weight_prune_views >= 1, min_blend_weight >= 0 required");
+}
+
+Trainer::Trainer(const TrainerOptions& options, std::unique_ptr<Rasterizer> rasterizer)
+    : options_(options), raster_(std::move(rasterizer)), adam_(options.adam), rng_(options.seed) {
+  options_.check();
+  if (!raster_) throw std::invalid_argument("Trainer: null rasterizer");
+  schedule_length_ = options_.reference_iterations;
+  model_.max_sh_degree = options_.sh_degree;
+}
+
+const std::vector<float>* Trainer::weights_for(const View& view) {
+  if (options_.loss.uniform()) return nullptr;
+  const std::string key = std::to_string(static_cast<int>(view.camera->type())) + ":" + view.camera->describe() + ":" +
+                          std::to_string(view.face);
+  auto it = weight_cache_.find(key);
+  if (it == weight_cache_.end())
+    it = weight_cache_.emplace(key, loss_pixel_weights(*view.camera, view.R_frame_cam, options_.loss)).first;
+  return &it->second;
+}
+
+void Trainer::add_view(View view) {
+  if (!view.camera) throw std::invalid_argument("Trainer::add_view: view without camera");
+  if (view.rgb.size() != static_cast<std::size_t>(view.width()) * view.height() * 3)
+    throw std::invalid_argument("Trainer::add_view: image size differs from the camera of view " + view.name);
+  view_weights_.push_back(weights_for(view));
+  views_.push_back(std::move(view));
+}
+
+void Trainer::set_extent(float extent) { extent_override_ = extent; }
+
+float Trainer::extent() const {
+  if (extent_override_ > 0) return extent_override_;
+  return std::max(camera_extent(views_), options_.extent_floor);
+}
+
+void Trainer::set_model(GaussianModel model) {
+  if (!model.consistent()) throw std::invalid_argument("Trainer::set_model: inconsistent model");
+  model_ = std::move(model);
+  model_.max_sh_degree = options_.sh_degree;
+  model_.active_sh_degree = std::min(model_.active_sh_degree, model_.max_sh_degree);
+  adam_.reset(model_.size());
+  stats_.reset(model_.size());
+}
+
+void Trainer::add_gaussians(const GaussianModel& more) {
+  if (!more.consistent()) throw std::invalid_argument("Trainer::add_gaussians: inconsistent model");
+  for (std::size_t i = 0; i < more.size(); ++i) model_.append_from(more, i);
+  adam_.append_zero(more.size());
+  stats_.append_zero(more.size());
+}
+
+void Trainer::set_schedule_length(long long iterations) { schedule_length_ = std::max<long long>(1, iterations); }
+
+long long Trainer::scaled(long long reference_value) const {
+  const double f = static_cast<double>(schedule_length_) / static_cast<double>(options_.reference_iterations);
+  return std::max<long long>(1, std::llround(reference_value * f));
+}
+
+int Trainer::next_view() {
+  if (order_.empty()) {
+    order_.resize(views_.size());
+    std::iota(order_.begin(), order_.end(), 0);
+    std::shuffle(order_.begin(), order_.end(), rng_);
+  }
+  const int v = order_.back();
+  order_.pop_back();
+  return v;
+}
+
+StepResult Trainer::step() {
+  if (views_.empty()) throw std::logic_error("Trainer::step: no training views");
+  if (model_.empty()) throw std::logic_error("Trainer::step: the model has no Gaussians");
+  ++iteration_;
+  StepResult r;
+  r.iteration = iteration_;
+  const DensifyOptions& d = options_.densify;
+  const float ext = extent();
+  // Schedules.
+  LearningRates lr = options_.lr;
+  lr.mean = exponential_lr(iteration_, options_.lr.mean * ext, options_.mean_lr_final * ext,
+                           scaled(options_.mean_lr_max_steps), options_.mean_lr_delay_mult,
+                           options_.mean_lr_delay_steps);
+  if (iteration_ % scaled(options_.sh_increase_interval) == 0 && model_.active_sh_degree < model_.max_sh_degree)
+    ++model_.active_sh_degree;
+
+  const int vi = next_view();
+  const View& view = views_[vi];
+  const int W = view.width(), H = view.height();
+  auto t0 = Clock::now();
+  RenderOptions ro = options_.render;
+  ro.render_depth = false;
+  raster_->forward(model_, *view.camera, view.T_wc, ro, &render_);
+  timings_.render += seconds_since(t0);
+
+  t0 = Clock::now();
+  dL_drgb_.resize(static_cast<std::size_t>(W) * H * 3);
+  const std::vector<float>* w = view_weights_[vi];
+  const LossValue lv = photometric_loss(render_.rgb.data(), view.rgb.data(), W, H, w ? w->data() : nullptr,
+                                        options_.loss, dL_drgb_.data());
+  r.loss = lv.loss;
+  r.psnr = psnr(render_.rgb.data(), view.rgb.data(), W, H);
+  timings_.loss += seconds_since(t0);
+
+  t0 = Clock::now();
+  ImageGradients ig;
+  ig.dL_drgb = dL_drgb_.data();
+  raster_->backward(model_, ig, &grads_);
+  timings_.backward += seconds_since(t0);
+
+  t0 = Clock::now();
+  const long long stop = scaled(d.stop_iteration);
+  if (iteration_ < stop) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), d);
+  adam_.step(&model_, grads_, lr);
+  timings_.optimizer += seconds_since(t0);
+
+  t0 = Clock::now();
+  if (iteration_ < stop) {
+    const long long interval = std::max<long long>(options_.min_densify_interval, scaled(d.interval));
+    const long long reset_every =
+        d.opacity_reset_interval > 0
+            ? std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval))
+            : 0;
+    if (iteration_ > scaled(d.start_iteration) && iteration_ % interval == 0) {
+      r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
+      r.densified = true;
+    }
+    if (reset_every > 0 && iteration_ % reset_every == 0) reset_opacity(&model_, &adam_, d.reset_opacity);
+  }
+  // A sweep renders weight_prune_views views: keep it under ~10% of the training work.
+  if (options_.weight_prune_interval > 0 &&
+      iteration_ % std::max<long long>(10LL * options_.weight_prune_views, scaled(options_.weight_prune_interval)) == 0)
+    r.weight_pruned = prune_by_blend_weight();
+  timings_.densify += seconds_since(t0);
+  r.view = vi;
+  r.num_gaussians = model_.size();
+  return r;
+}
+
+DensifyResult Trainer::densify_and_prune(bool prune_big) {
+  return splat::densify_and_prune(&model_, &adam_, &stats_, options_.densify, extent(), prune_big, &rng_);
+}
+
+std::size_t Trainer::prune_by_blend_weight() {
+  if (views_.empty() || model_.empty()) return 0;
+  const std::size_t n = model_.size();
+  std::vector<double> weight(n, 0.0);
+  std::vector<std::uint8_t> seen(n, 0);  // visible in at least one swept view
+  std::vector<int> pick(views_.size());
+  std::iota(pick.begin(), pick.end(), 0);
+  std::shuffle(pick.begin(), pick.end(), rng_);
+  pick.resize(std::min<std::size_t>(pick.size(), options_.weight_prune_views));
+  RenderOptions ro = options_.render;
+  ro.render_depth = false;
+  RenderOutput out;
+  GaussianGradients g;
+  std::vector<float> ones;
+  for (const int vi : pick) {
+    const View& v = views_[vi];
+    raster_->forward(model_, *v.camera, v.T_wc, ro, &out);
+    ones.assign(static_cast<std::size_t>(v.width()) * v.height() * 3, 1.0f);
+    ImageGradients ig;
+    ig.dL_drgb = ones.data();
+    raster_->backward(model_, ig, &g);
+    // d(sum of pixels)/d(f_dc) = C0 * sum_p w_i(p) for every channel whose colour is not
+    // clamped at 0, so the max over channels is the Gaussian's total blending weight.
+    for (std::size_t i = 0; i < n; ++i) {
+      const float* s = &g.sh[i * kShFloats];
+      weight[i] += std::max(s[0], std::max(s[1], s[2])) / kShC0;
+      if (out.visible[i] && out.radius_px[i] > 0.0f) seen[i] = 1;
+    }
+  }
+  const double scale = static_cast<double>(views_.size()) / static_cast<double>(pick.size());
+  std::vector<std::uint8_t> keep(n, 1);
+  std::size_t pruned = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    // A Gaussian whose colour is clamped to black in every channel has no DC gradient;
+    // keep it rather than guess.
+    const float* sh = &model_.sh[i * kShFloats];
+    const bool black = std::max(sh_dc_to_rgb(sh[0]), std::max(sh_dc_to_rgb(sh[1]), sh_dc_to_rgb(sh[2]))) <= 0.0f;
+    // Only Gaussians some swept view saw are judged: a sample of views that misses a
+    // region (say every "up" cube face) is no evidence against the Gaussians there.
+    if (seen[i] && !black && weight[i] * scale < options_.min_blend_weight) {
+      keep[i] = 0;
+      ++pruned;
+    }
+  }
+  if (pruned > 0 && pruned < n) remove_gaussians(&model_, &adam_, &stats_, keep);
+  return pruned < n ? pruned : 0;
+}
+
+std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_wc) {
+  RenderOptions ro = options_.render;
+  ro.render_depth = false;
+  RenderOutput out;
+  raster_->forward(model_, camera, T_wc, ro, &out);
+  return std::move(out.rgb);
+}
+
+std::vector<float> Trainer::render_view(const View& view, CameraMode mode, int face_size) {
+  if (!(mode == CameraMode::kCubemap && view.is_erp())) return render_rgb(*view.camera, view.T_wc);
+  const Pinhole face_cam = cube_face_camera(face_size);
+  std::array<cv::Mat, kNumCubeFaces> faces;
+  for (int f = 0; f < kNumCubeFaces; ++f) {
+    const Pose T = view.T_wc * Pose(Eigen::Quaterniond(cube_face_rotation(static_cast<CubeFace>(f))), Eigen::Vector3d::Zero());
+    const std::vector<float> rgb = render_rgb(face_cam, T);
+    faces[f] = rgb_to_mat32(rgb.data(), face_size, face_size);
+  }
+  const cv::Mat erp = cubemap_to_erp(faces, view.width());
+  const float* p = erp.ptr<float>(0);
+  return std::vector<float>(p, p + static_cast<std::size_t>(erp.rows) * erp.cols * 3);
+}
+
+EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, int face_size, const EvalSink& sink) {
+  EvalResult r;
+  if (views.empty()) return r;
+  double sp = 0, ss = 0, sw = 0;
+  int nw = 0;
+  for (const View& v : views) {
+    const std::vector<float> rgb = render_view(v, mode, face_size);
+    ViewMetrics m;
+    m.name = v.name;
+    m.psnr = psnr(rgb.data(), v.rgb.data(), v.width(), v.height());
+    m.ssim = ssim_metric(rgb.data(), v.rgb.data(), v.width(), v.height());
+    if (v.is_erp()) {
+      m.ws_psnr = ws_psnr(rgb.data(), v.rgb.data(), v.width(), v.height());
+      sw += m.ws_psnr;
+      ++nw;
+    }
+    sp += m.psnr;
+    ss += m.ssim;
+    r.views.push_back(m);
+    if (sink) sink(v, rgb);
+  }
+  r.psnr = sp / views.size();
+  r.ssim = ss / views.size();
+  if (nw > 0) r.ws_psnr = sw / nw;
+  return r;
+}
+
+void Trainer::save(const std::string& path) const { save_gaussian_ply(path, model_); }
+
+}  // namespace odgs::splat

@@ -1,0 +1,157 @@
+// Initialisation (k-NN scales) and densification / pruning bookkeeping.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "odgs/splat/densify.h"
+#include "odgs/splat/init.h"
+
+using namespace odgs::splat;
+
+namespace {
+
+// A grid of points 0.1 m apart: every point's 3 nearest neighbours are at 0.1 m (interior).
+PointCloud grid(int n) {
+  PointCloud pc;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      pc.xyz.emplace_back(0.1f * i, 0.1f * j, 0.0f);
+      pc.rgb.emplace_back(0.2f, 0.4f, 0.6f);
+    }
+  return pc;
+}
+
+// Fakes one visible view where Gaussian i gets screen-space gradient g[i] (NDC units).
+void feed(DensifyStats* stats, const std::vector<float>& g, const DensifyOptions& o, float latitude = 0.0f) {
+  const std::size_t n = g.size();
+  RenderOutput r;
+  r.width = 200, r.height = 100;
+  r.visible.assign(n, 1);
+  r.radius_px.assign(n, 5.0f);
+  r.latitude.assign(n, latitude);
+  GaussianGradients gr;
+  gr.mean2d_px.assign(2 * n, 0.0f);
+  for (std::size_t i = 0; i < n; ++i) gr.mean2d_px[2 * i] = g[i] / (0.5f * r.width);
+  stats->accumulate(r, gr, true, 0.1f, o);
+}
+
+}  // namespace
+
+TEST(TrainInit, KnnScalesColoursAndOpacity) {
+  const GaussianModel m = init_from_points(grid(6), InitOptions{});
+  ASSERT_EQ(m.size(), 36u);
+  EXPECT_TRUE(m.consistent());
+  const std::size_t interior = 2 * 6 + 2;
+  EXPECT_NEAR(std::exp(m.log_scale[interior * 3]), 0.1f, 1e-4);
+  EXPECT_NEAR(sigmoid(m.opacity[0]), 0.1f, 1e-5);
+  EXPECT_NEAR(sh_dc_to_rgb(m.sh[interior * kShFloats + 2]), 0.6f, 1e-5);
+  EXPECT_EQ(m.quat[4], 1.0f);
+  EXPECT_EQ(m.quat[5], 0.0f);
+  // Random init stays inside its box and is deterministic.
+  const Eigen::AlignedBox3f box(Eigen::Vector3f(-1, -2, -3), Eigen::Vector3f(1, 2, 3));
+  const PointCloud a = random_points(box, 100, 7), b = random_points(box, 100, 7);
+  for (const auto& p : a.xyz) EXPECT_TRUE(box.contains(p));
+  EXPECT_EQ(a.xyz[50], b.xyz[50]);
+}
+
+TEST(TrainDensify, LatitudeAwareThreshold) {
+  DensifyOptions o;
+  EXPECT_FLOAT_EQ(latitude_threshold(0.0f, o), 1e-4f);
+  EXPECT_NEAR(latitude_threshold(static_cast<float>(M_PI / 2), o), 2e-4f, 1e-9);
+  EXPECT_NEAR(latitude_threshold(static_cast<float>(M_PI / 3), o), 1.5e-4f, 1e-9);
+}
+
+TEST(TrainDensify, CloneSplitPruneKeepBuffersAndMomentsConsistent) {
+  GaussianModel m = init_from_points(grid(4), InitOptions{});  // 16 Gaussians, scale 0.1
+  m.log_scale[3 * 3 + 0] = std::log(2.0f);                       // Gaussian 3 is big -> split
+  m.opacity[5] = inverse_sigmoid(0.001f);                        // Gaussian 5 is transparent -> pruned
+  AdamOptimizer adam;
+  adam.reset(m.size());
+  for (std::size_t i = 0; i < m.size(); ++i) adam.exp_avg(Param::kOpacity)[i] = static_cast<float>(i);
+  DensifyStats stats;
+  stats.reset(m.size());
+  DensifyOptions o;
+  std::vector<float> g(m.size(), 1e-5f);
+  g[1] = 5e-4f;  // small + strong gradient -> clone
+  g[3] = 5e-4f;  // big + strong gradient -> split
+  feed(&stats, g, o);
+  std::mt19937_64 rng(1);
+  const DensifyResult r = densify_and_prune(&m, &adam, &stats, o, /*extent=*/20.0f, false, &rng);
+  EXPECT_EQ(r.cloned, 1u);
+  EXPECT_EQ(r.split, 1u);
+  EXPECT_EQ(r.pruned, 1u);
+  EXPECT_EQ(m.size(), 16u + 1 + 2 - 1 - 1);
+  EXPECT_TRUE(m.consistent());
+  EXPECT_TRUE(adam.consistent_with(m));
+  EXPECT_EQ(stats.size(), m.size());
+  // Survivors keep their moments in order (0 1 2 4 6 ...), new Gaussians start at zero.
+  EXPECT_EQ(adam.exp_avg(Param::kOpacity)[2], 2.0f);
+  EXPECT_EQ(adam.exp_avg(Param::kOpacity)[3], 4.0f);
+  EXPECT_EQ(adam.exp_avg(Param::kOpacity)[4], 6.0f);
+  for (std::size_t i = 14; i < m.size(); ++i) EXPECT_EQ(adam.exp_avg(Param::kOpacity)[i], 0.0f);
+  // The split children are shrunk by 1 / (0.8 * 2).
+  EXPECT_NEAR(std::exp(m.log_scale[15 * 3]), 2.0f / 1.6f, 1e-4);
+  for (float d : stats.denom) EXPECT_EQ(d, 0.0f);  // statistics restart
+}
+
+TEST(TrainDensify, PolesNeedLargerGradientsAndBudgetCapsGrowth) {
+  DensifyOptions o;
+  GaussianModel m = init_from_points(grid(3), InitOptions{});
+  AdamOptimizer adam;
+  adam.reset(m.size());
+  DensifyStats stats;
+  stats.reset(m.size());
+  std::vector<float> g(m.size(), 1.5e-4f);
+  feed(&stats, g, o, static_cast<float>(M_PI / 2 * 0.95));  // near the pole: tau ~ 2e-4
+  std::mt19937_64 rng(1);
+  EXPECT_EQ(densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng).cloned, 0u);
+  feed(&stats, g, o, 0.0f);  // equator: tau = 1e-4
+  o.max_gaussians = 12;
+  const DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);
+  EXPECT_EQ(r.cloned, 3u);
+  EXPECT_EQ(r.skipped_budget, 6u);
+  EXPECT_EQ(m.size(), 12u);
+  EXPECT_TRUE(adam.consistent_with(m));
+}
+
+TEST(TrainDensify, BigPruningAndOpacityReset) {
+  DensifyOptions o;
+  o.max_world_size = 0.1f;  // 3DGS's value (off by default)
+  GaussianModel m = init_from_points(grid(3), InitOptions{});
+  m.log_scale[4 * 3 + 1] = std::log(5.0f);  // world size 5 m > 0.1 * 20 m
+  AdamOptimizer adam;
+  adam.reset(m.size());
+  DensifyStats stats;
+  stats.reset(m.size());
+  stats.max_radius[7] = 50.0f;  // screen radius above 20 px
+  std::mt19937_64 rng(1);
+  EXPECT_EQ(densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng).pruned, 0u);
+  stats.max_radius[7] = 50.0f;
+  EXPECT_EQ(densify_and_prune(&m, &adam, &stats, o, 20.0f, true, &rng).pruned, 2u);
+  EXPECT_EQ(m.size(), 7u);
+  m.opacity[0] = inverse_sigmoid(0.9f);
+  adam.exp_avg(Param::kOpacity)[0] = 3.0f;
+  reset_opacity(&m, &adam, 0.01f);
+  EXPECT_NEAR(sigmoid(m.opacity[0]), 0.01f, 1e-6);
+  EXPECT_EQ(adam.exp_avg(Param::kOpacity)[0], 0.0f);
+}
+
+TEST(TrainDensify, NoDensificationWhereTheErrorIsExplained) {
+  DensifyOptions o;
+  o.explained_l1 = 0.2f;  // the fed views have L1 0.1: already explained
+  GaussianModel m = init_from_points(grid(3), InitOptions{});
+  AdamOptimizer adam;
+  adam.reset(m.size());
+  DensifyStats stats;
+  stats.reset(m.size());
+  feed(&stats, std::vector<float>(m.size(), 5e-4f), o);
+  std::mt19937_64 rng(1);
+  DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);
+  EXPECT_EQ(r.cloned + r.split, 0u);
+  EXPECT_EQ(r.skipped_explained, 9u);
+  o.explained_l1 = 0.05f;
+  feed(&stats, std::vector<float>(m.size(), 5e-4f), o);
+  r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);
+  EXPECT_EQ(r.cloned, 9u);
+}

@@ -1,0 +1,324 @@
+// End-to-end training on a tiny synthetic log (64x32): the Trainer object, and the
+// `odgs train` / `odgs render` command-line contract (files, limits, errors, Ctrl-C).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/init.h"
+#include "odgs/splat/ply.h"
+#include "odgs/splat/trainer.h"
+#include "odgs/synth/synth.h"
+
+using namespace odgs::splat;
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path test_root() {
+  static const fs::path d = [] {
+    const fs::path p = fs::temp_directory_path() / ("odgs_train_e2e_" + std::to_string(::getpid()));
+    fs::remove_all(p);
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+odgs::synth::SynthOptions tiny_options() {
+  odgs::synth::SynthOptions o;
+  o.width = 64;
+  o.num_frames = 17;  // frames 0, 8, 16 held out
+  o.trajectory = "roam";
+  o.samples_per_axis = 2;
+  o.depth = false;
+  o.persp_every = 8;
+  o.persp_size = 24;
+  o.threads = 2;
+  return o;
+}
+
+// The tiny log, written once per test binary run.
+std::string tiny_log() {
+  static const std::string dir = [] {
+    const std::string d = (test_root() / "log").string();
+    odgs::synth::write_synth_log(d, tiny_options());
+    return d;
+  }();
+  return dir;
+}
+
+// Surface points of the synthetic scene (the "SfM" cloud), as a PLY file and in memory.
+PointCloud tiny_cloud() {
+  const auto scene = odgs::synth::make_scene(tiny_options());
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector3f> rgb;
+  scene->sample_surface(1500, 3, &pts, &rgb);
+  PointCloud pc;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    pc.xyz.push_back(pts[i].cast<float>());
+    pc.rgb.push_back(rgb[i]);
+  }
+  return pc;
+}
+
+std::string tiny_cloud_ply() {
+  static const std::string path = [] {
+    const PointCloud pc = tiny_cloud();
+    const std::string p = (test_root() / "points.ply").string();
+    std::ofstream f(p);
+    f << "ply\nformat ascii 1.0\nelement vertex " << pc.xyz.size()
+      << "\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\n"
+         "property uchar blue\nend_header\n";
+    for (std::size_t i = 0; i < pc.xyz.size(); ++i)
+      f << pc.xyz[i].x() << " " << pc.xyz[i].y() << " " << pc.xyz[i].z() << " " << int(pc.rgb[i].x() * 255) << " "
+        << int(pc.rgb[i].y() * 255) << " " << int(pc.rgb[i].z() * 255) << "\n";
+    return p;
+  }();
+  return path;
+}
+
+TrainerOptions fast_options(long long iterations) {
+  TrainerOptions o;
+  o.render.threads = 2;
+  o.reference_iterations = 30000;
+  (void)iterations;
+  return o;
+}
+
+std::string odgs_binary() {
+  // Test executables live in <build>/tests/, the odgs executable in <build>/.
+  return (fs::canonical("/proc/self/exe").parent_path().parent_path() / "odgs").string();
+}
+
+struct RunResult {
+  int rc = -1;
+  std::string output;
+};
+
+RunResult run(const std::string& args) {
+  RunResult r;
+  const std::string cmd = odgs_binary() + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(p);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
+  DatasetOptions dopt;
+  const Dataset ds = load_dataset(tiny_log(), dopt);
+  ASSERT_EQ(ds.test.size(), 3u);
+  const long long iterations = 300;
+  Trainer trainer(fast_options(iterations), make_cpu_rasterizer());
+  for (const auto& v : ds.train) trainer.add_view(v);
+  trainer.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+  trainer.set_schedule_length(iterations);
+  const EvalResult before = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  bool densified = false;
+  for (long long i = 0; i < iterations; ++i) {
+    const StepResult r = trainer.step();
+    densified |= r.densified;
+    ASSERT_TRUE(std::isfinite(r.loss));
+  }
+  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  EXPECT_EQ(trainer.iteration(), iterations);
+  EXPECT_TRUE(densified);
+  EXPECT_EQ(trainer.model().active_sh_degree, 3);  // raised every 10 iterations at this schedule length
+  EXPECT_TRUE(trainer.model().consistent());
+  EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
+  EXPECT_EQ(trainer.stats().size(), trainer.model().size());
+  EXPECT_GT(after.psnr, before.psnr + 3.0) << "before " << before.psnr << " after " << after.psnr;
+  EXPECT_GT(after.ssim, before.ssim);
+  EXPECT_TRUE(std::isfinite(after.ws_psnr));
+  // The trained map survives a save / load bit-exactly.
+  const std::string path = (test_root() / "trained.ply").string();
+  trainer.save(path);
+  const GaussianModel loaded = load_gaussian_ply(path);
+  EXPECT_EQ(loaded.mean, trainer.model().mean);
+  EXPECT_EQ(loaded.sh, trainer.model().sh);
+}
+
+TEST(TrainTrainer, CubemapBaselineTrainsOnFacesAndEvaluatesOnErp) {
+  DatasetOptions dopt;
+  dopt.camera_mode = CameraMode::kCubemap;
+  const Dataset ds = load_dataset(tiny_log(), dopt);
+  EXPECT_EQ(ds.train.size(), 14u * 6);
+  Trainer trainer(fast_options(120), make_cpu_rasterizer());
+  for (const auto& v : ds.train) trainer.add_view(v);
+  trainer.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+  trainer.set_schedule_length(120);
+  const EvalResult before = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  for (int i = 0; i < 120; ++i) trainer.step();
+  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  EXPECT_GT(after.psnr, before.psnr + 1.0) << "before " << before.psnr << " after " << after.psnr;
+  ASSERT_EQ(after.views.size(), 3u);
+  EXPECT_TRUE(std::isfinite(after.views[0].ws_psnr));  // stitched back to ERP
+}
+
+TEST(TrainTrainer, GrowsAndPrunesConsistently) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  TrainerOptions o = fast_options(50);
+  o.weight_prune_interval = 0;
+  Trainer trainer(o, make_cpu_rasterizer());
+  trainer.add_view(ds.train[0]);
+  const GaussianModel init = init_from_points(tiny_cloud(), InitOptions{});
+  trainer.set_model(init);
+  trainer.step();
+  trainer.add_gaussians(init);  // incremental growth
+  EXPECT_EQ(trainer.model().size(), 2 * init.size());
+  EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
+  EXPECT_EQ(trainer.stats().size(), trainer.model().size());
+  trainer.add_view(ds.train[1]);
+  trainer.step();
+  const std::size_t pruned = trainer.prune_by_blend_weight();
+  EXPECT_LT(pruned, trainer.model().size() + pruned);
+  EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
+  EXPECT_EQ(trainer.stats().size(), trainer.model().size());
+}
+
+TEST(TrainTrainer, SameSeedSameModel) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  auto train = [&](int threads) {
+    TrainerOptions o = fast_options(120);
+    o.render.threads = threads;
+    Trainer t(o, make_cpu_rasterizer());
+    for (const auto& v : ds.train) t.add_view(v);
+    t.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+    t.set_schedule_length(120);
+    for (int i = 0; i < 120; ++i) t.step();  // includes a densification round at 100
+    return t.model();
+  };
+  const GaussianModel a = train(2), b = train(1);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a.mean, b.mean);
+  EXPECT_EQ(a.sh, b.sh);
+  EXPECT_EQ(a.opacity, b.opacity);
+}
+
+TEST(TrainCommand, WritesTheContractedOutputs) {
+  const fs::path out = test_root() / "cli_out";
+  const RunResult r = run("train --log " + tiny_log() + " --out " + out.string() + " --init " + tiny_cloud_ply() +
+                          " --iterations 40 --threads 2");
+  ASSERT_EQ(r.rc, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("held-out ERP"));
+  for (const char* f : {"map.ply", "metrics.json", "train_log.csv", "summary.txt", "test/000000.png", "test/000008.png",
+                        "test/000016.png"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  std::size_t persp = 0;
+  for (const auto& e : fs::directory_iterator(out / "test_persp")) persp += e.path().extension() == ".png";
+  EXPECT_EQ(persp, 12u);  // 4 views at frames 0, 8, 16
+  const std::string m = slurp(out / "metrics.json");
+  for (const char* key : {"\"psnr\": ", "\"ssim\": ", "\"ws_psnr\": ", "\"persp_psnr\": ", "\"num_gaussians\": ",
+                          "\"iterations\": 40,", "\"train_seconds\": ", "\"test_views\": ", "\"persp_views\": "})
+    EXPECT_THAT(m, HasSubstr(key));
+  EXPECT_EQ(load_gaussian_ply((out / "map.ply").string()).size() > 0, true);
+  // The CSV has the Gaussian count over time.
+  EXPECT_THAT(slurp(out / "train_log.csv"), HasSubstr("iteration,seconds,loss,psnr,num_gaussians\n10,"));
+
+  // odgs render of the map through an ERP and a pinhole camera.
+  const RunResult e = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --erp 32 --out " +
+                          (out / "erp.png").string());
+  EXPECT_EQ(e.rc, 0) << e.output;
+  EXPECT_TRUE(fs::exists(out / "erp.png"));
+  const RunResult p = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --pinhole 10 10 8 6 16 12 --out " +
+                          (out / "pin.png").string());
+  EXPECT_EQ(p.rc, 0) << p.output;
+  const RunResult both = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --erp 32 --pinhole 10 10 8 6 16 12 --out x.png");
+  EXPECT_NE(both.rc, 0);
+  EXPECT_THAT(both.output, HasSubstr("exactly one of --erp"));
+}
+
+TEST(TrainCommand, BudgetSecondsIsRespected) {
+  const fs::path out = test_root() / "cli_budget";
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunResult r = run("train --log " + tiny_log() + " --out " + out.string() + " --init " + tiny_cloud_ply() +
+                          " --budget-seconds 2 --threads 2 --no-images --quiet");
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.rc, 0) << r.output;
+  const std::string m = slurp(out / "metrics.json");
+  const auto pos = m.find("\"train_seconds\": ");
+  ASSERT_NE(pos, std::string::npos);
+  const double secs = std::stod(m.substr(pos + 17));
+  EXPECT_GE(secs, 2.0);
+  EXPECT_LT(secs, 3.0);  // stops within one iteration of the budget
+  EXPECT_LT(wall, 20.0);
+  EXPECT_FALSE(fs::exists(out / "test"));  // --no-images
+}
+
+TEST(TrainCommand, BadInputsGiveClearErrors) {
+  const fs::path dir = test_root();
+  const std::string log = tiny_log();
+  auto expect_error = [](const RunResult& r, const std::string& text) {
+    EXPECT_NE(r.rc, 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr(text));
+  };
+  expect_error(run("train --log " + log + " --out " + (dir / "e1").string() + " --iterations 5 --budget-seconds 3"),
+               "not both");
+  expect_error(run("train --log " + log + " --out " + (dir / "e2").string() + " --init " + (dir / "nope.ply").string()),
+               "cannot open PLY file");
+  std::ofstream(dir / "empty.ply") << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                                      "property float z\nend_header\n";
+  expect_error(run("train --log " + log + " --out " + (dir / "e3").string() + " --init " + (dir / "empty.ply").string()),
+               "empty point cloud");
+  std::ofstream(dir / "garbage.ply") << "not a ply\n";
+  expect_error(run("train --log " + log + " --out " + (dir / "e4").string() + " --init " + (dir / "garbage.ply").string()),
+               "not a PLY file");
+  expect_error(run("train --log " + log + " --out " + (dir / "e5").string() + " --camera-model fisheye"),
+               "not one of: erp, cubemap");
+  // A log where some frames lack poses.
+  const fs::path partial = dir / "partial_log";
+  fs::create_directories(partial);
+  fs::copy(fs::path(log) / "images", partial / "images");
+  {
+    std::ifstream in(fs::path(log) / "gt.txt");
+    std::ofstream o(partial / "gt.txt");
+    std::string line;
+    int k = 0;
+    while (std::getline(in, line))
+      if (k++ != 3) o << line << "\n";  // drop one row
+  }
+  expect_error(run("train --log " + partial.string() + " --out " + (dir / "e6").string()), "have no pose");
+  // Unknown config keys name the file and key.
+  std::ofstream(dir / "bad.yaml") << "train:\n  typo_key: 1\n";
+  expect_error(run("train --log " + log + " --out " + (dir / "e7").string() + " --config " + (dir / "bad.yaml").string()),
+               "typo_key");
+}
+
+TEST(TrainCommand, SigintSavesACheckpoint) {
+  const fs::path out = test_root() / "cli_sigint";
+  const std::string cmd = odgs_binary() + " train --log " + tiny_log() + " --out " + out.string() + " --init " +
+                          tiny_cloud_ply() + " --iterations 100000 --threads 2 --quiet > " +
+                          (test_root() / "sigint.txt").string() + " 2>&1 & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo $?";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[64] = {0};
+  const std::size_t n = fread(buf, 1, sizeof(buf) - 1, p);
+  pclose(p);
+  EXPECT_EQ(std::string(buf, n), "130\n") << slurp(test_root() / "sigint.txt");
+  EXPECT_TRUE(fs::exists(out / "map.ply"));
+  EXPECT_THAT(slurp(test_root() / "sigint.txt"), HasSubstr("checkpoint saved"));
+  EXPECT_GT(load_gaussian_ply((out / "map.ply").string()).size(), 0u);
+}
