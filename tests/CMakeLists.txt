@@ -44,3 +44,7 @@ add_test(NAME capture_vm
           --work ${CMAKE_CURRENT_BINARY_DIR}/capture_vm)
 set_tests_properties(capture_vm PROPERTIES LABELS vm SKIP_RETURN_CODE 77 TIMEOUT 330)
 endif()
+
+# The main job end to end on a tiny synthetic log.
+add_test(NAME odgs_map_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/map_smoke.sh $<TARGET_FILE:odgs>)
+set_tests_properties(odgs_map_smoke PROPERTIES LABELS runtime TIMEOUT 120)
