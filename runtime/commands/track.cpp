@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "command.h"
+#include "odgs/capture/replay_source.h"
 #include "config.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
@@ -120,23 +121,32 @@ int run_track(odgs::runtime::Args& a) {
     if (l.has("quat_order")) lo.quat_order = odgs::parse_quat_order(l.get_string("quat_order"));
     lo.fps_without_gt = l.get_double("fps_without_gt", lo.fps_without_gt);
   }
-  const odgs::Log360 log = odgs::read_log(log_dir, lo);
+  // Any replay source: a 360VO log, a EuRoC folder (what `odgs record` writes), a folder
+  // with timestamps.txt, or an ERP video.
+  odgs::ReplayOptions replay;
+  replay.verbose = !quiet;
+  const std::unique_ptr<odgs::FrameSource> source = odgs::open_replay(log_dir, replay, lo);
   std::filesystem::create_directories(out_dir);
   odgs::slam::Tracker tracker(options);
-  const std::size_t n = max_frames > 0 ? std::min<std::size_t>(log.frames.size(), max_frames) : log.frames.size();
   const auto t_start = std::chrono::steady_clock::now();
-  for (std::size_t i = 0; i < n; ++i) {
-    const odgs::Frame frame = log.load_frame(i);
-    const odgs::slam::TrackResult r = tracker.track(frame);
+  std::size_t i = 0;
+  for (; max_frames <= 0 || i < static_cast<std::size_t>(max_frames); ++i) {
+    const std::optional<odgs::Frame> frame = source->next();
+    if (!frame) break;
+    const odgs::slam::TrackResult r = tracker.track(*frame);
     if (!quiet && (r.status == odgs::slam::TrackStatus::kLost || r.status == odgs::slam::TrackStatus::kRelocalised ||
-                   i % 20 == 0 || i + 1 == n))
-      std::fprintf(stderr, "[track] %zu/%zu %s: %s, %d features, %d tracked%s, %.1f+%.1f ms (+%.1f ms mapping)\n",
-                   i + 1, n, frame.name.c_str(), odgs::slam::to_string(r.status), r.num_features, r.num_tracked,
+                   i % 20 == 0))
+      std::fprintf(stderr, "[track] frame %zu %s: %s, %d features, %d tracked%s, %.1f+%.1f ms (+%.1f ms mapping)\n",
+                   i + 1, frame->name.c_str(), odgs::slam::to_string(r.status), r.num_features, r.num_tracked,
                    r.status == odgs::slam::TrackStatus::kRelocalised
                        ? (", after a gap of " + std::to_string(r.gap_frames) + " frames").c_str()
                        : "",
                    r.extract_ms, r.track_ms, r.map_ms);
   }
+  if (i == 0) throw odgs::InputError(log_dir, 0, "no frames to track (" + source->describe() + ")");
+  const odgs::SourceStats source_stats = source->stats();
+  if (source_stats.corrupt > 0)
+    std::fprintf(stderr, "[track] %lld corrupt frames were skipped\n", static_cast<long long>(source_stats.corrupt));
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
   const auto traj = tracker.trajectory();
