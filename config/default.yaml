@@ -48,6 +48,8 @@ train:
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
     background: [0.0, 0.0, 0.0] # RGB in [0, 1]
     threads: 0                  # rasterizer threads; 0 = all cores
+    match_eval_dilation: true   # evaluation / perspective renders: scale the 0.3 px^2 low-pass dilation to the
+                                # training images' angular pixel size when rendering finer (splat matched_dilation)
   init:
     knn: 3                      # initial scale = RMS distance to the k nearest points
     opacity: 0.1                # initial alpha

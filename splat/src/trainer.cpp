@@ -228,6 +228,8 @@ std::size_t Trainer::prune_by_blend_weight() {
 std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_wc) {
   RenderOptions ro = options_.render;
   ro.render_depth = false;
+  if (options_.match_eval_dilation && !views_.empty())
+    ro.dilation = matched_dilation(*views_.front().camera, camera, options_.render.dilation);
   RenderOutput out;
   raster_->forward(model_, camera, T_wc, ro, &out);
   return std::move(out.rgb);

@@ -215,6 +215,19 @@ void RenderOptions::check() const {
   if (threads < 0) throw std::invalid_argument("RenderOptions.threads must be >= 0");
   if (!(max_tile_fraction > 0.0f && max_tile_fraction <= 1.0f))
     throw std::invalid_argument("RenderOptions.max_tile_fraction must be in (0, 1]");
+  if (!(dilation >= 0.0f) || !std::isfinite(dilation))
+    throw std::invalid_argument("RenderOptions.dilation must be finite and >= 0");
+}
+
+static double pixels_per_radian(const CameraModel& c) {
+  if (c.type() == CameraType::kEquirectangular) return c.width() / (2.0 * 3.14159265358979323846);
+  const auto& p = static_cast<const Pinhole&>(c);
+  return std::sqrt(p.fx() * p.fy());
+}
+
+float matched_dilation(const CameraModel& trained, const CameraModel& render, float base) {
+  const double ratio = pixels_per_radian(render) / pixels_per_radian(trained);
+  return static_cast<float>(base * std::max(1.0, ratio * ratio));
 }
 
 // ---------------------------------------------------------------------------------------
@@ -304,6 +317,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("rasterizer: camera has an empty image");
   opt = options;
   cam = camera;
+  cam.dilation = T(options.dilation);
   pool.set_threads(options.threads);
   const int nthreads = pool.threads();
   scratch.resize(nthreads);

@@ -46,6 +46,10 @@ struct CameraParams {
   T R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // world -> camera rotation R_cw, row-major
   T t[3] = {0, 0, 0};                    // world -> camera translation: p_cam = R p + t
   T centre[3] = {0, 0, 0};               // camera centre in the world
+  // Low-pass dilation added to Sigma2D in this camera's pixels^2 (3DGS: 0.3). Rendering a
+  // model at another angular resolution than it was trained at scales it (see
+  // RenderOptions::dilation).
+  T dilation = T(kCovDilation);
   // Pinhole: x/z and y/z are clamped to these bounds inside the covariance Jacobian
   // (3DGS's 1.3 tan(fov) guard, computed from the actual image bounds).
   T lim_x_lo = 0, lim_x_hi = 0, lim_y_lo = 0, lim_y_hi = 0;
@@ -341,15 +345,15 @@ inline void pinhole_cov_jacobian_vjp(const CameraParams<T>& cam, const T* t, con
 // ---------------------------------------------------------------------------------------
 // Sigma2D = M Sigma3D M^T + 0.3 I with M = J R_cw (2x3). Output (a, b, c) = (xx, xy, yy).
 template <typename T>
-inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* cov2d) {
+inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* cov2d, T dilation = T(kCovDilation)) {
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 3; ++j) M[3 * i + j] = J[3 * i] * R_cw[j] + J[3 * i + 1] * R_cw[3 + j] + J[3 * i + 2] * R_cw[6 + j];
   T MS[6];
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 3; ++j) MS[3 * i + j] = M[3 * i] * cov3d[j] + M[3 * i + 1] * cov3d[3 + j] + M[3 * i + 2] * cov3d[6 + j];
-  cov2d[0] = MS[0] * M[0] + MS[1] * M[1] + MS[2] * M[2] + T(kCovDilation);
+  cov2d[0] = MS[0] * M[0] + MS[1] * M[1] + MS[2] * M[2] + dilation;
   cov2d[1] = MS[0] * M[3] + MS[1] * M[4] + MS[2] * M[5];
-  cov2d[2] = MS[3] * M[3] + MS[4] * M[4] + MS[5] * M[5] + T(kCovDilation);
+  cov2d[2] = MS[3] * M[3] + MS[4] * M[4] + MS[5] * M[5] + dilation;
 }
 
 // dL/d(a, b, c) (b = the single off-diagonal parameter) -> dL/dSigma3D (full symmetric),
@@ -572,7 +576,7 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
     p->pole_clamped = false;
   }
   compute_cov3d(log_scale, quat, &p->c3);
-  compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d);
+  compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, cam.dilation);
   p->det = compute_conic(p->cov2d, p->conic);
   if (!(p->det > T(0)) || !all_finite(p->cov2d, 3) || !all_finite(p->conic, 3) || !std::isfinite(p->u) ||
       !std::isfinite(p->v))

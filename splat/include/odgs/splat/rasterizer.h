@@ -30,9 +30,19 @@ struct RenderOptions {
   // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
   float max_tile_fraction = 0.5f;
   BlendKernel kernel = BlendKernel::kAuto;
+  // Low-pass dilation added to every projected covariance, in pixels^2 (3DGS: 0.3). It is
+  // part of what a model learns: rendering at a finer angular resolution than the training
+  // images (e.g. 256x256 90-degree views of a model trained on 512x256 ERP) should scale it
+  // by (training pixel size / render pixel size)^2, see matched_dilation().
+  float dilation = 0.3f;
   // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
   void check() const;  // throws std::invalid_argument naming the field
 };
+
+// Dilation (pixels^2 of `render`) that matches a 0.3 px^2 dilation at the angular pixel
+// size of a `trained` camera, compared at the image centre (ERP: W/2pi px per radian,
+// pinhole: f px per radian); never below `base` (rendering coarser keeps the usual filter).
+float matched_dilation(const CameraModel& trained, const CameraModel& render, float base = 0.3f);
 
 struct RenderStats {
   std::size_t visible = 0;            // Gaussians that touched at least one tile

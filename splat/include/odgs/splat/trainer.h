@@ -40,6 +40,10 @@ struct TrainerOptions {
   int sh_degree = 3;                 // maximum SH degree
   int sh_increase_interval = 1000;   // raise the active degree every N iterations (scaled)
   RenderOptions render;
+  // render_rgb()/evaluate(): when the camera resolves finer angles than the training views
+  // (perspective test views of an ERP-trained model), scale the dilation to match the
+  // training pixel size, so thin Gaussians look as they did in training (matched_dilation).
+  bool match_eval_dilation = true;
   std::uint64_t seed = 0;
   float extent_floor = 1.0f;         // scene extent = max(camera extent, this) in metres
   long long reference_iterations = 30000;  // run length the iteration numbers above are written for
