@@ -230,6 +230,10 @@ int run_train(odgs::runtime::Args& a) {
   const std::string config_path = a.get("config", odgs::runtime::default_config_path());
   TrainConfig cfg = load_train_config(config_path);
   const bool has_budget = a.has("budget-seconds"), has_iters = a.has("iterations");
+  // --eval-only: evaluate (and write) the --init map as it is, without training.
+  const bool eval_only = a.flag("eval-only");
+  if (eval_only && (has_budget || has_iters || !a.has("init")))
+    throw odgs::InputError("odgs train: --eval-only needs --init MAP.ply and no --budget-seconds / --iterations");
   if (has_budget && has_iters) throw odgs::InputError("odgs train: give --budget-seconds or --iterations, not both");
   const double budget = a.get_double("budget-seconds", 0.0);
   if (has_budget && !(budget > 0)) throw odgs::InputError("odgs train: --budget-seconds must be > 0");
@@ -296,7 +300,7 @@ int run_train(odgs::runtime::Args& a) {
   bool interrupted = false;
   double last_estimate_time = 0;
   long long last_estimate_iter = 0;
-  while (true) {
+  while (!eval_only) {
     if (g_interrupted) {
       interrupted = true;
       break;
@@ -411,7 +415,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "train", "fit a Gaussian-splatting map to a posed ERP log (ODGS) or transforms.json",
     "odgs train --log DIR|transforms.json --out OUT [--init PLY] [--budget-seconds S | --iterations N]\n"
     "           [--camera-model erp|cubemap] [--trajectory TUM] [--config YAML] [--seed N] [--threads N]\n"
-    "           [--hold-out-every N] [--max-gaussians N] [--no-images] [--quiet]\n"
+    "           [--hold-out-every N] [--max-gaussians N] [--no-images] [--quiet] [--eval-only]\n"
     "  --log             360VO-style log (images/, gt.txt, persp/) or nerfstudio transforms.json\n"
     "  --init            initial points: PLY with x y z [red green blue] (ASCII or binary), or a 3DGS map to\n"
     "                    continue from; default: the transforms.json ply_file_path, else random points\n"
@@ -419,6 +423,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --iterations      iteration count (default train.iterations of the config)\n"
     "  --camera-model    erp (ODGS) or cubemap (3DGS on the 6 cube faces; evaluated stitched back to ERP)\n"
     "  --trajectory      TUM file of camera-to-world poses overriding gt.txt (matched by timestamp)\n"
+    "  --eval-only       evaluate the --init map without training (metrics.json, test images)\n"
     "Writes OUT/map.ply (INRIA 3DGS layout), OUT/metrics.json, OUT/summary.txt, OUT/train_log.csv\n"
     "(loss, PSNR and Gaussian count over time), OUT/test/<frame>.png and OUT/test_persp/<view>.png.\n"
     "Ctrl-C saves OUT/map.ply as a checkpoint and exits with code 130.",

@@ -10,6 +10,11 @@ trap 'rm -rf "$tmp"' EXIT
 test -s "$tmp/map/map.ply"
 grep -q '"psnr"' "$tmp/map/metrics.json"
 grep -q '"num_gaussians"' "$tmp/map/metrics.json"
+# Evaluating the saved map without training reproduces the metrics of the run that made it.
+"$odgs" train --log "$tmp/log" --init "$tmp/map/map.ply" --eval-only --out "$tmp/eval" --quiet --no-images
+psnr_of() { sed -n 's/^  "psnr": \([^,]*\),$/\1/p' "$1"; }
+test -n "$(psnr_of "$tmp/map/metrics.json")"
+test "$(psnr_of "$tmp/map/metrics.json")" = "$(psnr_of "$tmp/eval/metrics.json")"
 "$odgs" render --map "$tmp/map/map.ply" --pose 0 0 1 0 0 0 1 --erp 64 --out "$tmp/view.png"
 test -s "$tmp/view.png"
 if "$odgs" map --log "$tmp/log" --out "$tmp/map2" --poses bogus 2> "$tmp/err.txt"; then
