@@ -33,6 +33,7 @@ int run_synth(odgs::runtime::Args& a) {
   o.depth = !a.flag("no-depth");
   o.persp_every = int_option(a, "persp-every", o.persp_every);
   o.persp_size = int_option(a, "persp-size", o.persp_size);
+  o.sparse_points = int_option(a, "points", o.sparse_points);
   const bool quiet = a.flag("quiet");
   a.finish();
   o.check();
@@ -66,6 +67,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --no-depth            do not write depth/\n"
     "  --persp-every N       perspective front/right/back/left views every N frames, 0 = none (default 10)\n"
     "  --persp-size N        size of the square 90-degree views (default 128)\n"
+    "  --points N            points3d.ply: N training-frame pixels back-projected with +-1 cm noise,\n"
+    "                        standing in for an SfM cloud (default 10000, 0 = none)\n"
     "  --quiet               no per-frame progress\n"
-    "Writes images/NNNNNN.png, depth/NNNNNN.png (16-bit mm ray range), gt.txt (T_wc), persp/, synth.json.",
+    "Writes images/NNNNNN.png, depth/NNNNNN.png (16-bit mm ray range), gt.txt (T_wc), persp/, points3d.ply, synth.json.",
     run_synth});

@@ -46,7 +46,8 @@ std::string ensure_default_log(bool verbose) {
   const std::string name = "default-" + o.scene + "-" + o.trajectory + "-" + std::to_string(o.width) + "-" +
                            std::to_string(o.num_frames) + "-seed" + std::to_string(o.seed);
   const fs::path dir = fs::path(cache_dir()) / name;
-  if (fs::exists(dir / "synth.json") && log_complete(dir.string(), o.num_frames)) return dir.string();
+  if (fs::exists(dir / "synth.json") && fs::exists(dir / "points3d.ply") && log_complete(dir.string(), o.num_frames))
+    return dir.string();
   fs::create_directories(dir.parent_path());
   const fs::path tmp = dir.parent_path() / (name + ".tmp." + std::to_string(::getpid()));
   fs::remove_all(tmp);

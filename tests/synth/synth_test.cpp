@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -532,4 +533,36 @@ TEST(SynthCommand, WritesALogAndRejectsBadValues) {
 }
 
 }  // namespace
+// points3d.ply stands in for an SfM cloud: training-frame pixels back-projected onto the
+// surfaces (within the +-1 cm noise), coloured, none from held-out frames' private views.
+TEST(SynthLog, SparsePointCloudLiesOnTheSurfaces) {
+  TempDir dir;
+  SynthOptions o = tiny();
+  o.sparse_points = 300;
+  write_synth_log(dir.str(), o);
+  const std::string ply = read_bytes(dir.str("points3d.ply"));
+  const std::string end = "end_header\n";
+  const auto header_end = ply.find(end);
+  ASSERT_NE(header_end, std::string::npos);
+  const std::string header = ply.substr(0, header_end);
+  EXPECT_NE(header.find("format binary_little_endian 1.0"), std::string::npos);
+  EXPECT_NE(header.find("element vertex 300"), std::string::npos);
+  const std::size_t record = 3 * sizeof(float) + 3;
+  ASSERT_EQ(ply.size() - header_end - end.size(), 300 * record);
+  const auto scene = make_scene(o);
+  const char* p = ply.data() + header_end + end.size();
+  int near_surface = 0;
+  for (int i = 0; i < 300; ++i, p += record) {
+    float xyz[3];
+    std::memcpy(xyz, p, sizeof xyz);
+    const double c = std::abs(scene->clearance(Eigen::Vector3d(xyz[0], xyz[1], xyz[2])));
+    near_surface += c < 0.011;
+  }
+  EXPECT_GE(near_surface, 295);  // clearance is approximate at box edges
+  o.sparse_points = 0;
+  TempDir none;
+  write_synth_log(none.str(), o);
+  EXPECT_FALSE(fs::exists(none.str("points3d.ply")));
+}
+
 }  // namespace odgs::synth

@@ -26,6 +26,10 @@ struct SynthOptions {
   bool depth = true;             // write depth/ (ray range, mm)
   int persp_every = 10;          // perspective views every N frames (0 = none)
   int persp_size = 128;          // square 90-degree views: front/right/back/left
+  // points3d.ply: a sparse coloured point cloud standing in for an SfM result (as in the
+  // benchmark data): pixels of the training frames (every frame but each 8th, the trainer's
+  // default hold-out) back-projected with the exact range and pose, +-1 cm noise. 0 = none.
+  int sparse_points = 10000;
   void check() const;            // throws InputError naming the field
 };
 
