@@ -39,6 +39,33 @@ Pose parse_pose_columns(const std::string& path, const TextRow& row, std::size_t
   return p;
 }
 
+// Walks the rows of a "timestamp frame_id ..." file (timestamps.txt, gt.txt): checks the
+// column count, strictly increasing timestamps and that each frame_id names an image, then
+// calls on_row(row, frame index, timestamp).
+template <typename OnRow>
+void for_each_timed_row(const std::string& path, std::size_t columns, const char* layout,
+                        const std::map<std::int64_t, std::size_t>& index_of_id, const std::string& images_dir,
+                        OnRow on_row) {
+  double last_t = -INFINITY;
+  int last_line = 0;
+  for (const TextRow& row : read_text_rows(path)) {
+    expect_columns(path, row, columns, layout);
+    const double t = parse_finite(path, row, 0, "timestamp");
+    const std::int64_t id = parse_integer(path, row, 1, "frame_id");
+    if (!(t > last_t)) {
+      throw InputError(path, row.line, "timestamp " + row.fields[0] + " does not increase (line " +
+                                           std::to_string(last_line) + " has " + std::to_string(last_t) + ")");
+    }
+    last_t = t;
+    last_line = row.line;
+    const auto it = index_of_id.find(id);
+    if (it == index_of_id.end()) {
+      throw InputError(path, row.line, "frame_id " + std::to_string(id) + " has no image in " + images_dir);
+    }
+    on_row(row, it->second, t);
+  }
+}
+
 }  // namespace
 
 void LogReadOptions::check() const {
@@ -156,58 +183,31 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
   if (fs::exists(times)) {
     const std::string path = times.string();
     time_source = path;
-    double last_t = -INFINITY;
-    int last_line = 0;
-    for (const TextRow& row : read_text_rows(path)) {
-      expect_columns(path, row, 2, "timestamp frame_id");
-      const double t = parse_finite(path, row, 0, "timestamp");
-      const std::int64_t id = parse_integer(path, row, 1, "frame_id");
-      if (!(t > last_t)) {
-        throw InputError(path, row.line, "timestamp " + row.fields[0] + " does not increase (line " +
-                                             std::to_string(last_line) + " has " + std::to_string(last_t) + ")");
-      }
-      last_t = t;
-      last_line = row.line;
-      const auto it = index_of_id.find(id);
-      if (it == index_of_id.end()) {
-        throw InputError(path, row.line, "frame_id " + std::to_string(id) + " has no image in " + images.string());
-      }
-      if (file_time[it->second]) throw InputError(path, row.line, "frame_id " + std::to_string(id) + " appears twice");
-      file_time[it->second] = true;
-      log.frames[it->second].timestamp = t;
-    }
+    for_each_timed_row(path, 2, "timestamp frame_id", index_of_id, images.string(),
+                       [&](const TextRow& row, std::size_t i, double t) {
+                         if (file_time[i])
+                           throw InputError(path, row.line, "frame_id " + row.fields[1] + " appears twice");
+                         file_time[i] = true;
+                         log.frames[i].timestamp = t;
+                       });
   }
 
   const fs::path gt = root / "gt.txt";
   if (fs::exists(gt)) {
     const std::string path = gt.string();
-    double last_t = -INFINITY;
-    int last_line = 0;
-    for (const TextRow& row : read_text_rows(path)) {
-      expect_columns(path, row, 9, "timestamp frame_id tx ty tz qx qy qz qw");
-      const double t = parse_finite(path, row, 0, "timestamp");
-      const std::int64_t id = parse_integer(path, row, 1, "frame_id");
-      if (!(t > last_t)) {
-        throw InputError(path, row.line, "timestamp " + row.fields[0] + " does not increase (line " +
-                                             std::to_string(last_line) + " has " + std::to_string(last_t) + ")");
-      }
-      last_t = t;
-      last_line = row.line;
-      const auto it = index_of_id.find(id);
-      if (it == index_of_id.end()) {
-        throw InputError(path, row.line, "frame_id " + std::to_string(id) + " has no image in " + images.string());
-      }
-      LogFrame& f = log.frames[it->second];
-      if (f.T_wc) throw InputError(path, row.line, "frame_id " + std::to_string(id) + " appears twice");
-      f.T_wc = parse_pose_columns(path, row, 2, options.quat_order);
-      if (file_time[it->second] && std::abs(f.timestamp - t) > 1e-6) {
-        throw InputError(path, row.line, "timestamp " + row.fields[0] + " of frame_id " + std::to_string(id) +
-                                             " disagrees with " + times.string() + " (" +
-                                             std::to_string(f.timestamp) + ")");
-      }
-      f.timestamp = t;
-      file_time[it->second] = true;
-    }
+    for_each_timed_row(path, 9, "timestamp frame_id tx ty tz qx qy qz qw", index_of_id, images.string(),
+                       [&](const TextRow& row, std::size_t i, double t) {
+                         LogFrame& f = log.frames[i];
+                         if (f.T_wc) throw InputError(path, row.line, "frame_id " + row.fields[1] + " appears twice");
+                         f.T_wc = parse_pose_columns(path, row, 2, options.quat_order);
+                         if (file_time[i] && std::abs(f.timestamp - t) > 1e-6) {
+                           throw InputError(path, row.line, "timestamp " + row.fields[0] + " of frame_id " +
+                                                                row.fields[1] + " disagrees with " + times.string() +
+                                                                " (" + std::to_string(f.timestamp) + ")");
+                         }
+                         f.timestamp = t;
+                         file_time[i] = true;
+                       });
     if (time_source.empty()) time_source = path;
   }
   // Timestamps read from files must also increase in image order. Frames without a file
