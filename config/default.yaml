@@ -15,6 +15,7 @@ train:
   reference_iterations: 30000   # run length the iteration numbers in this section are written for
   budget_slowdown: 1.5          # budget runs: expected mean s/it over the run / s/it of the first iterations
   hold_out_every: 8             # frames 0, 8, 16 ... are held out for evaluation (0 = none)
+  downscale: 1                  # reduce the frames by this integer factor (area averaging, intrinsics scaled); 1 = full size
   camera_model: erp             # erp (ODGS) | cubemap (3DGS on the 6 cube faces of each frame, the P6 baseline)
   cubemap_face_size: 0          # cube-face size in pixels; 0 = ERP width / 4 (same resolution at face centres)
   trajectory_max_dt: 0.005      # --trajectory: max |t_frame - t_pose| in seconds when matching TUM poses

@@ -17,9 +17,35 @@ int int_option(odgs::runtime::Args& a, const std::string& name, int fallback) {
   return static_cast<int>(v);
 }
 
+// --scene spheres: the pinhole ring of the peer comparison, as a transforms.json data set.
+int run_ring(odgs::runtime::Args& a, const std::string& out) {
+  odgs::synth::RingSceneOptions o;
+  o.width = int_option(a, "width", o.width);
+  o.height = int_option(a, "height", o.height);
+  o.cameras = int_option(a, "frames", o.cameras);
+  o.points = int_option(a, "points", o.points);
+  o.samples_per_axis = int_option(a, "samples", o.samples_per_axis);
+  o.threads = int_option(a, "threads", o.threads);
+  const long long seed = a.get_int("seed", 0);
+  if (seed < 0) throw odgs::InputError("odgs synth: --seed must be >= 0, got " + std::to_string(seed));
+  o.seed = static_cast<std::uint64_t>(seed);
+  const bool quiet = a.flag("quiet");
+  a.finish();
+  o.check();
+  const auto t0 = std::chrono::steady_clock::now();
+  odgs::synth::write_ring_scene(out, o, [&](int done, int total) {
+    if (!quiet) std::fprintf(stderr, "synth: camera %d/%d\n", done, total);
+  });
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("synth: wrote %d pinhole images (%dx%d, spheres ring, seed %llu), transforms.json and %d points to %s in %.2f s\n",
+              o.cameras, o.width, o.height, static_cast<unsigned long long>(o.seed), o.points, out.c_str(), secs);
+  return 0;
+}
+
 int run_synth(odgs::runtime::Args& a) {
   odgs::synth::SynthOptions o;
   const std::string out = a.require("out");
+  if (a.get("scene", "") == "spheres") return run_ring(a, out);
   o.width = int_option(a, "width", o.width);
   o.num_frames = int_option(a, "frames", o.num_frames);
   o.fps = a.get_double("fps", o.fps);
@@ -59,7 +85,10 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --width N             ERP width, height = N/2 (even, default 512)\n"
     "  --frames N            number of frames (default 60)\n"
     "  --fps F               frame rate for timestamps k/F (default 10)\n"
-    "  --scene S             room | corridor (default room)\n"
+    "  --scene S             room | corridor (default room); spheres = the peer-comparison scene: a pinhole\n"
+    "                        ring (--frames cameras, --width x --height, default 40 x 640x480, --points 20000)\n"
+    "                        written as transforms.json + images/ + points.ply instead of a log\n"
+    "  --height N            image height, spheres scene only (default 480)\n"
     "  --trajectory T        roam | ego | rotation (default roam)\n"
     "  --seed N              scene and trajectory seed (default 0)\n"
     "  --threads N           render threads, 0 = all cores (default 0; output does not depend on it)\n"

@@ -73,7 +73,7 @@ TrainConfig load_train_config(const std::string& path) {
   using odgs::runtime::ConfigSection;
   const ConfigSection root = odgs::runtime::load_config(path);
   const ConfigSection t = root.section("train");
-  t.check_keys({"iterations", "reference_iterations", "budget_slowdown", "hold_out_every", "camera_model",
+  t.check_keys({"iterations", "reference_iterations", "budget_slowdown", "hold_out_every", "downscale", "camera_model",
                 "cubemap_face_size", "trajectory_max_dt", "seed", "sh_degree", "sh_increase_interval", "extent_floor", "extent_from_points",
                 "progress_every", "csv_every", "lr", "loss", "render", "init", "densify"});
   TrainConfig c;
@@ -82,6 +82,7 @@ TrainConfig load_train_config(const std::string& path) {
   o.reference_iterations = t.get_int("reference_iterations");
   c.budget_slowdown = t.get_double("budget_slowdown");
   c.dataset.hold_out_every = t.get_int("hold_out_every");
+  c.dataset.downscale = t.get_int("downscale");
   c.dataset.camera_mode = parse_camera_mode(t.get_string("camera_model"));
   c.dataset.cubemap_face_size = t.get_int("cubemap_face_size");
   c.dataset.trajectory_max_dt = t.get_double("trajectory_max_dt");
@@ -201,7 +202,7 @@ std::string views_json(const EvalResult& r) {
   for (std::size_t i = 0; i < r.views.size(); ++i) {
     const ViewMetrics& m = r.views[i];
     s += std::string(i ? ",\n    " : "\n    ") + "{\"name\": " + json_string(m.name) + ", \"psnr\": " + json_number(m.psnr) +
-         ", \"ssim\": " + json_number(m.ssim) + ", \"ws_psnr\": " + json_number(m.ws_psnr) + "}";
+         ", \"ssim\": " + json_number(m.ssim) + ", \"ws_psnr\": " + json_number(m.ws_psnr) + ", \"loss\": " + json_number(m.loss) + "}";
   }
   return s + (r.views.empty() ? "]" : "\n  ]");
 }
@@ -239,9 +240,16 @@ int run_train(odgs::runtime::Args& a) {
   if (has_budget && !(budget > 0)) throw odgs::InputError("odgs train: --budget-seconds must be > 0");
   const long long iterations = a.get_int("iterations", cfg.iterations);
   if (iterations < 1) throw odgs::InputError("odgs train: --iterations must be >= 1");
+  // Schedules (densification, opacity reset, SH degree, learning-rate decay) are laid out for
+  // this many iterations; default: --iterations (or the reference length for budget runs).
+  // --schedule-iterations 30000 with --iterations 2000 stops a standard 3DGS run early, as
+  // other trainers' -n does.
+  const long long schedule_iterations = a.get_int("schedule-iterations", 0);
+  if (schedule_iterations < 0) throw odgs::InputError("odgs train: --schedule-iterations must be >= 1");
   if (a.has("camera-model")) cfg.dataset.camera_mode = parse_camera_mode(a.get("camera-model", "erp"));
   cfg.dataset.trajectory = a.get("trajectory", "");
   cfg.dataset.hold_out_every = static_cast<int>(a.get_int("hold-out-every", cfg.dataset.hold_out_every));
+  cfg.dataset.downscale = static_cast<int>(a.get_int("downscale", cfg.dataset.downscale));
   cfg.trainer.seed = static_cast<std::uint64_t>(a.get_int("seed", static_cast<long long>(cfg.trainer.seed)));
   cfg.trainer.render.threads = static_cast<int>(a.get_int("threads", cfg.trainer.render.threads));
   cfg.trainer.densify.max_gaussians =
@@ -289,7 +297,8 @@ int run_train(odgs::runtime::Args& a) {
   fs::create_directories(out_dir);
   std::ofstream csv(fs::path(out_dir) / "train_log.csv");
   csv << "iteration,seconds,loss,psnr,num_gaussians\n";
-  trainer.set_schedule_length(has_budget ? cfg.trainer.reference_iterations : iterations);
+  trainer.set_schedule_length(schedule_iterations > 0 ? schedule_iterations
+                                                     : (has_budget ? cfg.trainer.reference_iterations : iterations));
 
   const auto t0 = std::chrono::steady_clock::now();
   double train_seconds = 0.0;
@@ -380,6 +389,9 @@ int run_train(odgs::runtime::Args& a) {
     << ",\n  \"num_test_views\": " << ds.test.size() << ",\n  \"psnr\": " << json_number(test.psnr)
     << ",\n  \"ssim\": " << json_number(test.ssim) << ",\n  \"ws_psnr\": " << json_number(test.ws_psnr)
     << ",\n  \"persp_psnr\": " << json_number(persp.psnr) << ",\n  \"persp_ssim\": " << json_number(persp.ssim)
+    << ",\n  \"loss\": " << json_number(test.loss) << ",\n  \"persp_loss\": " << json_number(persp.loss)
+    << ",\n  \"loss_definition\": \"(1 - l) L1 + l (1 - SSIM), l = " << cfg.trainer.loss.ssim_lambda
+    << ", uniform pixel weights\",\n  \"downscale\": " << cfg.dataset.downscale
     << ",\n  \"lpips\": null,\n  \"time_breakdown_s_per_it\": {\"render\": " << json_number(tm.render / it)
     << ", \"loss\": " << json_number(tm.loss / it) << ", \"backward\": " << json_number(tm.backward / it)
     << ", \"optimizer\": " << json_number(tm.optimizer / it) << ", \"densify\": " << json_number(tm.densify / it)
@@ -397,7 +409,8 @@ int run_train(odgs::runtime::Args& a) {
     << "  " << test_label
     << (test.empty() ? std::string("n/a")
                      : "PSNR " + json_number(test.psnr) + " dB, SSIM " + json_number(test.ssim) +
-                           (std::isfinite(test.ws_psnr) ? ", WS-PSNR " + json_number(test.ws_psnr) + " dB" : ""))
+                           (std::isfinite(test.ws_psnr) ? ", WS-PSNR " + json_number(test.ws_psnr) + " dB" : "") +
+                           ", loss " + json_number(test.loss))
     << " (" << ds.test.size() << " frames)\n"
     << "  perspective     " << (persp.empty() ? std::string("n/a") : "PSNR " + json_number(persp.psnr) + " dB, SSIM " +
                                                                          json_number(persp.ssim))
@@ -415,7 +428,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "train", "fit a Gaussian-splatting map to a posed ERP log (ODGS) or transforms.json",
     "odgs train --log DIR|transforms.json --out OUT [--init PLY] [--budget-seconds S | --iterations N]\n"
     "           [--camera-model erp|cubemap] [--trajectory TUM] [--config YAML] [--seed N] [--threads N]\n"
-    "           [--hold-out-every N] [--max-gaussians N] [--no-images] [--quiet] [--eval-only]\n"
+    "           [--hold-out-every N] [--downscale N] [--max-gaussians N] [--schedule-iterations N]\n"
+    "           [--no-images] [--quiet] [--eval-only]\n"
     "  --log             360VO-style log (images/, gt.txt, persp/) or nerfstudio transforms.json\n"
     "  --init            initial points: PLY with x y z [red green blue] (ASCII or binary), or a 3DGS map to\n"
     "                    continue from; default: the transforms.json ply_file_path, else random points\n"
@@ -424,6 +438,11 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --camera-model    erp (ODGS) or cubemap (3DGS on the 6 cube faces; evaluated stitched back to ERP)\n"
     "  --trajectory      TUM file of camera-to-world poses overriding gt.txt (matched by timestamp)\n"
     "  --eval-only       evaluate the --init map without training (metrics.json, test images)\n"
+    "  --downscale       reduce the frames by this integer factor (area averaging, intrinsics scaled)\n"
+    "  --schedule-iterations  run length the densification / opacity-reset / SH / learning-rate schedules\n"
+    "                    are laid out for (default: --iterations, or train.reference_iterations with a\n"
+    "                    budget); e.g. --iterations 2000 --schedule-iterations 30000 = the first 2000\n"
+    "                    iterations of a standard 3DGS run\n"
     "Writes OUT/map.ply (INRIA 3DGS layout), OUT/metrics.json, OUT/summary.txt, OUT/train_log.csv\n"
     "(loss, PSNR and Gaussian count over time), OUT/test/<frame>.png and OUT/test_persp/<view>.png.\n"
     "Ctrl-C saves OUT/map.ply as a checkpoint and exits with code 130.",

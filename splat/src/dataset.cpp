@@ -28,6 +28,7 @@ void DatasetOptions::check() const {
   if (hold_out_every < 0 || hold_out_every == 1) throw InputError("dataset: hold_out_every must be 0 (none) or >= 2");
   if (cubemap_face_size < 0) throw InputError("dataset: cubemap_face_size must be >= 0");
   if (!(trajectory_max_dt > 0)) throw InputError("dataset: trajectory_max_dt must be > 0");
+  if (downscale < 1 || downscale > 64) throw InputError("dataset: downscale must be in [1, 64], got " + std::to_string(downscale));
 }
 
 bool is_held_out(std::size_t index, int hold_out_every) {
@@ -102,6 +103,17 @@ void add_cube_faces(const View& erp_view, const cv::Mat& bgr, int face_size, std
   }
 }
 
+// The frame reduced by options.downscale (area averaging), after a divisibility check.
+cv::Mat downscaled(const cv::Mat& bgr, const std::string& path, int factor) {
+  if (factor == 1) return bgr;
+  if (bgr.cols % factor != 0 || bgr.rows % factor != 0)
+    throw InputError(path, 0, "image is " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+                                  ", not divisible by --downscale " + std::to_string(factor));
+  cv::Mat out;
+  cv::resize(bgr, out, cv::Size(bgr.cols / factor, bgr.rows / factor), 0, 0, cv::INTER_AREA);
+  return out;
+}
+
 void add_frame(Dataset* ds, View view, const cv::Mat& bgr, std::size_t index, const DatasetOptions& options) {
   if (is_held_out(index, options.hold_out_every)) {
     view.rgb = bgr8_to_rgb(bgr);
@@ -155,15 +167,20 @@ Dataset load_log(const std::string& dir, const DatasetOptions& options) {
   Dataset ds;
   ds.source = dir;
   ds.kind = "360vo";
-  ds.width = log.width;
-  ds.height = log.height;
+  const int d = options.downscale;
+  if (log.width % d != 0 || log.height % d != 0)
+    throw InputError(dir, 0, "frames are " + std::to_string(log.width) + "x" + std::to_string(log.height) +
+                                 ", not divisible by --downscale " + std::to_string(d));
+  ds.width = log.width / d;
+  ds.height = log.height / d;
   ds.erp = true;
   ds.mode = options.camera_mode;
-  ds.face_size = options.cubemap_face_size > 0 ? options.cubemap_face_size : std::max(8, log.width / 4);
+  ds.face_size = options.cubemap_face_size > 0 ? options.cubemap_face_size : std::max(8, ds.width / 4);
   ds.num_frames = log.frames.size();
-  const auto cam = log.camera();
+  const auto cam = std::make_shared<Equirectangular>(ds.width, ds.height);
   for (std::size_t i = 0; i < log.frames.size(); ++i) {
-    const cv::Mat bgr = read_image_checked(log.frames[i].image_path, log.width, log.height);
+    const cv::Mat bgr = downscaled(read_image_checked(log.frames[i].image_path, log.width, log.height),
+                                   log.frames[i].image_path, d);
     View v;
     v.name = log.frames[i].name;
     v.camera = cam;
@@ -234,12 +251,15 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
       if (num(k, false) != 0.0)
         throw InputError(path, f.Mark().line + 1, where + ": distortion '" + std::string(k) + "' is not supported (undistort first)");
     const std::string image_path = (base / f["file_path"].as<std::string>()).string();
-    const cv::Mat bgr = read_image_checked(image_path);
-    const int w = static_cast<int>(num("w", false) > 0 ? num("w", false) : bgr.cols);
-    const int h = static_cast<int>(num("h", false) > 0 ? num("h", false) : bgr.rows);
-    if (w != bgr.cols || h != bgr.rows)
-      throw InputError(image_path, 0, "image is " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-                                          " but transforms.json says " + std::to_string(w) + "x" + std::to_string(h));
+    const cv::Mat full = read_image_checked(image_path);
+    const int w_full = static_cast<int>(num("w", false) > 0 ? num("w", false) : full.cols);
+    const int h_full = static_cast<int>(num("h", false) > 0 ? num("h", false) : full.rows);
+    if (w_full != full.cols || h_full != full.rows)
+      throw InputError(image_path, 0, "image is " + std::to_string(full.cols) + "x" + std::to_string(full.rows) +
+                                          " but transforms.json says " + std::to_string(w_full) + "x" + std::to_string(h_full));
+    const cv::Mat bgr = downscaled(full, image_path, options.downscale);
+    const int w = bgr.cols, h = bgr.rows;
+    const double scale = 1.0 / options.downscale;  // pixel centres at +0.5: intrinsics scale exactly
     View v;
     v.name = fs::path(image_path).filename().string();
     v.frame = static_cast<int>(i);
@@ -250,7 +270,7 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
         throw InputError(path, 0, "--camera-model cubemap needs EQUIRECTANGULAR frames, this data set is " + model_name);
       const double fx = num("fl_x", true);
       const double fy = lookup(f, root, "fl_y") ? num("fl_y", true) : fx;
-      v.camera = std::make_shared<Pinhole>(fx, fy, num("cx", true), num("cy", true), w, h);
+      v.camera = std::make_shared<Pinhole>(fx * scale, fy * scale, num("cx", true) * scale, num("cy", true) * scale, w, h);
     } else {
       throw InputError(path, f.Mark().line + 1, where + ": camera_model '" + model_name +
                                                    "' is not supported (PINHOLE, OPENCV without distortion, EQUIRECTANGULAR)");

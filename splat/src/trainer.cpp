@@ -252,8 +252,10 @@ std::vector<float> Trainer::render_view(const View& view, CameraMode mode, int f
 EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, int face_size, const EvalSink& sink) {
   EvalResult r;
   if (views.empty()) return r;
-  double sp = 0, ss = 0, sw = 0;
+  double sp = 0, ss = 0, sw = 0, sl = 0;
   int nw = 0;
+  LossOptions plain;  // uniform pixels: comparable across cameras and with other trainers
+  plain.ssim_lambda = options_.loss.ssim_lambda;
   for (const View& v : views) {
     const std::vector<float> rgb = render_view(v, mode, face_size);
     ViewMetrics m;
@@ -265,13 +267,16 @@ EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, in
       sw += m.ws_psnr;
       ++nw;
     }
+    m.loss = photometric_loss(rgb.data(), v.rgb.data(), v.width(), v.height(), nullptr, plain, nullptr).loss;
     sp += m.psnr;
     ss += m.ssim;
+    sl += m.loss;
     r.views.push_back(m);
     if (sink) sink(v, rgb);
   }
   r.psnr = sp / views.size();
   r.ssim = ss / views.size();
+  r.loss = sl / views.size();
   if (nw > 0) r.ws_psnr = sw / nw;
   return r;
 }

@@ -11,6 +11,7 @@
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/trajectory_io.h"
 #include "odgs/splat/dataset.h"
+#include "odgs/synth/synth.h"
 
 using namespace odgs::splat;
 using ::testing::HasSubstr;
@@ -152,4 +153,44 @@ TEST(TrainDataset, EquirectangularTransformsAndBadPaths) {
   EXPECT_EQ(ds.train.size(), 12u);
   EXPECT_THAT(error_of([&] { load_dataset((d / "nope").string(), o); }), HasSubstr("does not exist"));
   EXPECT_THAT(error_of([] { parse_camera_mode("fisheye"); }), HasSubstr("not one of: erp, cubemap"));
+}
+
+// The pinhole ring of the peer comparison loads back with its poses, and --downscale
+// reduces images by area averaging with intrinsics scaled to the same rays.
+TEST(TrainDataset, RingTransformsJsonLoadsAndDownscales) {
+  const fs::path d = fresh_dir("ring");
+  odgs::synth::RingSceneOptions ro;
+  ro.width = 64, ro.height = 48, ro.cameras = 8, ro.points = 50, ro.samples_per_axis = 1;
+  odgs::synth::write_ring_scene(d.string(), ro);
+  const auto poses = odgs::synth::ring_poses(ro);
+  DatasetOptions o;  // every 8th held out: camera 0
+  const Dataset full = load_dataset(d.string(), o);
+  ASSERT_EQ(full.train.size(), 7u);
+  ASSERT_EQ(full.test.size(), 1u);
+  EXPECT_EQ(full.init_ply, (d / "points.ply").string());
+  for (const View& v : full.train) {
+    EXPECT_TRUE(v.T_wc.t.isApprox(poses[v.frame].t, 1e-6)) << v.name;
+    EXPECT_TRUE(v.T_wc.rotation().isApprox(poses[v.frame].rotation(), 1e-6)) << v.name;
+  }
+  o.downscale = 4;
+  const Dataset small = load_dataset(d.string(), o);
+  ASSERT_EQ(small.width, 16);
+  ASSERT_EQ(small.height, 12);
+  const View& a = full.train[2];
+  const View& b = small.train[2];
+  ASSERT_EQ(b.width(), 16);
+  ASSERT_EQ(b.height(), 12);
+  // Pixel (i, j) of the small image sees the ray through the centre of its 4x4 block.
+  const Eigen::Vector3d ray_small = b.camera->unproject(Eigen::Vector2d(5.5, 7.5));
+  const Eigen::Vector3d ray_full = a.camera->unproject(Eigen::Vector2d(22.0, 30.0));
+  EXPECT_TRUE(ray_small.isApprox(ray_full, 1e-9));
+  // Its colour is the mean of the 4x4 block (INTER_AREA, through 8-bit).
+  double mean = 0;
+  for (int y = 28; y < 32; ++y)
+    for (int x = 20; x < 24; ++x) mean += a.rgb[(static_cast<std::size_t>(y) * 64 + x) * 3 + 1];
+  EXPECT_NEAR(b.rgb[(7 * 16 + 5) * 3 + 1], mean / 16.0, 1.0 / 255.0 + 1e-6);
+  o.downscale = 5;
+  EXPECT_THAT(error_of([&] { load_dataset(d.string(), o); }), HasSubstr("not divisible by --downscale 5"));
+  o.downscale = 0;
+  EXPECT_THAT(error_of([&] { load_dataset(d.string(), o); }), HasSubstr("downscale must be in [1, 64]"));
 }

@@ -143,7 +143,15 @@ TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
     densified |= r.densified;
     ASSERT_TRUE(std::isfinite(r.loss));
   }
-  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  // The reported held-out loss is the training loss formula on uniform pixels.
+  std::vector<double> expected_loss;
+  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size, [&](const View& v, const std::vector<float>& rgb) {
+    LossOptions plain;
+    expected_loss.push_back(photometric_loss(rgb.data(), v.rgb.data(), v.width(), v.height(), nullptr, plain, nullptr).loss);
+  });
+  ASSERT_EQ(after.views.size(), expected_loss.size());
+  for (std::size_t k = 0; k < expected_loss.size(); ++k) EXPECT_DOUBLE_EQ(after.views[k].loss, expected_loss[k]);
+  EXPECT_LT(after.loss, 0.8 * before.loss) << "before " << before.loss << " after " << after.loss;
   EXPECT_EQ(trainer.iteration(), iterations);
   EXPECT_TRUE(densified);
   EXPECT_EQ(trainer.model().active_sh_degree, 3);  // raised every 10 iterations at this schedule length
@@ -249,6 +257,42 @@ TEST(TrainCommand, WritesTheContractedOutputs) {
   const RunResult both = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --erp 32 --pinhole 10 10 8 6 16 12 --out x.png");
   EXPECT_NE(both.rc, 0);
   EXPECT_THAT(both.output, HasSubstr("exactly one of --erp"));
+}
+
+// Gaussian counts of train_log.csv (its last column).
+std::vector<long long> csv_counts(const fs::path& csv) {
+  std::vector<long long> n;
+  std::istringstream in(slurp(csv));
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) n.push_back(std::stoll(line.substr(line.rfind(',') + 1)));
+  return n;
+}
+
+// --downscale trains and evaluates at the reduced size; --schedule-iterations keeps the
+// standard 3DGS schedule (densification from iteration 500) for a short run, where the
+// default compresses the schedule into the run.
+TEST(TrainCommand, DownscaleAndScheduleIterations) {
+  const fs::path a = test_root() / "cli_sched_std", b = test_root() / "cli_sched_compressed";
+  const std::string common = "train --log " + tiny_log() + " --init " + tiny_cloud_ply() +
+                             " --iterations 150 --threads 2 --no-images --quiet --downscale 2";
+  const RunResult ra = run(common + " --out " + a.string() + " --schedule-iterations 30000");
+  ASSERT_EQ(ra.rc, 0) << ra.output;
+  const RunResult rb = run(common + " --out " + b.string());
+  ASSERT_EQ(rb.rc, 0) << rb.output;
+  const std::string m = slurp(a / "metrics.json");
+  EXPECT_THAT(m, HasSubstr("\"resolution\": [32, 16]"));
+  EXPECT_THAT(m, HasSubstr("\"downscale\": 2,"));
+  EXPECT_THAT(m, HasSubstr("\"loss\": 0."));
+  const auto na = csv_counts(a / "train_log.csv"), nb = csv_counts(b / "train_log.csv");
+  ASSERT_FALSE(na.empty());
+  ASSERT_FALSE(nb.empty());
+  for (long long n : na) EXPECT_EQ(n, na.front()) << "densified before iteration 500 of a 30000-iteration schedule";
+  EXPECT_NE(nb.back(), nb.front()) << "the compressed schedule should have densified or pruned";
+  const RunResult bad = run("train --log " + tiny_log() + " --out " + (test_root() / "cli_ds_bad").string() +
+                            " --iterations 5 --downscale 3");
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_THAT(bad.output, HasSubstr("not divisible by --downscale 3"));
 }
 
 TEST(TrainCommand, BudgetSecondsIsRespected) {

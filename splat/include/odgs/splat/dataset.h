@@ -25,6 +25,10 @@ struct DatasetOptions {
   std::string trajectory;            // TUM file overriding gt.txt ("" = gt.txt)
   double trajectory_max_dt = 0.005;  // seconds; a frame without a TUM pose this close is an error
   QuatOrder quat_order = QuatOrder::kXYZW;
+  // Integer image reduction of the training and held-out frames (area averaging, intrinsics
+  // scaled; nerfstudio's / OpenSplat's downscale factor). 1 = full size. Frame sizes must be
+  // divisible by it. The log's perspective views keep their own size.
+  int downscale = 1;
   void check() const;
 };
 

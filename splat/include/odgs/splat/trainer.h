@@ -79,6 +79,7 @@ struct ViewMetrics {
   std::string name;
   double psnr = 0.0, ssim = 0.0;
   double ws_psnr = std::numeric_limits<double>::quiet_NaN();  // ERP views only
+  double loss = 0.0;  // the training loss (1 - l) L1 + l (1 - SSIM), unweighted: OpenSplat's validation loss
 };
 
 struct EvalResult {
@@ -86,6 +87,7 @@ struct EvalResult {
   double psnr = std::numeric_limits<double>::quiet_NaN();
   double ssim = std::numeric_limits<double>::quiet_NaN();
   double ws_psnr = std::numeric_limits<double>::quiet_NaN();
+  double loss = std::numeric_limits<double>::quiet_NaN();  // mean of ViewMetrics::loss
   bool empty() const { return views.empty(); }
 };
 

@@ -98,4 +98,32 @@ using Progress = std::function<void(int done, int total)>;
 void write_synth_log(const std::string& dir, const SynthOptions& options, const std::vector<Pose>& poses = {},
                      const Progress& progress = {});
 
+// The peer-comparison scene: five checker-textured spheres on a checkerboard ground plane
+// (z = 0, z up) under a sky gradient, re-creating the scene OpenSplat's CPU figures were
+// measured on (../shared/reference/peers.md §1.5). Deterministic for a seed.
+std::unique_ptr<Scene> make_spheres_scene(std::uint64_t seed);
+
+// A pinhole ring around the spheres scene, written as a nerfstudio transforms.json data set
+// (camera_model OPENCV without distortion, OpenGL camera-to-world matrices) the way the peer
+// measurement was set up: `cameras` cameras on a circle of `radius` m, elevation rising
+// linearly from min to max degrees, each looking at the scene centre, focal length
+// focal_factor * width.
+struct RingSceneOptions {
+  int width = 640, height = 480;
+  int cameras = 40;
+  double radius = 4.0;
+  double min_elevation_deg = 6.0, max_elevation_deg = 34.0;
+  double focal_factor = 0.9;
+  int samples_per_axis = 2;  // supersampling, samples^2 rays per pixel
+  int points = 20000;        // points.ply: surface samples with +-1 cm jitter (ASCII, x y z red green blue)
+  std::uint64_t seed = 0;
+  int threads = 0;
+  void check() const;        // throws InputError naming the field
+};
+// Camera-to-world poses (OpenCV camera axes) of the ring.
+std::vector<Pose> ring_poses(const RingSceneOptions& options);
+// Writes DIR/images/NNNN.png, DIR/transforms.json (ply_file_path = points.ply), DIR/points.ply.
+// Throws InputError when DIR/images/ already holds files.
+void write_ring_scene(const std::string& dir, const RingSceneOptions& options, const Progress& progress = {});
+
 }  // namespace odgs::synth
