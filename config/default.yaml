@@ -49,8 +49,13 @@ train:
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
     background: [0.0, 0.0, 0.0] # RGB in [0, 1]
     threads: 0                  # rasterizer threads; 0 = all cores
-    match_eval_dilation: true   # evaluation / perspective renders: scale the 0.3 px^2 low-pass dilation to the
-                                # training images' angular pixel size when rendering finer (splat matched_dilation)
+    eval_dilation: centre       # evaluation / perspective renders: low-pass filter matched to the training pixels.
+                                # plain = 0.3 px^2 of the render camera; centre = one scale factor matched at the
+                                # image centres (splat matched_dilation); per_gaussian = for pinhole renders of an
+                                # ERP-trained model, the ERP pixel filter at each Gaussian's direction and latitude
+                                # mapped into the view (other camera pairs: centre). Measured on the 10-min ODGS maps:
+                                # per_gaussian vs centre +0.23 / +0.02 dB perspective PSNR but -0.015 / -0.026 SSIM
+                                # (oa-ego-A / oa-roam-A), so centre stays the default
   init:
     knn: 3                      # initial scale = RMS distance to the k nearest points
     opacity: 0.1                # initial alpha

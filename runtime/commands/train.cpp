@@ -119,9 +119,9 @@ TrainConfig load_train_config(const std::string& path) {
   o.loss.mask_bottom_fraction = static_cast<float>(loss.get_double("mask_bottom_fraction"));
 
   const ConfigSection render = t.section("render");
-  render.check_keys({"near", "background", "threads", "match_eval_dilation"});
+  render.check_keys({"near", "background", "threads", "eval_dilation"});
   o.render.near = static_cast<float>(render.get_double("near"));
-  o.match_eval_dilation = render.get_bool("match_eval_dilation");
+  o.eval_dilation = parse_eval_dilation(render.get_string("eval_dilation"));
   o.render.threads = render.get_int("threads");
   const YAML::Node bg = render.node()["background"];
   if (!bg.IsSequence() || bg.size() != 3)

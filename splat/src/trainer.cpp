@@ -225,11 +225,32 @@ std::size_t Trainer::prune_by_blend_weight() {
   return pruned < n ? pruned : 0;
 }
 
+EvalDilation parse_eval_dilation(const std::string& name) {
+  if (name == "plain") return EvalDilation::kPlain;
+  if (name == "centre") return EvalDilation::kCentre;
+  if (name == "per_gaussian") return EvalDilation::kPerGaussian;
+  throw InputError("train.render.eval_dilation '" + name + "' is not one of: plain, centre, per_gaussian");
+}
+
 std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_wc) {
   RenderOptions ro = options_.render;
   ro.render_depth = false;
-  if (options_.match_eval_dilation && !views_.empty())
-    ro.dilation = matched_dilation(*views_.front().camera, camera, options_.render.dilation);
+  const EvalDilation mode = options_.eval_dilation;
+  if (mode != EvalDilation::kPlain && !views_.empty()) {
+    const CameraModel& trained = *views_.front().camera;
+    if (mode == EvalDilation::kPerGaussian && trained.type() == CameraType::kEquirectangular &&
+        camera.type() != CameraType::kEquirectangular) {
+      ro.ref_erp_width = trained.width();
+      ro.ref_dilation = options_.render.dilation;
+      Eigen::Vector3d up = Eigen::Vector3d::Zero();  // the ERP frames' mean up (-y of the camera)
+      for (const View& v : views_) up -= v.T_wc.rotation().col(1);
+      if (up.norm() < 1e-9) up = Eigen::Vector3d::UnitZ();
+      up.normalize();
+      ro.ref_up_world = {up.x(), up.y(), up.z()};
+    } else {
+      ro.dilation = matched_dilation(trained, camera, options_.render.dilation);
+    }
+  }
   RenderOutput out;
   raster_->forward(model_, camera, T_wc, ro, &out);
   return std::move(out.rgb);

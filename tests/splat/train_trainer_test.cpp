@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "odgs/capture/error.h"
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
@@ -167,6 +168,36 @@ TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
   const GaussianModel loaded = load_gaussian_ply(path);
   EXPECT_EQ(loaded.mean, trainer.model().mean);
   EXPECT_EQ(loaded.sh, trainer.model().sh);
+}
+
+// Perspective renders of an ERP-trained model: the three eval_dilation modes give three
+// different (finite) images; ERP renders at the training size are the same in all of them.
+TEST(TrainTrainer, EvalDilationModes) {
+  DatasetOptions dopt;
+  const Dataset ds = load_dataset(tiny_log(), dopt);
+  ASSERT_FALSE(ds.persp.empty());
+  std::vector<std::vector<float>> persp, erp;
+  for (EvalDilation mode : {EvalDilation::kPlain, EvalDilation::kCentre, EvalDilation::kPerGaussian}) {
+    TrainerOptions o = fast_options(1);
+    o.eval_dilation = mode;
+    Trainer t(o, make_cpu_rasterizer());
+    for (const auto& v : ds.train) t.add_view(v);
+    t.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+    persp.push_back(t.render_rgb(*ds.persp[0].camera, ds.persp[0].T_wc));
+    erp.push_back(t.render_rgb(*ds.test[0].camera, ds.test[0].T_wc));
+    for (float x : persp.back()) ASSERT_TRUE(std::isfinite(x));
+  }
+  EXPECT_NE(persp[0], persp[1]);
+  EXPECT_NE(persp[1], persp[2]);
+  EXPECT_EQ(erp[0], erp[1]);
+  EXPECT_EQ(erp[1], erp[2]);
+  EXPECT_EQ(parse_eval_dilation("per_gaussian"), EvalDilation::kPerGaussian);
+  try {
+    parse_eval_dilation("mip");
+    ADD_FAILURE() << "no error for an unknown eval_dilation";
+  } catch (const odgs::InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("not one of: plain, centre, per_gaussian"));
+  }
 }
 
 TEST(TrainTrainer, CubemapBaselineTrainsOnFacesAndEvaluatesOnErp) {

@@ -217,6 +217,11 @@ void RenderOptions::check() const {
     throw std::invalid_argument("RenderOptions.max_tile_fraction must be in (0, 1]");
   if (!(dilation >= 0.0f) || !std::isfinite(dilation))
     throw std::invalid_argument("RenderOptions.dilation must be finite and >= 0");
+  if (ref_erp_width < 0 || (ref_erp_width > 0 && (!(ref_dilation >= 0.0f) || !std::isfinite(ref_dilation))))
+    throw std::invalid_argument("RenderOptions.ref_erp_width must be >= 0 and ref_dilation finite and >= 0");
+  if (ref_erp_width > 0 && !(std::isfinite(ref_up_world[0] + ref_up_world[1] + ref_up_world[2]) &&
+                             ref_up_world[0] * ref_up_world[0] + ref_up_world[1] * ref_up_world[1] + ref_up_world[2] * ref_up_world[2] > 1e-12))
+    throw std::invalid_argument("RenderOptions.ref_up_world must be a finite non-zero vector");
 }
 
 static double pixels_per_radian(const CameraModel& c) {
@@ -318,6 +323,14 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   opt = options;
   cam = camera;
   cam.dilation = T(options.dilation);
+  cam.ref_erp_width = cam.erp ? 0 : options.ref_erp_width;
+  if (cam.ref_erp_width > 0) {
+    cam.ref_dilation = T(options.ref_dilation);
+    const auto& u = options.ref_up_world;
+    const double norm = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (int i = 0; i < 3; ++i)  // R_cw * up
+      cam.ref_up[i] = T((double(cam.R[3 * i]) * u[0] + double(cam.R[3 * i + 1]) * u[1] + double(cam.R[3 * i + 2]) * u[2]) / norm);
+  }
   pool.set_threads(options.threads);
   const int nthreads = pool.threads();
   scratch.resize(nthreads);
@@ -519,6 +532,8 @@ template <typename T>
 void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
                                      RasterGradsT<T>* grads) {
   if (g.n != n) throw std::invalid_argument("rasterizer backward: model size differs from the last forward");
+  if (cam.ref_erp_width > 0)
+    throw std::logic_error("rasterizer backward: the last forward used RenderOptions::ref_erp_width (evaluation only)");
   if (!with_depth) dL_ddepth = nullptr;
   const std::uint64_t total = slot_offset.empty() ? 0 : slot_offset[n];
   slot_grad.resize(total * raster::kNumGradSlots);

@@ -14,6 +14,7 @@
 //   conic   = Sigma2D^-1 = (A, B, C): power = -0.5 (A dx^2 + C dy^2) - B dx dy
 // The mean-to-pixel gradient is in pixel units (no 0.5 W factor), and the covariance
 // branch goes through the derivatives of J itself (method notes section 2.4).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -50,6 +51,13 @@ struct CameraParams {
   // model at another angular resolution than it was trained at scales it (see
   // RenderOptions::dilation).
   T dilation = T(kCovDilation);
+  // Reference dilation (evaluation renders of an ERP-trained model, pinhole cameras only):
+  // when ref_erp_width > 0 each Gaussian gets the low-pass filter that `ref_dilation` px^2 was
+  // in a ref_erp_width-wide ERP frame at its direction (latitude about ref_up, a unit vector
+  // in this camera's frame), mapped into this camera's pixels and floored at `dilation` px^2.
+  int ref_erp_width = 0;
+  T ref_dilation = T(kCovDilation);
+  T ref_up[3] = {0, -1, 0};
   // Pinhole: x/z and y/z are clamped to these bounds inside the covariance Jacobian
   // (3DGS's 1.3 tan(fov) guard, computed from the actual image bounds).
   T lim_x_lo = 0, lim_x_hi = 0, lim_y_lo = 0, lim_y_hi = 0;
@@ -356,6 +364,56 @@ inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* co
   cov2d[2] = MS[3] * M[3] + MS[4] * M[4] + MS[5] * M[5] + dilation;
 }
 
+// The reference dilation of CameraParams (ref_erp_width > 0) for a Gaussian at camera-frame
+// position t with covariance Jacobian J (2x3, d(u,v)/dt): an ERP pixel at latitude phi spans
+// s cos(phi) rad of arc east and s rad north (s = 2 pi / W_ref), so `ref_dilation` px^2 is the
+// arc covariance ref_dilation s^2 diag(cos^2 phi, 1) in the (east, north) tangent basis; a
+// small arc (a, b) moves t by |t| (a e + b n), so in pixels the filter is A diag(..) A^T with
+// A = |t| J [e n]. Eigenvalues are floored at `dilation` (the camera's own anti-aliasing).
+// Adds the result to cov2d (a, b, c).
+template <typename T>
+inline void add_reference_dilation(const CameraParams<T>& cam, const T* t, const T* J, T* cov2d) {
+  const T r = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+  const T b[3] = {t[0] / r, t[1] / r, t[2] / r};
+  const T* up = cam.ref_up;
+  const T sin_lat = std::clamp(b[0] * up[0] + b[1] * up[1] + b[2] * up[2], T(-1), T(1));
+  const T cos2 = std::max(T(0), T(1) - sin_lat * sin_lat);
+  // east = up x b (normalised), north = b x east.
+  T e[3] = {up[1] * b[2] - up[2] * b[1], up[2] * b[0] - up[0] * b[2], up[0] * b[1] - up[1] * b[0]};
+  T en = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+  if (!(en > T(1e-9))) {  // on the pole axis: any tangent direction (the east variance is 0)
+    const T a[3] = {std::abs(b[0]) < T(0.9) ? T(1) : T(0), std::abs(b[0]) < T(0.9) ? T(0) : T(1), T(0)};
+    e[0] = a[1] * b[2] - a[2] * b[1], e[1] = a[2] * b[0] - a[0] * b[2], e[2] = a[0] * b[1] - a[1] * b[0];
+    en = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+  }
+  for (T& x : e) x /= en;
+  const T n[3] = {b[1] * e[2] - b[2] * e[1], b[2] * e[0] - b[0] * e[2], b[0] * e[1] - b[1] * e[0]};
+  T A[4];  // row-major 2x2: A = r J [e n]
+  for (int i = 0; i < 2; ++i) {
+    A[2 * i] = r * (J[3 * i] * e[0] + J[3 * i + 1] * e[1] + J[3 * i + 2] * e[2]);
+    A[2 * i + 1] = r * (J[3 * i] * n[0] + J[3 * i + 1] * n[1] + J[3 * i + 2] * n[2]);
+  }
+  const T s = T(2) * kPiT<T> / T(cam.ref_erp_width);
+  const T ve = cam.ref_dilation * s * s * cos2, vn = cam.ref_dilation * s * s;
+  T a = A[0] * A[0] * ve + A[1] * A[1] * vn;
+  T c = A[2] * A[2] * ve + A[3] * A[3] * vn;
+  T o = A[0] * A[2] * ve + A[1] * A[3] * vn;
+  // Floor the eigenvalues at cam.dilation: Sigma = sum_k max(l_k, d) v_k v_k^T.
+  const T half_tr = T(0.5) * (a + c), q = std::sqrt(T(0.25) * (a - c) * (a - c) + o * o);
+  const T l1 = half_tr + q, l2 = half_tr - q, d = cam.dilation;
+  if (l2 < d) {
+    T v1[2] = {o, l1 - a};  // eigenvector of l1
+    T vn1 = std::sqrt(v1[0] * v1[0] + v1[1] * v1[1]);
+    if (!(vn1 > T(1e-30) * (std::abs(a) + std::abs(c) + T(1e-30)))) v1[0] = a >= c ? T(1) : T(0), v1[1] = a >= c ? T(0) : T(1), vn1 = T(1);
+    v1[0] /= vn1, v1[1] /= vn1;
+    const T m1 = std::max(l1, d), m2 = d;  // l2 < d here
+    a = m1 * v1[0] * v1[0] + m2 * v1[1] * v1[1];
+    c = m1 * v1[1] * v1[1] + m2 * v1[0] * v1[0];
+    o = (m1 - m2) * v1[0] * v1[1];
+  }
+  cov2d[0] += a, cov2d[1] += o, cov2d[2] += c;
+}
+
 // dL/d(a, b, c) (b = the single off-diagonal parameter) -> dL/dSigma3D (full symmetric),
 // dL/dJ (through M = J R_cw).
 template <typename T>
@@ -576,7 +634,12 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
     p->pole_clamped = false;
   }
   compute_cov3d(log_scale, quat, &p->c3);
-  compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, cam.dilation);
+  if (!cam.erp && cam.ref_erp_width > 0) {
+    compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, T(0));
+    add_reference_dilation(cam, p->t, p->J, p->cov2d);
+  } else {
+    compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, cam.dilation);
+  }
   p->det = compute_conic(p->cov2d, p->conic);
   if (!(p->det > T(0)) || !all_finite(p->cov2d, 3) || !all_finite(p->conic, 3) || !std::isfinite(p->u) ||
       !std::isfinite(p->v))

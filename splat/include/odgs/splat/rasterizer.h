@@ -35,6 +35,15 @@ struct RenderOptions {
   // images (e.g. 256x256 90-degree views of a model trained on 512x256 ERP) should scale it
   // by (training pixel size / render pixel size)^2, see matched_dilation().
   float dilation = 0.3f;
+  // Reference dilation for pinhole renders of a model trained on ERP frames (evaluation and
+  // perspective views): when ref_erp_width > 0 every Gaussian gets the low-pass filter that
+  // ref_dilation px^2 was in a ref_erp_width-wide ERP training frame at its direction
+  // (latitude about ref_up_world), mapped into this camera and floored at `dilation`. This is
+  // matched_dilation() per Gaussian: exact away from the view centre and at any latitude.
+  // Forward only: backward() refuses a render made with it. Ignored for ERP cameras.
+  int ref_erp_width = 0;
+  float ref_dilation = 0.3f;
+  std::array<double, 3> ref_up_world{0, 0, 1};
   // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
   void check() const;  // throws std::invalid_argument naming the field
 };

@@ -28,6 +28,14 @@
 
 namespace odgs::splat {
 
+enum class EvalDilation {
+  kPlain,        // render.dilation px^2 of the render camera, as in training
+  kCentre,       // matched_dilation(): one scalar matched at the image centres
+  kPerGaussian,  // pinhole renders of ERP-trained models: RenderOptions::ref_erp_width, the
+                 // ERP filter at each Gaussian's direction and latitude; other pairs: kCentre
+};
+EvalDilation parse_eval_dilation(const std::string& name);  // plain | centre | per_gaussian
+
 struct TrainerOptions {
   LearningRates lr;                  // initial rates; lr.mean is multiplied by the scene extent
   float mean_lr_final = 1.6e-6f;     // final position rate (times the extent), exponential decay
@@ -40,10 +48,12 @@ struct TrainerOptions {
   int sh_degree = 3;                 // maximum SH degree
   int sh_increase_interval = 1000;   // raise the active degree every N iterations (scaled)
   RenderOptions render;
-  // render_rgb()/evaluate(): when the camera resolves finer angles than the training views
-  // (perspective test views of an ERP-trained model), scale the dilation to match the
-  // training pixel size, so thin Gaussians look as they did in training (matched_dilation).
-  bool match_eval_dilation = true;
+  // render_rgb()/evaluate(): the low-pass dilation of renders through cameras other than the
+  // training views'. The model learned its Gaussians together with a 0.3 px^2 filter of the
+  // training pixels; a camera that resolves finer angles (256x256 90-degree views of a model
+  // trained on 512x256 ERP) shows them thinner than in training and aliases unless the filter
+  // is matched to the training pixel size.
+  EvalDilation eval_dilation = EvalDilation::kCentre;
   std::uint64_t seed = 0;
   float extent_floor = 1.0f;         // scene extent = max(camera extent, this) in metres
   long long reference_iterations = 30000;  // run length the iteration numbers above are written for
