@@ -242,8 +242,9 @@ int run_train(odgs::runtime::Args& a) {
   if (iterations < 1) throw odgs::InputError("odgs train: --iterations must be >= 1");
   // Schedules (densification, opacity reset, SH degree, learning-rate decay) are laid out for
   // this many iterations; default: --iterations (or the reference length for budget runs).
-  // --schedule-iterations 30000 with --iterations 2000 stops a standard 3DGS run early, as
-  // other trainers' -n does.
+  // --schedule-iterations 30000 with --iterations 2000 stops a standard 3DGS run early
+  // (OpenSplat's -n instead scales only its split stop and position LR decay, see
+  // tools/bench_peer.sh).
   const long long schedule_iterations = a.get_int("schedule-iterations", 0);
   if (schedule_iterations < 0) throw odgs::InputError("odgs train: --schedule-iterations must be >= 1");
   if (a.has("camera-model")) cfg.dataset.camera_mode = parse_camera_mode(a.get("camera-model", "erp"));
