@@ -33,7 +33,7 @@ sed -e "s/^    stop_iteration: 15000 /    stop_iteration: $((iterations / 2)) /"
     -e "s/mean_max_steps: 30000/mean_max_steps: $iterations/" config/default.yaml > "$cfg"
 grep -q "stop_iteration: $((iterations / 2)) " "$cfg" && grep -q "mean_max_steps: $iterations" "$cfg" ||
   { echo "bench_peer.sh: could not set the schedule in $cfg (config/default.yaml changed?)" >&2; exit 1; }
-json() { sed -n "s/^  \"$2\": \([^,]*\),\{0,1\}$/\1/p" "$1" | head -1; }
+source tools/bench_lib.sh
 table="$out/results.md"
 {
   echo "| held-out camera | iterations | train views | Gaussians | held-out loss | PSNR | SSIM | seconds |"

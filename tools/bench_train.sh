@@ -30,9 +30,7 @@ done
 odgs="$build/odgs"
 [[ -x "$odgs" ]] || { echo "bench_train.sh: $odgs not found (build the odgs target first)" >&2; exit 2; }
 mkdir -p "$out"
-json() {  # json FILE KEY -> value (numbers / null) of a top-level key
-  sed -n "s/^  \"$2\": \([^,]*\),\{0,1\}$/\1/p" "$1" | head -1
-}
+source tools/bench_lib.sh
 table="$out/results.md"
 {
   echo "| sequence | trainer | cap | budget (s) | iterations | s/it | Gaussians | PSNR | SSIM | WS-PSNR | persp PSNR | persp SSIM |"

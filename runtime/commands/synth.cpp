@@ -17,6 +17,12 @@ int int_option(odgs::runtime::Args& a, const std::string& name, int fallback) {
   return static_cast<int>(v);
 }
 
+std::uint64_t seed_option(odgs::runtime::Args& a) {
+  const long long seed = a.get_int("seed", 0);
+  if (seed < 0) throw odgs::InputError("odgs synth: --seed must be >= 0, got " + std::to_string(seed));
+  return static_cast<std::uint64_t>(seed);
+}
+
 // --scene spheres: the pinhole ring of the peer comparison, as a transforms.json data set.
 int run_ring(odgs::runtime::Args& a, const std::string& out) {
   odgs::synth::RingSceneOptions o;
@@ -26,9 +32,7 @@ int run_ring(odgs::runtime::Args& a, const std::string& out) {
   o.points = int_option(a, "points", o.points);
   o.samples_per_axis = int_option(a, "samples", o.samples_per_axis);
   o.threads = int_option(a, "threads", o.threads);
-  const long long seed = a.get_int("seed", 0);
-  if (seed < 0) throw odgs::InputError("odgs synth: --seed must be >= 0, got " + std::to_string(seed));
-  o.seed = static_cast<std::uint64_t>(seed);
+  o.seed = seed_option(a);
   const bool quiet = a.flag("quiet");
   a.finish();
   o.check();
@@ -51,9 +55,7 @@ int run_synth(odgs::runtime::Args& a) {
   o.fps = a.get_double("fps", o.fps);
   o.scene = a.get("scene", o.scene);
   o.trajectory = a.get("trajectory", o.trajectory);
-  const long long seed = a.get_int("seed", 0);
-  if (seed < 0) throw odgs::InputError("odgs synth: --seed must be >= 0, got " + std::to_string(seed));
-  o.seed = static_cast<std::uint64_t>(seed);
+  o.seed = seed_option(a);
   o.threads = int_option(a, "threads", o.threads);
   o.samples_per_axis = int_option(a, "samples", o.samples_per_axis);
   o.depth = !a.flag("no-depth");

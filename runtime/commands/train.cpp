@@ -246,7 +246,8 @@ int run_train(odgs::runtime::Args& a) {
   // (OpenSplat's -n instead scales only its split stop and position LR decay, see
   // tools/bench_peer.sh).
   const long long schedule_iterations = a.get_int("schedule-iterations", 0);
-  if (schedule_iterations < 0) throw odgs::InputError("odgs train: --schedule-iterations must be >= 1");
+  if (schedule_iterations < 0)
+    throw odgs::InputError("odgs train: --schedule-iterations must be >= 1 (or 0 for the default)");
   if (a.has("camera-model")) cfg.dataset.camera_mode = parse_camera_mode(a.get("camera-model", "erp"));
   cfg.dataset.trajectory = a.get("trajectory", "");
   cfg.dataset.hold_out_every = static_cast<int>(a.get_int("hold-out-every", cfg.dataset.hold_out_every));

@@ -167,7 +167,7 @@ Dataset load_log(const std::string& dir, const DatasetOptions& options) {
   Dataset ds;
   ds.source = dir;
   ds.kind = "360vo";
-  const int d = options.downscale;
+  const int d = options.downscale;  // checked here: the shared camera is built before any image loads
   if (log.width % d != 0 || log.height % d != 0)
     throw InputError(dir, 0, "frames are " + std::to_string(log.width) + "x" + std::to_string(log.height) +
                                  ", not divisible by --downscale " + std::to_string(d));

@@ -60,6 +60,7 @@ void Trainer::add_view(View view) {
   if (view.rgb.size() != static_cast<std::size_t>(view.width()) * view.height() * 3)
     throw std::invalid_argument("Trainer::add_view: image size differs from the camera of view " + view.name);
   view_weights_.push_back(weights_for(view));
+  up_sum_ -= view.T_wc.rotation().col(1);
   views_.push_back(std::move(view));
 }
 
@@ -242,10 +243,8 @@ std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_
         camera.type() != CameraType::kEquirectangular) {
       ro.ref_erp_width = trained.width();
       ro.ref_dilation = options_.render.dilation;
-      Eigen::Vector3d up = Eigen::Vector3d::Zero();  // the ERP frames' mean up (-y of the camera)
-      for (const View& v : views_) up -= v.T_wc.rotation().col(1);
-      if (up.norm() < 1e-9) up = Eigen::Vector3d::UnitZ();
-      up.normalize();
+      // The ERP frames' mean up (-y of the camera); z when they cancel out.
+      const Eigen::Vector3d up = up_sum_.norm() < 1e-9 ? Eigen::Vector3d::UnitZ() : up_sum_.normalized();
       ro.ref_up_world = {up.x(), up.y(), up.z()};
     } else {
       ro.dilation = matched_dilation(trained, camera, options_.render.dilation);

@@ -10,6 +10,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/synth/synth.h"
+#include "option_error.h"
 #include "random.h"
 
 namespace odgs::synth {
@@ -18,10 +19,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-[[noreturn]] void bad(const std::string& field, const std::string& message) {
-  throw InputError("synth option '" + field + "' (--" + field + ")", 0, message);
-}
 
 std::string fmt(double v) {
   char b[40];
@@ -32,16 +29,16 @@ std::string fmt(double v) {
 }  // namespace
 
 void RingSceneOptions::check() const {
-  if (width < 8 || width > 8192) bad("width", "must be in [8, 8192], got " + std::to_string(width));
-  if (height < 8 || height > 8192) bad("height", "must be in [8, 8192], got " + std::to_string(height));
-  if (cameras < 2 || cameras > 100000) bad("frames", "must be in [2, 100000] cameras, got " + std::to_string(cameras));
-  if (!(radius > 0.5) || !std::isfinite(radius)) bad("radius", "must be > 0.5 m");
+  if (width < 8 || width > 8192) bad_option("width", "must be in [8, 8192], got " + std::to_string(width));
+  if (height < 8 || height > 8192) bad_option("height", "must be in [8, 8192], got " + std::to_string(height));
+  if (cameras < 2 || cameras > 100000) bad_option("frames", "must be in [2, 100000] cameras, got " + std::to_string(cameras));
+  if (!(radius > 0.5) || !std::isfinite(radius)) bad_option("radius", "must be > 0.5 m");
   if (!(min_elevation_deg > 0) || !(max_elevation_deg >= min_elevation_deg) || !(max_elevation_deg < 89))
-    bad("elevation", "needs 0 < min <= max < 89 degrees");
-  if (!(focal_factor > 0.05) || !std::isfinite(focal_factor)) bad("focal", "must be > 0.05 (focal length / width)");
-  if (samples_per_axis < 1 || samples_per_axis > 8) bad("samples", "must be in [1, 8], got " + std::to_string(samples_per_axis));
-  if (points < 0) bad("points", "must be >= 0, got " + std::to_string(points));
-  if (threads < 0 || threads > 1024) bad("threads", "must be in [0, 1024] (0 = all cores)");
+    bad_option("elevation", "needs 0 < min <= max < 89 degrees");
+  if (!(focal_factor > 0.05) || !std::isfinite(focal_factor)) bad_option("focal", "must be > 0.05 (focal length / width)");
+  if (samples_per_axis < 1 || samples_per_axis > 8) bad_option("samples", "must be in [1, 8], got " + std::to_string(samples_per_axis));
+  if (points < 0) bad_option("points", "must be >= 0, got " + std::to_string(points));
+  if (threads < 0 || threads > 1024) bad_option("threads", "must be in [0, 1024] (0 = all cores)");
 }
 
 std::vector<Pose> ring_poses(const RingSceneOptions& o) {

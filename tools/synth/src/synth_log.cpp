@@ -6,6 +6,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/synth/synth.h"
+#include "option_error.h"
 #include "procedural_scene.h"
 
 namespace odgs::synth {
@@ -63,26 +64,22 @@ std::string sparse_points_ply(const std::vector<SparsePoint>& points) {
   return s.str();
 }
 
-[[noreturn]] void bad(const std::string& field, const std::string& message) {
-  throw InputError("synth option '" + field + "' (--" + field + ")", 0, message);
-}
-
 }  // namespace
 
 void SynthOptions::check() const {
   if (width < 8 || width % 2 != 0 || width > 16384)
-    bad("width", "must be an even number in [8, 16384] (height = width / 2), got " + std::to_string(width));
-  if (num_frames < 1 || num_frames > 1000000) bad("frames", "must be in [1, 1000000], got " + std::to_string(num_frames));
-  if (!(fps > 0.0) || !std::isfinite(fps) || fps > 10000.0) bad("fps", "must be a positive number <= 10000, got " + std::to_string(fps));
-  if (scene != "room" && scene != "corridor") bad("scene", "must be 'room' or 'corridor', got '" + scene + "'");
+    bad_option("width", "must be an even number in [8, 16384] (height = width / 2), got " + std::to_string(width));
+  if (num_frames < 1 || num_frames > 1000000) bad_option("frames", "must be in [1, 1000000], got " + std::to_string(num_frames));
+  if (!(fps > 0.0) || !std::isfinite(fps) || fps > 10000.0) bad_option("fps", "must be a positive number <= 10000, got " + std::to_string(fps));
+  if (scene != "room" && scene != "corridor") bad_option("scene", "must be 'room' or 'corridor', got '" + scene + "'");
   if (trajectory != "roam" && trajectory != "ego" && trajectory != "rotation")
-    bad("trajectory", "must be 'roam', 'ego' or 'rotation', got '" + trajectory + "'");
-  if (threads < 0 || threads > 1024) bad("threads", "must be in [0, 1024] (0 = all cores), got " + std::to_string(threads));
+    bad_option("trajectory", "must be 'roam', 'ego' or 'rotation', got '" + trajectory + "'");
+  if (threads < 0 || threads > 1024) bad_option("threads", "must be in [0, 1024] (0 = all cores), got " + std::to_string(threads));
   if (samples_per_axis < 1 || samples_per_axis > 8)
-    bad("samples", "must be in [1, 8] (rays per pixel = samples^2), got " + std::to_string(samples_per_axis));
-  if (persp_every < 0) bad("persp-every", "must be >= 0 (0 = no perspective views), got " + std::to_string(persp_every));
-  if (persp_size < 8 || persp_size > 8192) bad("persp-size", "must be in [8, 8192], got " + std::to_string(persp_size));
-  if (sparse_points < 0) bad("points", "must be >= 0 (0 = no points3d.ply), got " + std::to_string(sparse_points));
+    bad_option("samples", "must be in [1, 8] (rays per pixel = samples^2), got " + std::to_string(samples_per_axis));
+  if (persp_every < 0) bad_option("persp-every", "must be >= 0 (0 = no perspective views), got " + std::to_string(persp_every));
+  if (persp_size < 8 || persp_size > 8192) bad_option("persp-size", "must be in [8, 8192], got " + std::to_string(persp_size));
+  if (sparse_points < 0) bad_option("points", "must be >= 0 (0 = no points3d.ply), got " + std::to_string(sparse_points));
 }
 
 std::unique_ptr<Scene> make_scene(const SynthOptions& options) {

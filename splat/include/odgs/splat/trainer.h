@@ -154,6 +154,7 @@ class Trainer {
   TrainerOptions options_;
   std::unique_ptr<Rasterizer> raster_;
   std::vector<View> views_;
+  Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();  // sum of the views' up axes (-y), for ref_up_world
   std::vector<const std::vector<float>*> view_weights_;
   std::map<std::string, std::vector<float>> weight_cache_;
   GaussianModel model_;
