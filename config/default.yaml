@@ -46,6 +46,7 @@ train:
     mask_top_fraction: 0.0      # ignore rays in the top fraction of the sphere (ERP rows from the top)
     mask_bottom_fraction: 0.0   # ignore the bottom fraction (a robot's own body; 360Roam uses 0.063)
   render:
+    backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
     background: [0.0, 0.0, 0.0] # RGB in [0, 1]
     threads: 0                  # rasterizer threads; 0 = all cores
@@ -100,6 +101,9 @@ slam:
     max_abs_lat_deg: 70         # no features beyond this latitude (ERP stretch > 2.9x near the poles)
     mask_top_fraction: 0.0      # mask rows [0, f*H) (robot body / mount above the camera)
     mask_bottom_fraction: 0.0   # mask rows [(1-f)*H, H) (robot body below the camera)
+  camera_height: 0.0            # camera height above the floor in metres (fixed mount); odgs map scales the map to
+                                # metres with it (floor plane fitted to the points below the cameras); 0 = unknown:
+                                # the scale stays arbitrary and the report says so
   min_features: 60              # a frame with fewer features gets no pose (lost / still initialising)
   ransac_px: 1.0                # RANSAC inlier angle for the 5-point / rotation-only models (P3P uses 2x)
   search_radius_px: 12          # projection-matching window around the predicted position (wraps in u)
@@ -139,3 +143,51 @@ capture:
   backoff_max_s: 5.0          # ... up to this
   reconnect_timeout_s: 0.0    # give up after this long without the device (0 = keep trying until stopped)
   reject_stale: true          # drop buffers stamped before STREAMON (drivers with monotonic stamps only)
+
+# --- mapper: the incremental ODGS mapper (splat/mapper.h, `odgs map`) -------------------
+# Insertion on keyframes adds Gaussians only where the map does not explain the image;
+# optimisation replays older views by loss and staleness; view poses are refined through
+# the rasterizer's pose gradient. The trainer's options (train:) apply to every step.
+mapper:
+  insert_stride_px: 3           # sample spacing at the equator (ERP px); columns widen by 1/cos(lat): uniform on the sphere
+  insert_max_alpha: 0.7         # a sample the map covers with less accumulated alpha is unexplained ...
+  insert_min_error: 0.2         # ... or one whose mean absolute colour error exceeds this
+  insert_opacity: 0.5           # alpha of inserted Gaussians
+  insert_size_factor: 1.0       # sigma = factor x half the angular sample spacing x depth
+  confident_alpha: 0.95         # where the map reaches this alpha its rendered depth places new Gaussians
+  point_depth_max_angle_deg: 6.0  # elsewhere the front end's points within this angle give the depth ...
+  point_depth_neighbours: 5     # ... the median range of the nearest N of them (no point that close: no Gaussian)
+  max_insert_per_keyframe: 60000  # insertion cap per keyframe
+  recent_views: 4               # the newest views ...
+  recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)
+  staleness_iterations: 200     # older views are replayed with weight loss x (1 + iterations since fitted / this)
+  mean_lr_factor: 1.0           # position learning rate while mapping = train.lr.mean x extent x this (decays in refinement)
+  densify_interval: 100         # mapper iterations between clone / split / prune rounds (train.densify thresholds)
+  densify_start: 200            # first round after this many mapper iterations
+  sh_increase_interval: 400     # raise the active SH degree every N mapper iterations
+  optimise_poses: true          # refine every training view's pose (but the first, the gauge) with the map
+  pose_lr_rotation: 2.0e-4      # Adam rate of the pose correction, radians
+  pose_lr_translation: 2.0e-4   # Adam rate of the pose correction, times the scene extent
+  pose_warmup_iterations: 100   # pose corrections start after this many mapper iterations
+  max_views: 400                # memory bound: beyond this many views the oldest non-keyframe view is dropped (0 = none)
+  max_gaussians: 150000         # Gaussian budget of the node's map (0 = train.densify.max_gaussians)
+  seed: 0                       # replay order and splits; same input and seed => same map
+
+# --- node: the mapping node's threads and schedule (runtime/node.h, `odgs map`) ---------
+node:                           # (the hold-out split is train.hold_out_every: tracked, never trained on, evaluated)
+  iterations_per_frame: 8       # deterministic mode: mapper iterations after each frame ...
+  iterations_per_keyframe: 30   # ... and after each keyframe
+  refine_iterations: 600        # final refinement (deterministic); --refine-seconds S refines for S seconds instead
+  refine_seconds: 0.0
+  queue_capacity: 6             # frames between tracking and mapping (real time: the oldest non-keyframe is dropped)
+  max_pending_frames: 32        # frames kept while the tracker initialises (posed afterwards)
+  max_held_out: 512             # held-out frames kept in memory for the final evaluation
+  scale_after_keyframes: 8      # with slam.camera_height: scale to metres at this many keyframes, re-estimate every N more
+  scale_update_threshold: 0.01  # a re-estimate is applied when it changes the scale by more than this
+  checkpoint_every_keyframes: 10  # OUT/checkpoint.odgs (atomic) every N mapped keyframes, and at the end; 0 = only at the end
+  progress_interval_s: 2.0      # seconds between progress lines
+  pose_refine:                  # held-out frames' poses refined against the map at the end
+    iterations: 40              # Adam steps
+    lr_rotation: 1.0e-3         # radians per step
+    lr_translation: 2.0e-3      # times the scene extent
+    downscale: 2                # refine on images reduced by this factor

@@ -6,7 +6,7 @@ cd "$(dirname "$0")/.."
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libopencv-dev libyaml-cpp-dev libceres-dev libopengv-dev
+  libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libceres-dev libopengv-dev
   libcamera-dev libv4l-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 )

@@ -2,11 +2,31 @@
 #include <cstdio>
 
 #include "command.h"
+#include "json.h"
 #include "odgs/capture/error.h"
-#include "odgs/capture/log_io.h"
 #include "odgs/slam/trajectory_eval.h"
 
 namespace {
+
+using odgs::runtime::number_or_null;
+
+odgs::runtime::Json errors_json(const odgs::slam::TrajectoryErrors& e) {
+  odgs::runtime::Json j;
+  j["num_estimated"] = e.num_estimated;
+  j["num_ground_truth"] = e.num_ground_truth;
+  j["num_associated"] = e.num_associated;
+  j["fraction_with_pose"] = number_or_null(e.fraction_with_pose);
+  j["path_length_m"] = number_or_null(e.path_length_m);
+  j["ate_rmse_m"] = number_or_null(e.ate_rmse_m);
+  j["ate_rmse_percent_of_path"] = number_or_null(e.ate_rmse_percent);
+  j["ate_mean_m"] = number_or_null(e.ate_mean_m);
+  j["ate_median_m"] = number_or_null(e.ate_median_m);
+  j["ate_max_m"] = number_or_null(e.ate_max_m);
+  j["rpe_trans_rmse_m"] = number_or_null(e.rpe_trans_rmse_m);
+  j["rpe_rot_rmse_deg"] = number_or_null(e.rpe_rot_rmse_deg);
+  j["alignment_scale"] = number_or_null(e.alignment.scale);
+  return j;
+}
 
 int run_eval(odgs::runtime::Args& a) {
   const std::string metric = a.take_positional();
@@ -31,7 +51,7 @@ int run_eval(odgs::runtime::Args& a) {
   std::printf("RPE (delta %d): translation RMSE %.4f m, rotation RMSE %.3f deg\n", o.rpe_delta, e.rpe_trans_rmse_m,
               e.rpe_rot_rmse_deg);
   if (!json_path.empty()) {
-    odgs::write_file_atomic(json_path, odgs::slam::to_json(e));
+    odgs::runtime::write_json_atomic(json_path, errors_json(e));
     std::printf("wrote %s\n", json_path.c_str());
   }
   return 0;

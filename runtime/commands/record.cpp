@@ -8,6 +8,7 @@
 
 #include "command.h"
 #include "config.h"
+#include "config_bind.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/stream_recorder.h"
@@ -17,31 +18,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
-
-// The `capture:` section of the configuration (config/default.yaml documents the keys).
-odgs::V4l2Options v4l2_options(const odgs::runtime::ConfigSection& root) {
-  odgs::V4l2Options o;
-  if (!root.has("capture")) return o;
-  const odgs::runtime::ConfigSection c = root.section("capture");
-  c.check_keys({"device", "pixel_format", "width", "height", "fps", "buffers", "poll_timeout_s",
-                "timeouts_before_restart", "restarts_before_reopen", "eio_before_restart", "backoff_initial_s",
-                "backoff_max_s", "reconnect_timeout_s", "reject_stale"});
-  o.device = c.get_string("device", o.device);
-  o.pixel_format = c.get_string("pixel_format", o.pixel_format);
-  o.width = c.get_int("width", o.width);
-  o.height = c.get_int("height", o.height);
-  o.fps = c.get_double("fps", o.fps);
-  o.buffers = c.get_int("buffers", o.buffers);
-  o.poll_timeout_s = c.get_double("poll_timeout_s", o.poll_timeout_s);
-  o.timeouts_before_restart = c.get_int("timeouts_before_restart", o.timeouts_before_restart);
-  o.restarts_before_reopen = c.get_int("restarts_before_reopen", o.restarts_before_reopen);
-  o.eio_before_restart = c.get_int("eio_before_restart", o.eio_before_restart);
-  o.backoff_initial_s = c.get_double("backoff_initial_s", o.backoff_initial_s);
-  o.backoff_max_s = c.get_double("backoff_max_s", o.backoff_max_s);
-  o.reconnect_timeout_s = c.get_double("reconnect_timeout_s", o.reconnect_timeout_s);
-  o.reject_stale = c.get_bool("reject_stale", o.reject_stale);
-  return o;
-}
 
 int run_record(odgs::runtime::Args& a) {
   const std::string out = a.require("out");
@@ -56,7 +32,7 @@ int run_record(odgs::runtime::Args& a) {
   limits.max_seconds = a.get_double("seconds", 0);
   a.finish();
 
-  odgs::V4l2Options o = v4l2_options(odgs::runtime::load_config(config_path));
+  odgs::V4l2Options o = odgs::runtime::bind_capture(odgs::runtime::load_config(config_path));
   if (!device.empty()) o.device = device;
   if (!format.empty()) o.pixel_format = format;
   if (width > 0) o.width = static_cast<int>(width);

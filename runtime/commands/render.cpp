@@ -25,7 +25,9 @@ int run_render(odgs::runtime::Args& a) {
   const std::vector<double> bg = a.get_doubles("background", 3);
   const int threads = static_cast<int>(a.get_int("threads", 0));
   const int sh = static_cast<int>(a.get_int("sh-degree", -1));
+  const std::string backend = a.get("backend", "auto");
   a.finish();
+  std::unique_ptr<Rasterizer> rasterizer = make_rasterizer(backend);  // checks the name before any work
   if (has_erp == !pin.empty()) throw odgs::InputError("odgs render: give exactly one of --erp W or --pinhole fx fy cx cy w h");
   std::unique_ptr<odgs::CameraModel> camera;
   if (has_erp) {
@@ -47,13 +49,13 @@ int run_render(odgs::runtime::Args& a) {
   if (!bg.empty())
     for (int k = 0; k < 3; ++k) ro.background[k] = static_cast<float>(bg[k]);
   RenderOutput r;
-  make_cpu_rasterizer()->forward(model, *camera, T_wc, ro, &r);
+  rasterizer->forward(model, *camera, T_wc, ro, &r);
   std::vector<uchar> buf;
   if (!cv::imencode(".png", rgb_to_bgr8(r.rgb.data(), r.width, r.height), buf))
     throw odgs::InputError(out, 0, "cannot encode PNG");
   odgs::write_file_atomic(out, std::string(buf.begin(), buf.end()));
   std::cout << "odgs render: " << model.size() << " Gaussians, " << camera->describe() << " -> " << out << " ("
-            << r.stats.visible << " visible)" << std::endl;
+            << r.stats.visible << " visible, " << rasterizer->name() << ")" << std::endl;
   return 0;
 }
 
@@ -62,8 +64,9 @@ int run_render(odgs::runtime::Args& a) {
 ODGS_COMMAND(odgs::runtime::Command{
     "render", "render a view of a Gaussian map (.ply) to PNG",
     "odgs render --map M.ply --pose tx ty tz qx qy qz qw (--erp W | --pinhole fx fy cx cy w h) --out img.png\n"
-    "            [--background r g b] [--threads N] [--sh-degree D]\n"
+    "            [--background r g b] [--threads N] [--sh-degree D] [--backend NAME]\n"
     "  --pose   camera-to-world pose, OpenCV camera axes, quaternion x y z w\n"
     "  --erp    equirectangular image of W x W/2 pixels\n"
-    "  --pinhole pinhole intrinsics (u = fx x/z + cx, pixel centres at +0.5) and size",
+    "  --pinhole pinhole intrinsics (u = fx x/z + cx, pixel centres at +0.5) and size\n"
+    "  --backend rasterizer backend: auto (default: the best one built) or cpu",
     [](odgs::runtime::Args& a) -> int { return run_render(a); }});

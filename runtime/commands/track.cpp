@@ -1,10 +1,12 @@
 // `odgs track`: runs the omnidirectional tracker over a 360VO-style log.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <numeric>
 #include <set>
 #include <sstream>
 
@@ -13,6 +15,8 @@
 #include "command.h"
 #include "odgs/capture/replay_source.h"
 #include "config.h"
+#include "config_bind.h"
+#include "json.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/trajectory_io.h"
@@ -21,53 +25,8 @@
 namespace {
 
 using odgs::runtime::ConfigSection;
-
-odgs::slam::TrackerOptions tracker_options(const ConfigSection& slam) {
-  slam.check_keys({"features", "min_features", "ransac_px", "search_radius_px", "max_descriptor_distance", "match_ratio",
-                   "init_min_matches", "init_min_points", "init_min_parallax_deg", "init_rotation_inlier_ratio",
-                   "min_tracked_points", "local_keyframes", "keyframe_max_interval", "keyframe_track_ratio",
-                   "keyframe_min_parallax_deg", "triangulation_min_parallax_deg", "triangulation_neighbours",
-                   "ba_window", "ba_iterations", "ba_max_time_s", "local_ba", "reloc_min_inliers",
-                   "reloc_max_keyframes"});
-  odgs::slam::TrackerOptions o;
-  if (slam.has("features")) {
-    const ConfigSection f = slam.section("features");
-    f.check_keys({"detector", "max_features", "fast_threshold", "pyramid_levels", "scale_factor", "grid_cell_px",
-                  "max_abs_lat_deg", "mask_top_fraction", "mask_bottom_fraction"});
-    o.features.detector = odgs::slam::parse_feature_detector(f.get_string("detector", "erp"));
-    o.features.max_features = f.get_int("max_features", o.features.max_features);
-    o.features.fast_threshold = f.get_int("fast_threshold", o.features.fast_threshold);
-    o.features.pyramid_levels = f.get_int("pyramid_levels", o.features.pyramid_levels);
-    o.features.scale_factor = f.get_double("scale_factor", o.features.scale_factor);
-    o.features.grid_cell_px = f.get_int("grid_cell_px", o.features.grid_cell_px);
-    o.features.max_abs_lat_deg = f.get_double("max_abs_lat_deg", o.features.max_abs_lat_deg);
-    o.features.mask_top_fraction = f.get_double("mask_top_fraction", o.features.mask_top_fraction);
-    o.features.mask_bottom_fraction = f.get_double("mask_bottom_fraction", o.features.mask_bottom_fraction);
-  }
-  o.min_features = slam.get_int("min_features", o.min_features);
-  o.ransac_px = slam.get_double("ransac_px", o.ransac_px);
-  o.search_radius_px = slam.get_double("search_radius_px", o.search_radius_px);
-  o.max_descriptor_distance = slam.get_int("max_descriptor_distance", o.max_descriptor_distance);
-  o.match_ratio = slam.get_double("match_ratio", o.match_ratio);
-  o.init_min_matches = slam.get_int("init_min_matches", o.init_min_matches);
-  o.init_min_points = slam.get_int("init_min_points", o.init_min_points);
-  o.init_min_parallax_deg = slam.get_double("init_min_parallax_deg", o.init_min_parallax_deg);
-  o.init_rotation_inlier_ratio = slam.get_double("init_rotation_inlier_ratio", o.init_rotation_inlier_ratio);
-  o.min_tracked_points = slam.get_int("min_tracked_points", o.min_tracked_points);
-  o.local_keyframes = slam.get_int("local_keyframes", o.local_keyframes);
-  o.keyframe_max_interval = slam.get_int("keyframe_max_interval", o.keyframe_max_interval);
-  o.keyframe_track_ratio = slam.get_double("keyframe_track_ratio", o.keyframe_track_ratio);
-  o.keyframe_min_parallax_deg = slam.get_double("keyframe_min_parallax_deg", o.keyframe_min_parallax_deg);
-  o.triangulation_min_parallax_deg = slam.get_double("triangulation_min_parallax_deg", o.triangulation_min_parallax_deg);
-  o.triangulation_neighbours = slam.get_int("triangulation_neighbours", o.triangulation_neighbours);
-  o.ba_window = slam.get_int("ba_window", o.ba_window);
-  o.ba_iterations = slam.get_int("ba_iterations", o.ba_iterations);
-  o.ba_max_time_s = slam.get_double("ba_max_time_s", o.ba_max_time_s);
-  o.local_ba = slam.get_bool("local_ba", o.local_ba);
-  o.reloc_min_inliers = slam.get_int("reloc_min_inliers", o.reloc_min_inliers);
-  o.reloc_max_keyframes = slam.get_int("reloc_max_keyframes", o.reloc_max_keyframes);
-  return o;
-}
+using odgs::runtime::Json;
+using odgs::runtime::number_or_null;
 
 std::string ply_binary(const odgs::slam::Points3d& X, const std::vector<Eigen::Vector3f>& rgb) {
   std::ostringstream h;
@@ -92,6 +51,107 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
 }
 
+// What track.json and the closing lines report, from the tracker's per-frame results.
+struct TrackStats {
+  std::vector<double> track_ms, frame_ms, map_ms, cpu_ms;
+  int posed = 0, after_init = 0, tracked_after_init = 0, lost = 0, reloc = 0;
+  Json per_frame = Json::array();
+  static double sum(const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
+  double tracking_fps() const { return sum(track_ms) > 0 ? 1000.0 * track_ms.size() / sum(track_ms) : 0; }
+  double total_fps() const { return sum(frame_ms) > 0 ? 1000.0 * frame_ms.size() / sum(frame_ms) : 0; }
+  double fraction_after_init() const { return after_init ? static_cast<double>(tracked_after_init) / after_init : 0; }
+};
+
+Json frame_json(const odgs::slam::TrackResult& r, bool has_pose) {
+  Json f;
+  f["index"] = r.frame_index;
+  f["timestamp"] = number_or_null(r.timestamp);
+  f["status"] = odgs::slam::to_string(r.status);
+  f["has_pose"] = has_pose;
+  f["keyframe"] = r.keyframe;
+  f["features"] = r.num_features;
+  f["tracked"] = r.num_tracked;
+  f["gap_frames"] = r.gap_frames;
+  f["extract_ms"] = number_or_null(r.extract_ms);
+  f["track_ms"] = number_or_null(r.track_ms);
+  f["map_ms"] = number_or_null(r.map_ms);
+  f["track_cpu_ms"] = number_or_null(r.track_cpu_ms);
+  return f;
+}
+
+TrackStats track_stats(const std::vector<odgs::slam::TrackResult>& results, const std::vector<odgs::StampedPose>& traj) {
+  using odgs::slam::TrackStatus;
+  std::set<double> in_trajectory;
+  for (const auto& p : traj) in_trajectory.insert(p.timestamp);
+  TrackStats st;
+  bool seen_init = false;
+  for (const auto& r : results) {
+    // "Posed" means a row in trajectory.tum (rotation-only guesses made while waiting
+    // for parallax are not rows unless initialisation later gave them a full pose).
+    const bool has_pose = in_trajectory.count(r.timestamp) > 0;
+    st.posed += has_pose;
+    if (r.status != TrackStatus::kInitialising) seen_init = true;
+    if (seen_init) {
+      ++st.after_init;
+      st.tracked_after_init += r.status == TrackStatus::kTracking || r.status == TrackStatus::kRelocalised;
+      st.lost += r.status == TrackStatus::kLost;
+      st.reloc += r.status == TrackStatus::kRelocalised;
+    }
+    st.track_ms.push_back(r.extract_ms + r.track_ms);
+    st.cpu_ms.push_back(r.track_cpu_ms);
+    st.map_ms.push_back(r.map_ms);
+    st.frame_ms.push_back(r.extract_ms + r.track_ms + r.map_ms);
+    st.per_frame.push_back(frame_json(r, has_pose));
+  }
+  return st;
+}
+
+Json track_json(const std::string& log_dir, const TrackStats& st, const odgs::slam::Tracker& tracker,
+                std::size_t trajectory_rows, std::size_t map_points, double wall_s,
+                const odgs::slam::TrackerOptions& options) {
+  const std::size_t frames = st.track_ms.size();
+  Json j;
+  j["log"] = log_dir;
+  j["frames"] = frames;
+  j["posed_frames"] = st.posed;
+  j["trajectory_rows"] = trajectory_rows;
+  j["tracked_fraction"] = frames ? static_cast<double>(st.posed) / frames : 0.0;
+  j["tracked_fraction_after_init"] = st.fraction_after_init();
+  j["lost_frames"] = st.lost;
+  j["relocalisations"] = st.reloc;
+  j["keyframes"] = tracker.map().num_keyframes();
+  j["map_points"] = map_points;
+  j["tracking_ms_median"] = percentile(st.track_ms, 0.5);
+  j["tracking_ms_p90"] = percentile(st.track_ms, 0.9);
+  j["tracking_fps"] = st.tracking_fps();
+  j["tracking_fps_median"] = 1000.0 / std::max(1e-9, percentile(st.track_ms, 0.5));
+  j["tracking_cpu_ms_median"] = percentile(st.cpu_ms, 0.5);
+  j["tracking_fps_cpu_median"] = 1000.0 / std::max(1e-9, percentile(st.cpu_ms, 0.5));
+  j["mapping_ms_median"] = percentile(st.map_ms, 0.5);
+  j["mapping_ms_max"] = percentile(st.map_ms, 1.0);
+  j["fps_including_mapping"] = st.total_fps();
+  j["wall_s"] = number_or_null(wall_s);
+  Json settings;
+  settings["detector"] = odgs::slam::to_string(options.features.detector);
+  settings["max_features"] = options.features.max_features;
+  settings["ba_window"] = options.ba_window;
+  settings["local_ba"] = options.local_ba;
+  j["settings"] = settings;
+  j["per_frame"] = st.per_frame;
+  return j;
+}
+
+void print_track_summary(const TrackStats& st, const odgs::slam::Tracker& tracker, std::size_t map_points) {
+  const std::size_t frames = st.track_ms.size();
+  std::printf("track: %zu frames, %d posed (%.1f %%), %.1f %% tracked after initialisation, %d lost, %d relocalisations\n",
+              frames, st.posed, 100.0 * st.posed / std::max<std::size_t>(1, frames), 100.0 * st.fraction_after_init(),
+              st.lost, st.reloc);
+  std::printf("track: %d keyframes, %zu map points; tracking %.1f FPS (mean; median %.1f ms wall, %.1f ms CPU), "
+              "mapping median %.1f ms / max %.1f ms, %.1f FPS with mapping\n",
+              tracker.map().num_keyframes(), map_points, st.tracking_fps(), percentile(st.track_ms, 0.5),
+              percentile(st.cpu_ms, 0.5), percentile(st.map_ms, 0.5), percentile(st.map_ms, 1.0), st.total_fps());
+}
+
 int run_track(odgs::runtime::Args& a) {
   const std::string log_dir = a.require("log");
   const std::string out_dir = a.require("out");
@@ -110,17 +170,12 @@ int run_track(odgs::runtime::Args& a) {
   cv::setNumThreads(static_cast<int>(threads));
 
   const ConfigSection root = odgs::runtime::load_config(config_path);
-  odgs::slam::TrackerOptions options = root.has("slam") ? tracker_options(root.section("slam")) : odgs::slam::TrackerOptions{};
+  odgs::slam::TrackerOptions options = odgs::runtime::bind_tracker(root);
   if (features > 0) options.features.max_features = static_cast<int>(features);
   if (window > 0) options.ba_window = static_cast<int>(window);
   if (!detector.empty()) options.features.detector = odgs::slam::parse_feature_detector(detector);
   if (no_ba) options.local_ba = false;
-  odgs::LogReadOptions lo;
-  if (root.has("log")) {
-    const ConfigSection l = root.section("log");
-    if (l.has("quat_order")) lo.quat_order = odgs::parse_quat_order(l.get_string("quat_order"));
-    lo.fps_without_gt = l.get_double("fps_without_gt", lo.fps_without_gt);
-  }
+  const odgs::LogReadOptions lo = odgs::runtime::bind_log(root);
   // Any replay source: a 360VO log, a EuRoC folder (what `odgs record` writes), a folder
   // with timestamps.txt, or an ERP video.
   odgs::ReplayOptions replay;
@@ -156,71 +211,10 @@ int run_track(odgs::runtime::Args& a) {
   tracker.map_points(&X, &rgb);
   odgs::write_file_atomic(out_dir + "/points3d.ply", ply_binary(X, rgb));
 
-  // track.json: per-frame status and timings, summary figures.
-  const auto& results = tracker.results();
-  std::set<double> in_trajectory;
-  for (const auto& p : traj) in_trajectory.insert(p.timestamp);
-  std::vector<double> track_ms, frame_ms, map_ms, cpu_ms;
-  int posed = 0, after_init = 0, tracked_after_init = 0, lost = 0, reloc = 0;
-  bool seen_init = false;
-  std::ostringstream frames;
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    const auto& r = results[i];
-    // "Posed" means a row in trajectory.tum (rotation-only guesses made while waiting
-    // for parallax are not rows unless initialisation later gave them a full pose).
-    const bool has_pose = in_trajectory.count(r.timestamp) > 0;
-    posed += has_pose;
-    if (r.status != odgs::slam::TrackStatus::kInitialising) seen_init = true;
-    if (seen_init) {
-      ++after_init;
-      tracked_after_init += r.status == odgs::slam::TrackStatus::kTracking || r.status == odgs::slam::TrackStatus::kRelocalised;
-      lost += r.status == odgs::slam::TrackStatus::kLost;
-      reloc += r.status == odgs::slam::TrackStatus::kRelocalised;
-    }
-    track_ms.push_back(r.extract_ms + r.track_ms);
-    cpu_ms.push_back(r.track_cpu_ms);
-    map_ms.push_back(r.map_ms);
-    frame_ms.push_back(r.extract_ms + r.track_ms + r.map_ms);
-    char buf[512];
-    std::snprintf(buf, sizeof buf,
-                  "    {\"index\": %lld, \"timestamp\": %.6f, \"status\": \"%s\", \"has_pose\": %s, \"keyframe\": %s, "
-                  "\"features\": %d, \"tracked\": %d, \"gap_frames\": %d, \"extract_ms\": %.3f, \"track_ms\": %.3f, "
-                  "\"map_ms\": %.3f, \"track_cpu_ms\": %.3f}%s\n",
-                  static_cast<long long>(r.frame_index), r.timestamp, odgs::slam::to_string(r.status),
-                  has_pose ? "true" : "false", r.keyframe ? "true" : "false", r.num_features, r.num_tracked,
-                  r.gap_frames, r.extract_ms, r.track_ms, r.map_ms, r.track_cpu_ms, i + 1 < results.size() ? "," : "");
-    frames << buf;
-  }
-  double sum_track = 0, sum_frame = 0;
-  for (double v : track_ms) sum_track += v;
-  for (double v : frame_ms) sum_frame += v;
-  const double tracking_fps = sum_track > 0 ? 1000.0 * results.size() / sum_track : 0;
-  const double total_fps = sum_frame > 0 ? 1000.0 * results.size() / sum_frame : 0;
-  const double frac_after = after_init ? static_cast<double>(tracked_after_init) / after_init : 0;
-  char head[2048];
-  std::snprintf(head, sizeof head,
-                "{\n  \"log\": \"%s\",\n  \"frames\": %zu,\n  \"posed_frames\": %d,\n  \"trajectory_rows\": %zu,\n"
-                "  \"tracked_fraction\": %.6f,\n  \"tracked_fraction_after_init\": %.6f,\n  \"lost_frames\": %d,\n"
-                "  \"relocalisations\": %d,\n  \"keyframes\": %d,\n  \"map_points\": %zu,\n"
-                "  \"tracking_ms_median\": %.3f,\n  \"tracking_ms_p90\": %.3f,\n  \"tracking_fps\": %.3f,\n"
-                "  \"tracking_fps_median\": %.3f,\n  \"tracking_cpu_ms_median\": %.3f,\n  \"tracking_fps_cpu_median\": %.3f,\n"
-                "  \"mapping_ms_median\": %.3f,\n  \"mapping_ms_max\": %.3f,\n  \"fps_including_mapping\": %.3f,\n"
-                "  \"wall_s\": %.3f,\n  \"settings\": {\"detector\": \"%s\", \"max_features\": %d, \"ba_window\": %d, "
-                "\"local_ba\": %s},\n  \"per_frame\": [\n",
-                log_dir.c_str(), results.size(), posed, traj.size(), results.empty() ? 0.0 : double(posed) / results.size(),
-                frac_after, lost, reloc, tracker.map().num_keyframes(), X.size(), percentile(track_ms, 0.5),
-                percentile(track_ms, 0.9), tracking_fps, 1000.0 / std::max(1e-9, percentile(track_ms, 0.5)),
-                percentile(cpu_ms, 0.5), 1000.0 / std::max(1e-9, percentile(cpu_ms, 0.5)), percentile(map_ms, 0.5), percentile(map_ms, 1.0), total_fps,
-                wall_s, odgs::slam::to_string(options.features.detector), options.features.max_features,
-                options.ba_window, options.local_ba ? "true" : "false");
-  odgs::write_file_atomic(out_dir + "/track.json", std::string(head) + frames.str() + "  ]\n}\n");
-  std::printf("track: %zu frames, %d posed (%.1f %%), %.1f %% tracked after initialisation, %d lost, %d relocalisations\n",
-              results.size(), posed, 100.0 * posed / std::max<std::size_t>(1, results.size()), 100.0 * frac_after, lost,
-              reloc);
-  std::printf("track: %d keyframes, %zu map points; tracking %.1f FPS (mean; median %.1f ms wall, %.1f ms CPU), "
-              "mapping median %.1f ms / max %.1f ms, %.1f FPS with mapping\n",
-              tracker.map().num_keyframes(), X.size(), tracking_fps, percentile(track_ms, 0.5), percentile(cpu_ms, 0.5),
-              percentile(map_ms, 0.5), percentile(map_ms, 1.0), total_fps);
+  const TrackStats st = track_stats(tracker.results(), traj);
+  odgs::runtime::write_json_atomic(out_dir + "/track.json",
+                                   track_json(log_dir, st, tracker, traj.size(), X.size(), wall_s, options));
+  print_track_summary(st, tracker, X.size());
   std::printf("track: wrote %s/trajectory.tum, points3d.ply, track.json\n", out_dir.c_str());
   return 0;
 }

@@ -32,6 +32,9 @@ static T convert(const YAML::Node& n, const std::string& file, const std::string
 
 double ConfigSection::get_double(const std::string& key) const { return convert<double>(child(key), file_, where(key), "a number"); }
 int ConfigSection::get_int(const std::string& key) const { return convert<int>(child(key), file_, where(key), "an integer"); }
+long long ConfigSection::get_int64(const std::string& key) const {
+  return convert<long long>(child(key), file_, where(key), "an integer");
+}
 bool ConfigSection::get_bool(const std::string& key) const { return convert<bool>(child(key), file_, where(key), "true or false"); }
 std::string ConfigSection::get_string(const std::string& key) const {
   return convert<std::string>(child(key), file_, where(key), "a string");
@@ -41,6 +44,22 @@ int ConfigSection::get_int(const std::string& key, int fallback) const { return 
 bool ConfigSection::get_bool(const std::string& key, bool fallback) const { return has(key) ? get_bool(key) : fallback; }
 std::string ConfigSection::get_string(const std::string& key, const std::string& fallback) const {
   return has(key) ? get_string(key) : fallback;
+}
+
+std::vector<double> ConfigSection::get_doubles(const std::string& key, std::size_t count) const {
+  const YAML::Node n = child(key);
+  const std::string what = "a list of " + std::to_string(count) + " numbers";
+  if (!n.IsSequence() || n.size() != count) throw InputError(file_, n.Mark().line + 1, where(key) + " must be " + what);
+  std::vector<double> v;
+  for (const auto& e : n) v.push_back(convert<double>(e, file_, where(key), what.c_str()));
+  return v;
+}
+
+int ConfigSection::line(const std::string& key) const { return has(key) ? node_[key].Mark().line + 1 : 0; }
+
+ConfigSection ConfigSection::optional_section(const std::string& key) const {
+  if (!has(key) || node_[key].IsNull()) return ConfigSection(YAML::Node(), file_, path_.empty() ? key : path_ + "." + key);
+  return section(key);
 }
 
 ConfigSection ConfigSection::section(const std::string& key) const {
@@ -63,11 +82,14 @@ void ConfigSection::check_keys(const std::set<std::string>& allowed) const {
 
 ConfigSection load_config(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, 0, "configuration file is missing");
+  YAML::Node root;
   try {
-    return ConfigSection(YAML::LoadFile(path), path, "");
+    root = YAML::LoadFile(path);
   } catch (const YAML::ParserException& e) {
     throw InputError(path, e.mark.line + 1, std::string("YAML syntax error: ") + e.msg);
   }
+  if (!root.IsMap() && !root.IsNull()) throw InputError(path, root.Mark().line + 1, "the configuration must be a mapping of sections");
+  return ConfigSection(root, path, "");
 }
 
 std::string default_config_path() {

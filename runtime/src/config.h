@@ -5,6 +5,7 @@
 
 #include <set>
 #include <string>
+#include <vector>
 
 namespace odgs::runtime {
 
@@ -15,13 +16,23 @@ class ConfigSection {
   // Typed lookups; throw InputError "<file>: key '<path>.<key>' ..." on a missing key or wrong type.
   double get_double(const std::string& key) const;
   int get_int(const std::string& key) const;
+  long long get_int64(const std::string& key) const;
   bool get_bool(const std::string& key) const;
   std::string get_string(const std::string& key) const;
   double get_double(const std::string& key, double fallback) const;
   int get_int(const std::string& key, int fallback) const;
   bool get_bool(const std::string& key, bool fallback) const;
   std::string get_string(const std::string& key, const std::string& fallback) const;
+  // A list of exactly `count` numbers ("background: [0, 0, 0]").
+  std::vector<double> get_doubles(const std::string& key, std::size_t count) const;
   ConfigSection section(const std::string& key) const;
+  // The sub-section, or an empty one (every lookup falls back) when the key is absent or
+  // has no value ("train:" with every key commented out).
+  ConfigSection optional_section(const std::string& key) const;
+  // 1-based line of the key in the file (0 when absent), and "key '<path>.<key>'", for
+  // errors found after a value was read (ranges, unknown names).
+  int line(const std::string& key) const;
+  std::string where(const std::string& key) const;
   // Throws InputError for any key of this section not in `allowed`.
   void check_keys(const std::set<std::string>& allowed) const;
   const YAML::Node& node() const { return node_; }
@@ -29,13 +40,13 @@ class ConfigSection {
 
  private:
   YAML::Node child(const std::string& key) const;
-  std::string where(const std::string& key) const;
   YAML::Node node_;
   std::string file_;
   std::string path_;
 };
 
-// Loads a YAML file (InputError with the parser's line on syntax errors).
+// Loads a YAML file (InputError with the parser's line on syntax errors). The top level
+// must be a mapping of sections (or empty); sections nobody binds are left alone.
 ConfigSection load_config(const std::string& path);
 // config/default.yaml of the source tree (compiled-in path), overridable with $ODGS_CONFIG.
 std::string default_config_path();

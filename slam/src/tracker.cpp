@@ -48,6 +48,7 @@ void TrackerOptions::check() const {
   features.check();
   auto bad = [](const std::string& field, const std::string& why) { throw InputError("slam", 0, field + " " + why); };
   if (min_features < 8) bad("min_features", "must be >= 8");
+  if (!(camera_height >= 0) || !std::isfinite(camera_height)) bad("camera_height", "must be >= 0 metres (0 = unknown)");
   if (!(ransac_px > 0)) bad("ransac_px", "must be > 0");
   if (!(search_radius_px > 0)) bad("search_radius_px", "must be > 0");
   if (max_descriptor_distance < 1 || max_descriptor_distance > 256) bad("max_descriptor_distance", "must be in [1, 256]");

@@ -2,10 +2,12 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <string>
 #include <unordered_map>
 #include <unordered_set>
 
 #include "odgs/capture/conventions.h"
+#include "odgs/capture/error.h"
 #include "odgs/slam/geometry.h"
 #include "tracker_internal.h"
 
@@ -174,6 +176,19 @@ std::vector<StampedPose> Tracker::trajectory() const {
     out.push_back({results_[i].timestamp, T});
   }
   return out;
+}
+
+void Tracker::apply_scale(double s) {
+  if (!(std::isfinite(s) && s > 0))
+    throw InputError("Tracker::apply_scale", 0, "scale must be a finite number > 0, got " + std::to_string(s));
+  auto scale = [s](Pose* T) { T->t *= s; };
+  for (int k = 0; k < map_.num_keyframes(); ++k) scale(&map_.keyframe(k).T_wc);
+  for (int p = 0; p < static_cast<int>(map_.points().size()); ++p) map_.point(p).X_w *= s;
+  for (auto& a : anchors_) scale(&a.T_kc);
+  for (auto& r : results_)
+    if (r.T_wc) scale(&*r.T_wc);
+  if (last_T_wc_) scale(&*last_T_wc_);
+  if (prev_T_wc_) scale(&*prev_T_wc_);
 }
 
 void Tracker::map_points(Points3d* X, std::vector<Eigen::Vector3f>* rgb, int min_observations) const {

@@ -35,6 +35,23 @@ bool is_held_out(std::size_t index, int hold_out_every) {
   return hold_out_every > 0 && index % static_cast<std::size_t>(hold_out_every) == 0;
 }
 
+View view_from_frame(const Frame& frame, const Pose& T_wc) {
+  const std::string what = frame.name.empty() ? "frame " + std::to_string(frame.sequence) : frame.name;
+  if (!frame.camera) throw InputError(what + ": frame has no camera model");
+  if (frame.image.empty() || frame.image.type() != CV_8UC3) throw InputError(what + ": frame image is empty or not 8-bit BGR");
+  if (frame.image.cols != frame.camera->width() || frame.image.rows != frame.camera->height())
+    throw InputError(what + ": image is " + std::to_string(frame.image.cols) + "x" + std::to_string(frame.image.rows) +
+                     " but its camera is " + frame.camera->describe());
+  if (!T_wc.is_finite()) throw InputError(what + ": pose is not finite");
+  View v;
+  v.name = frame.name.empty() ? std::to_string(frame.sequence) + ".png" : frame.name;
+  v.camera = frame.camera;
+  v.T_wc = T_wc;
+  v.rgb = bgr8_to_rgb(frame.image);
+  v.frame = static_cast<int>(frame.sequence);
+  return v;
+}
+
 std::vector<float> bgr8_to_rgb(const cv::Mat& bgr) {
   if (bgr.type() != CV_8UC3) throw std::invalid_argument("bgr8_to_rgb: need CV_8UC3");
   std::vector<float> out(static_cast<std::size_t>(bgr.rows) * bgr.cols * 3);

@@ -108,9 +108,7 @@ int Trainer::next_view() {
 StepResult Trainer::step() {
   if (views_.empty()) throw std::logic_error("Trainer::step: no training views");
   if (model_.empty()) throw std::logic_error("Trainer::step: the model has no Gaussians");
-  ++iteration_;
-  StepResult r;
-  r.iteration = iteration_;
+  ++iteration_;  // the schedules below are evaluated at the iteration about to run
   const DensifyOptions& d = options_.densify;
   const float ext = extent();
   // Schedules.
@@ -122,6 +120,41 @@ StepResult Trainer::step() {
     ++model_.active_sh_degree;
 
   const int vi = next_view();
+  const long long stop = scaled(d.stop_iteration);
+  --iteration_;  // fit_view counts the iteration
+  StepResult r = fit_view(vi, FitPlan{lr.mean, iteration_ + 1 < stop});
+
+  auto t0 = Clock::now();
+  if (iteration_ < stop) {
+    const long long interval = std::max<long long>(options_.min_densify_interval, scaled(d.interval));
+    const long long reset_every =
+        d.opacity_reset_interval > 0
+            ? std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval))
+            : 0;
+    if (iteration_ > scaled(d.start_iteration) && iteration_ % interval == 0) {
+      r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
+      r.densified = true;
+    }
+    if (reset_every > 0 && iteration_ % reset_every == 0) reset_opacity(&model_, &adam_, d.reset_opacity);
+  }
+  // A sweep renders weight_prune_views views: keep it under ~10% of the training work.
+  if (options_.weight_prune_interval > 0 &&
+      iteration_ % std::max<long long>(10LL * options_.weight_prune_views, scaled(options_.weight_prune_interval)) == 0)
+    r.weight_pruned = prune_by_blend_weight();
+  timings_.densify += seconds_since(t0);
+  r.view = vi;
+  r.num_gaussians = model_.size();
+  return r;
+}
+
+StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
+  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::fit_view: bad view index");
+  if (model_.empty()) throw std::logic_error("Trainer::fit_view: the model has no Gaussians");
+  ++iteration_;
+  StepResult r;
+  r.iteration = iteration_;
+  LearningRates lr = options_.lr;
+  lr.mean = plan.mean_lr;
   const View& view = views_[vi];
   const int W = view.width(), H = view.height();
   auto t0 = Clock::now();
@@ -143,35 +176,40 @@ StepResult Trainer::step() {
   ImageGradients ig;
   ig.dL_drgb = dL_drgb_.data();
   raster_->backward(model_, ig, &grads_);
+  r.dL_dpose = grads_.pose;
   timings_.backward += seconds_since(t0);
 
   t0 = Clock::now();
-  const long long stop = scaled(d.stop_iteration);
-  if (iteration_ < stop) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), d);
+  if (plan.accumulate_stats) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), options_.densify);
   adam_.step(&model_, grads_, lr);
   timings_.optimizer += seconds_since(t0);
-
-  t0 = Clock::now();
-  if (iteration_ < stop) {
-    const long long interval = std::max<long long>(options_.min_densify_interval, scaled(d.interval));
-    const long long reset_every =
-        d.opacity_reset_interval > 0
-            ? std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval))
-            : 0;
-    if (iteration_ > scaled(d.start_iteration) && iteration_ % interval == 0) {
-      r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
-      r.densified = true;
-    }
-    if (reset_every > 0 && iteration_ % reset_every == 0) reset_opacity(&model_, &adam_, d.reset_opacity);
-  }
-  // A sweep renders weight_prune_views views: keep it under ~10% of the training work.
-  if (options_.weight_prune_interval > 0 &&
-      iteration_ % std::max<long long>(10LL * options_.weight_prune_views, scaled(options_.weight_prune_interval)) == 0)
-    r.weight_pruned = prune_by_blend_weight();
-  timings_.densify += seconds_since(t0);
   r.view = vi;
   r.num_gaussians = model_.size();
   return r;
+}
+
+void Trainer::remove_view(int vi) {
+  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::remove_view: bad view index");
+  up_sum_ += views_[vi].T_wc.rotation().col(1);
+  views_.erase(views_.begin() + vi);
+  view_weights_.erase(view_weights_.begin() + vi);
+  order_.clear();  // indices moved: the next step reshuffles
+}
+
+void Trainer::set_view_pose(int vi, const Pose& T_wc) {
+  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::set_view_pose: bad view index");
+  if (!T_wc.is_finite()) throw std::invalid_argument("Trainer::set_view_pose: non-finite pose for view " + views_[vi].name);
+  up_sum_ += views_[vi].T_wc.rotation().col(1) - T_wc.rotation().col(1);
+  views_[vi].T_wc = T_wc;
+}
+
+void Trainer::apply_scale(double s) {
+  if (!(s > 0) || !std::isfinite(s)) throw std::invalid_argument("Trainer::apply_scale: scale must be finite and > 0");
+  const float fs = static_cast<float>(s), log_s = static_cast<float>(std::log(s));
+  for (float& m : model_.mean) m *= fs;
+  for (float& l : model_.log_scale) l += log_s;
+  for (View& v : views_) v.T_wc.t *= s;
+  if (extent_override_ > 0) extent_override_ *= fs;
 }
 
 DensifyResult Trainer::densify_and_prune(bool prune_big) {

@@ -3,8 +3,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <set>
 
 #include "config.h"
+#include "config_bind.h"
+#include "config_bind_node.h"
+#include "json.h"
 #include "odgs/capture/error.h"
 
 using odgs::InputError;
@@ -64,4 +69,151 @@ TEST(Config, BundledDefaultLoads) {
   const ConfigSection root = load_config(default_config_path());
   EXPECT_TRUE(root.has("log"));
   EXPECT_EQ(root.section("log").get_string("quat_order"), "xyzw");
+}
+
+// --- Binding sections to the options structs (config_bind.h) ---------------------------------
+
+namespace {
+
+// Dotted paths of every key under a YAML mapping ("lr.mean", ...).
+void yaml_keys(const YAML::Node& n, const std::string& prefix, std::set<std::string>* out) {
+  for (const auto& kv : n) {
+    const std::string key = prefix + kv.first.as<std::string>();
+    if (kv.second.IsMap())
+      yaml_keys(kv.second, key + ".", out);
+    else
+      out->insert(key);
+  }
+}
+
+void json_keys(const Json& j, const std::string& prefix, std::set<std::string>* out) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it->is_object())
+      json_keys(*it, prefix + it.key() + ".", out);
+    else
+      out->insert(prefix + it.key());
+  }
+}
+
+// Every bound value of the sections config_bind.h knows, keyed by section.
+Json all_values(const ConfigSection& root) {
+  Json j;
+  j["log"] = log_values(bind_log(root));
+  j["train"] = train_values(bind_train(root));
+  j["slam"] = tracker_values(bind_tracker(root));
+  j["capture"] = capture_values(bind_capture(root));
+  j["mapper"] = mapper_values(bind_mapper(root));
+  j["node"] = node_values(bind_node(root));
+  return j;
+}
+
+}  // namespace
+
+// default.yaml documents the struct defaults: binding it changes nothing, and it lists every
+// key the binders know (so a new option cannot go undocumented, nor a documented value drift).
+TEST(ConfigBind, DefaultYamlEqualsStructDefaults) {
+  const ConfigSection defaults = load_config(default_config_path());
+  const ConfigSection empty = load_config(write_yaml("empty.yaml", ""));
+  const Json from_file = all_values(defaults), from_structs = all_values(empty);
+  for (const char* section : {"log", "train", "slam", "capture", "mapper", "node"}) {
+    const Json& a = from_file[section];
+    const Json& b = from_structs[section];
+    for (auto it = b.begin(); it != b.end(); ++it)
+      EXPECT_EQ(a[it.key()], *it) << section << "." << it.key() << ": default.yaml differs from the struct default";
+    EXPECT_EQ(a, b) << section;
+    std::set<std::string> documented, bound;
+    yaml_keys(defaults.node()[section], "", &documented);
+    json_keys(b, "", &bound);
+    EXPECT_EQ(documented, bound) << section << ": default.yaml and the binder list different keys";
+  }
+}
+
+TEST(ConfigBind, AbsentOrEmptySectionsAndForeignSectionsKeepDefaults) {
+  const auto path = write_yaml("foreign.yaml", "train:\nother_tool:\n  anything: 1\nplugin: {x: 2}\n");
+  const ConfigSection root = load_config(path);
+  const ConfigSection empty = load_config(write_yaml("empty2.yaml", "# nothing\n"));
+  EXPECT_EQ(all_values(root), all_values(empty));
+  EXPECT_THAT(error_of([] { load_config(write_yaml("list.yaml", "- 1\n- 2\n")); }), HasSubstr("mapping of sections"));
+}
+
+TEST(ConfigBind, UnknownKeyNamesFileLineAndAllowedKeys) {
+  const auto path = write_yaml("unknown.yaml", "train:\n  lr:\n    mean: 1.0e-4\n    meen_final: 2\n");
+  const std::string e = error_of([&] { bind_train(load_config(path)); });
+  EXPECT_THAT(e, HasSubstr(path + ":4:"));
+  EXPECT_THAT(e, HasSubstr("unknown key 'train.lr.meen_final'"));
+  EXPECT_THAT(e, HasSubstr("allowed: adam_beta1, adam_beta2, adam_eps, log_scale, mean, mean_delay_mult"));
+  const auto capture = write_yaml("unknown_capture.yaml", "capture:\n  devise: /dev/video2\n");
+  EXPECT_THAT(error_of([&] { bind_capture(load_config(capture)); }), HasSubstr("unknown key 'capture.devise'"));
+  const auto slam = write_yaml("unknown_slam.yaml", "slam:\n  features:\n    max_feature: 10\n");
+  EXPECT_THAT(error_of([&] { bind_tracker(load_config(slam)); }), HasSubstr("unknown key 'slam.features.max_feature'"));
+}
+
+TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
+  auto expect = [](const std::string& name, const std::string& text, const std::function<void(const ConfigSection&)>& bind,
+                   const std::string& where, const std::string& what) {
+    const auto path = write_yaml(name, text);
+    const std::string e = error_of([&] { bind(load_config(path)); });
+    EXPECT_THAT(e, HasSubstr(path + where)) << text;
+    EXPECT_THAT(e, HasSubstr(what)) << text;
+  };
+  const auto train = [](const ConfigSection& r) { bind_train(r); };
+  expect("t1.yaml", "slam:\n  min_features: 1\n  features:\n    max_features: many\n",
+         [](const ConfigSection& r) { bind_tracker(r); }, ":4:", "'slam.features.max_features' must be an integer");
+  expect("t2.yaml", "train:\n  extent_from_points: maybe\n", train, ":2:", "'train.extent_from_points' must be true or false");
+  expect("t3.yaml", "train:\n  camera_model: fisheye\n", train, ":2:",
+         "'train.camera_model' must be one of: erp, cubemap (got 'fisheye')");
+  expect("t4.yaml", "train:\n  densify:\n    max_gaussians: -5\n", train, ":3:", "'train.densify.max_gaussians' must be >= 0");
+  expect("t5.yaml", "train:\n  render:\n    background: [0, 1]\n", train, ":3:", "must be a list of 3 numbers");
+  expect("t6.yaml", "train:\n  lr: 0.1\n", train, ":2:", "'train.lr' must be a mapping");
+  expect("t7.yaml", "log:\n  quat_order: zyxw\n", [](const ConfigSection& r) { bind_log(r); }, ":2:",
+         "must be one of: xyzw, wxyz");
+  // check() runs in the binder; its errors name the file.
+  expect("t8.yaml", "train:\n  sh_degree: 7\n", train, ": ", "sh_degree must be in 0..3");
+  expect("t9.yaml", "log:\n  fps_without_gt: 0\n", [](const ConfigSection& r) { bind_log(r); }, ": ", "fps_without_gt");
+  expect("t10.yaml", "capture:\n  width: -1\n", [](const ConfigSection& r) { bind_capture(r); }, ": ", "width");
+  expect("t11.yaml", "train:\n  render:\n    backend: vulkan\n", train, ": ", "render.backend 'vulkan' is not one of: auto");
+}
+
+TEST(ConfigBind, TrainHonoursLogQuatOrder) {
+  EXPECT_EQ(bind_train(load_config(write_yaml("q0.yaml", ""))).dataset.quat_order, odgs::QuatOrder::kXYZW);
+  const ConfigSection root = load_config(write_yaml("q1.yaml", "log:\n  quat_order: wxyz\n"));
+  EXPECT_EQ(bind_train(root).dataset.quat_order, odgs::QuatOrder::kWXYZ);
+  EXPECT_EQ(bind_log(root).quat_order, odgs::QuatOrder::kWXYZ);
+}
+
+// A file that sets a few keys changes exactly those and keeps every other default.
+TEST(ConfigBind, PartialTrainFile) {
+  const auto path = write_yaml("partial.yaml",
+                               "train:\n  iterations: 500\n  camera_model: cubemap\n  lr:\n    mean: 3.0e-4\n"
+                               "  render:\n    background: [1, 1, 1]\n  densify:\n    interval: 50\n"
+                               "    max_gaussians: 100000\n  seed: 7\n");
+  const TrainConfig c = bind_train(load_config(path));
+  EXPECT_EQ(c.iterations, 500);
+  EXPECT_EQ(c.dataset.camera_mode, odgs::splat::CameraMode::kCubemap);
+  EXPECT_FLOAT_EQ(c.trainer.lr.mean, 3.0e-4f);
+  EXPECT_EQ(c.trainer.render.background, (std::array<float, 3>{1, 1, 1}));
+  EXPECT_EQ(c.trainer.densify.interval, 50);
+  EXPECT_EQ(c.trainer.densify.max_gaussians, 100000u);
+  EXPECT_EQ(c.trainer.seed, 7u);
+  EXPECT_EQ(c.init.max_sh_degree, c.trainer.sh_degree);
+
+  const TrainConfig defaults;
+  Json expected = train_values(defaults);
+  expected["iterations"] = 500;
+  expected["camera_model"] = "cubemap";
+  expected["lr"]["mean"] = 3.0e-4;
+  expected["render"]["background"] = {1.0, 1.0, 1.0};
+  expected["densify"]["interval"] = 50;
+  expected["densify"]["max_gaussians"] = 100000;
+  expected["seed"] = 7;
+  EXPECT_EQ(train_values(c), expected);
+}
+
+// Floats are listed as the decimals the file would hold, not as their binary expansion.
+TEST(ConfigBind, ValuesListFloatsAsWritten) {
+  const TrainConfig defaults;
+  const Json v = train_values(defaults);
+  EXPECT_EQ(json_text(v["loss"]["ssim_lambda"]), "0.2\n");
+  EXPECT_EQ(v["lr"]["sh_rest"].get<double>(), 1.25e-4);
+  EXPECT_EQ(v["render"]["eval_dilation"], "centre");
 }

@@ -133,12 +133,14 @@ TEST(RasterRender, FloatMatchesDoubleOnRoomScene) {
     };
     const double e_mean = rel(Gf.mean, Gd.mean), e_ls = rel(Gf.log_scale, Gd.log_scale), e_q = rel(Gf.quat, Gd.quat);
     const double e_op = rel(Gf.opacity, Gd.opacity), e_sh = rel(Gf.sh, Gd.sh);
+    const double e_pose = rel(std::vector<float>(Gf.pose.begin(), Gf.pose.end()),
+                              std::vector<double>(Gd.pose.begin(), Gd.pose.end()));
     std::printf("  %-6s float vs double: max|rgb| %.2e  max|depth| %.2e  grad rel: mean %.2e log_scale %.2e quat %.2e "
-                "opacity %.2e sh %.2e\n",
-                to_string(k), max_rgb, max_depth, e_mean, e_ls, e_q, e_op, e_sh);
+                "opacity %.2e sh %.2e pose %.2e\n",
+                to_string(k), max_rgb, max_depth, e_mean, e_ls, e_q, e_op, e_sh, e_pose);
     EXPECT_LT(max_rgb, 2e-3);
     EXPECT_LT(max_depth, 2e-2);
-    for (double e : {e_mean, e_ls, e_q, e_op, e_sh}) EXPECT_LT(e, 1e-2) << to_string(k);
+    for (double e : {e_mean, e_ls, e_q, e_op, e_sh, e_pose}) EXPECT_LT(e, 1e-2) << to_string(k);
   }
 }
 
@@ -218,8 +220,11 @@ TEST(RasterRender, SimdKernelsMatchScalar) {
         return std::sqrt(n / std::max(d, 1e-30));
       };
       const double em = rel(g.mean, gref.mean), eo = rel(g.opacity, gref.opacity), es = rel(g.sh, gref.sh);
-      std::printf("  %-34s %-6s vs scalar: max|rgb| %.2e max|depth| %.2e grad rel mean %.2e opacity %.2e sh %.2e\n",
-                  cam->describe().c_str(), to_string(k), max_rgb, max_depth, em, eo, es);
+      const double ep = rel(std::vector<float>(g.pose.begin(), g.pose.end()),
+                            std::vector<float>(gref.pose.begin(), gref.pose.end()));
+      std::printf("  %-34s %-6s vs scalar: max|rgb| %.2e max|depth| %.2e grad rel mean %.2e opacity %.2e sh %.2e pose %.2e\n",
+                  cam->describe().c_str(), to_string(k), max_rgb, max_depth, em, eo, es, ep);
+      EXPECT_LT(ep, 1e-3);
       EXPECT_LT(max_rgb, 1e-4);
       EXPECT_LT(max_depth, 1e-3);
       EXPECT_LT(em, 1e-3);
@@ -295,7 +300,8 @@ TEST(RasterRender, HardCasesStayFinite) {
         rast->backward(model, ImageGradients{dl.data(), da.data(), dd.data()}, &g);
         const bool ok = all_finite(out.rgb) && all_finite(out.alpha) && all_finite(out.depth) &&
                         all_finite(out.radius_px) && all_finite(g.mean) && all_finite(g.log_scale) &&
-                        all_finite(g.quat) && all_finite(g.opacity) && all_finite(g.sh) && all_finite(g.mean2d_px);
+                        all_finite(g.quat) && all_finite(g.opacity) && all_finite(g.sh) && all_finite(g.mean2d_px) &&
+                        all_finite(g.pose);
         EXPECT_TRUE(ok) << h.name << " " << cam->describe() << " " << to_string(k);
         if (std::string(h.name) == "NaN / Inf parameters") {
           EXPECT_EQ(out.stats.culled_nonfinite, 3u);

@@ -7,27 +7,6 @@
 
 namespace odgs::splat {
 
-void GaussianGradients::resize_zero(std::size_t n) {
-  mean.assign(3 * n, 0.0f);
-  log_scale.assign(3 * n, 0.0f);
-  quat.assign(4 * n, 0.0f);
-  opacity.assign(n, 0.0f);
-  sh.assign(static_cast<std::size_t>(kShFloats) * n, 0.0f);
-  mean2d_px.assign(2 * n, 0.0f);
-}
-
-std::vector<float>& GaussianGradients::buffer(Param p) {
-  switch (p) {
-    case Param::kMean: return mean;
-    case Param::kLogScale: return log_scale;
-    case Param::kQuat: return quat;
-    case Param::kOpacity: return opacity;
-    case Param::kSh: return sh;
-    default: break;
-  }
-  throw std::out_of_range("GaussianGradients::buffer: bad parameter family");
-}
-
 namespace {
 
 class CpuRasterizer final : public Rasterizer {
@@ -51,6 +30,7 @@ class CpuRasterizer final : public Rasterizer {
     std::swap(grads->mean, g_.mean), std::swap(grads->log_scale, g_.log_scale), std::swap(grads->quat, g_.quat);
     std::swap(grads->opacity, g_.opacity), std::swap(grads->sh, g_.sh), std::swap(grads->mean2d_px, g_.mean2d_px);
     engine_.backward(view_of(model), dL.dL_drgb, dL.dL_dalpha, dL.dL_ddepth, &g_);
+    grads->pose = g_.pose;
     std::swap(grads->mean, g_.mean), std::swap(grads->log_scale, g_.log_scale), std::swap(grads->quat, g_.quat);
     std::swap(grads->opacity, g_.opacity), std::swap(grads->sh, g_.sh), std::swap(grads->mean2d_px, g_.mean2d_px);
   }
@@ -72,12 +52,5 @@ class CpuRasterizer final : public Rasterizer {
 }  // namespace
 
 std::unique_ptr<Rasterizer> make_cpu_rasterizer() { return std::make_unique<CpuRasterizer>(); }
-
-std::vector<float> normalised_depth(const RenderOutput& out, float min_alpha) {
-  std::vector<float> d(out.depth.size(), 0.0f);
-  for (std::size_t i = 0; i < d.size() && i < out.alpha.size(); ++i)
-    if (out.alpha[i] >= min_alpha) d[i] = out.depth[i] / out.alpha[i];
-  return d;
-}
 
 }  // namespace odgs::splat

@@ -207,34 +207,6 @@ BlendKernel best_blend_kernel() {
   return BlendKernel::kScalar;
 }
 
-void RenderOptions::check() const {
-  if (!(near >= 0.0f) || !std::isfinite(near))
-    throw std::invalid_argument("RenderOptions.near must be finite and >= 0");
-  for (float b : background)
-    if (!std::isfinite(b)) throw std::invalid_argument("RenderOptions.background must be finite");
-  if (threads < 0) throw std::invalid_argument("RenderOptions.threads must be >= 0");
-  if (!(max_tile_fraction > 0.0f && max_tile_fraction <= 1.0f))
-    throw std::invalid_argument("RenderOptions.max_tile_fraction must be in (0, 1]");
-  if (!(dilation >= 0.0f) || !std::isfinite(dilation))
-    throw std::invalid_argument("RenderOptions.dilation must be finite and >= 0");
-  if (ref_erp_width < 0 || (ref_erp_width > 0 && (!(ref_dilation >= 0.0f) || !std::isfinite(ref_dilation))))
-    throw std::invalid_argument("RenderOptions.ref_erp_width must be >= 0 and ref_dilation finite and >= 0");
-  if (ref_erp_width > 0 && !(std::isfinite(ref_up_world[0] + ref_up_world[1] + ref_up_world[2]) &&
-                             ref_up_world[0] * ref_up_world[0] + ref_up_world[1] * ref_up_world[1] + ref_up_world[2] * ref_up_world[2] > 1e-12))
-    throw std::invalid_argument("RenderOptions.ref_up_world must be a finite non-zero vector");
-}
-
-static double pixels_per_radian(const CameraModel& c) {
-  if (c.type() == CameraType::kEquirectangular) return c.width() / (2.0 * 3.14159265358979323846);
-  const auto& p = static_cast<const Pinhole&>(c);
-  return std::sqrt(p.fx() * p.fy());
-}
-
-float matched_dilation(const CameraModel& trained, const CameraModel& render, float base) {
-  const double ratio = pixels_per_radian(render) / pixels_per_radian(trained);
-  return static_cast<float>(base * std::max(1.0, ratio * ratio));
-}
-
 // ---------------------------------------------------------------------------------------
 template <typename T>
 struct RasterEngine<T>::Impl {
@@ -307,6 +279,26 @@ struct RasterEngine<T>::Impl {
     for (int j = 0; j < L.n; ++j)
       if (L.u[raster::kEntryStride * j] - lo >= half || L.u[raster::kEntryStride * j] - hi < -half) return W;
     return T(0);
+  }
+
+  // Pose gradient (RasterGradsT::pose): per-chunk sums of the world mean gradients and of
+  // the camera-rotation gradients, reduced in chunk order (thread-count independent).
+  struct PoseSums {
+    double dmean[3] = {0, 0, 0}, dphi[3] = {0, 0, 0};
+  };
+  std::vector<PoseSums> chunk_pose;
+  // A render depends on the camera centre only through mean - centre (projection, depth
+  // and the SH view direction), so dL/drho = -R_cw sum_i dL/dmean_i with no term of its own;
+  // dL/dphi is the sum of the per-Gaussian terms of projection.h camera_rotation_vjp.
+  void reduce_pose(RasterGradsT<T>* grads) const {
+    PoseSums tot;
+    for (const PoseSums& c : chunk_pose)
+      for (int k = 0; k < 3; ++k) tot.dmean[k] += c.dmean[k], tot.dphi[k] += c.dphi[k];
+    for (int i = 0; i < 3; ++i) {
+      grads->pose[i] = -(double(cam.R[3 * i]) * tot.dmean[0] + double(cam.R[3 * i + 1]) * tot.dmean[1] +
+                         double(cam.R[3 * i + 2]) * tot.dmean[2]);
+      grads->pose[3 + i] = tot.dphi[i];
+    }
   }
 
   void forward(const GaussianSet<T>& g, const CameraParams<T>& camera, const RenderOptions& options,
@@ -589,9 +581,13 @@ void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, 
   grads->opacity.resize(n), grads->sh.resize(static_cast<std::size_t>(kShFloats) * n), grads->mean2d_px.resize(2 * n);
   const std::size_t nchunks = (n + kChunk - 1) / kChunk;
   const T near = T(opt.near);
+  // Pose gradient partial sums per chunk (double; summed in chunk order below): the world
+  // mean gradients (-> translation) and the per-Gaussian camera-rotation gradients.
+  chunk_pose.assign(nchunks, PoseSums{});
   pool.parallel_for(nchunks, [&](std::size_t c, int) {
     const std::size_t i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
     Projected<T> p;
+    PoseSums& ps = chunk_pose[c];
     for (std::size_t i = i0; i < i1; ++i) {
       T* gsh = &grads->sh[static_cast<std::size_t>(kShFloats) * i];
       for (int k = 0; k < 3; ++k) grads->mean[3 * i + k] = T(0);
@@ -613,8 +609,9 @@ void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, 
       const T dL_dconic[3] = {acc[raster::kGa], acc[raster::kGb], acc[raster::kGc]};
       grads->mean2d_px[2 * i] = dL_duv[0], grads->mean2d_px[2 * i + 1] = dL_duv[1];
       T* dm = &grads->mean[3 * i];
+      T dL_dphi[3];
       raster::project_gaussian_vjp(cam, p, dL_duv, dL_dconic, acc[raster::kGdepth], dm, &grads->log_scale[3 * i],
-                                   &grads->quat[4 * i]);
+                                   &grads->quat[4 * i], dL_dphi);
       // Opacity: alpha_o = sigmoid(logit).
       const T o = rec[static_cast<std::size_t>(kRecStride) * i + 5];
       grads->opacity[i] = acc[raster::kGop] * o * (T(1) - o);
@@ -624,8 +621,10 @@ void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, 
       const T dL_drgb_g[3] = {acc[raster::kGr], acc[raster::kGg], acc[raster::kGbl]};
       raster::sh_to_color_vjp<T>(sh_degree, g.sh + static_cast<std::size_t>(kShFloats) * i, dir, p.r, clamp_mask[i],
                                  dL_drgb_g, &grads->sh[static_cast<std::size_t>(kShFloats) * i], dm);
+      for (int k = 0; k < 3; ++k) ps.dmean[k] += double(dm[k]), ps.dphi[k] += double(dL_dphi[k]);
     }
   });
+  reduce_pose(grads);
   times.reduce_ms = ms_since(t0);
 }
 

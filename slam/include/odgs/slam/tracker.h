@@ -59,6 +59,10 @@ struct TrackerOptions {
   // Relocalisation.
   int reloc_min_inliers = 30;
   int reloc_max_keyframes = 40;         // most recent first
+  // Metric scale: the camera's height above the floor in metres (a fixed mount), 0 = unknown.
+  // The tracker itself does not use it; the mapping node scales the map to metres with it
+  // (metric_scale.h, Tracker::apply_scale).
+  double camera_height = 0.0;
   void check() const;                   // throws InputError naming the field
 };
 
@@ -90,6 +94,14 @@ class Tracker {
   std::vector<StampedPose> trajectory() const;
   // Good map points and their colours (for points3d.ply).
   void map_points(Points3d* X, std::vector<Eigen::Vector3f>* rgb, int min_observations = 2) const;
+  // Multiplies every length of the map and of the tracking state by `s` (finite, > 0;
+  // InputError otherwise), a similarity about the world origin = the first keyframe's
+  // centre (BA keeps keyframe 0 fixed): keyframe centres, map points, the motion model,
+  // the anchors of trajectory() and the poses in results(). Everything else (residuals,
+  // gates, parallax tests) is angular, so tracking and local BA go on in the new units.
+  // Use: metric scale from estimate_metric_scale (metric_scale.h). Before initialisation
+  // there is nothing to scale and it is a no-op.
+  void apply_scale(double s);
 
  private:
   struct FrameState;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "odgs/capture/camera_model.h"
+#include "odgs/capture/frame.h"
 #include "odgs/capture/pose.h"
 
 namespace odgs::splat {
@@ -73,6 +74,12 @@ Dataset load_dataset(const std::string& path, const DatasetOptions& options);
 float camera_extent(const std::vector<View>& views);
 // Bounding box of the camera centres.
 Eigen::AlignedBox3f camera_bounds(const std::vector<View>& views);
+
+// A training / evaluation view from a capture Frame (any FrameSource: 360VO, EuRoC, ERP
+// video, live) and a pose: the frame's camera and image (BGR8 -> float RGB), its name.
+// Throws InputError when the frame has no camera, an empty image or a size that differs
+// from its camera, or the pose is not finite.
+View view_from_frame(const Frame& frame, const Pose& T_wc);
 
 std::vector<float> bgr8_to_rgb(const cv::Mat& bgr);
 cv::Mat rgb_to_bgr8(const float* rgb, int width, int height);

@@ -19,7 +19,7 @@ struct LearningRates {
   float quat = 1e-3f;
   float opacity = 0.05f;
   float sh_dc = 2.5e-3f;
-  float sh_rest = 2.5e-3f / 20.0f;
+  float sh_rest = 1.25e-4f;  // sh_dc / 20 (3DGS), written as config/default.yaml has it (2.5e-3f / 20.0f is 1 ulp lower)
   void check() const;  // throws InputError on negative / non-finite values
 };
 

@@ -647,11 +647,28 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
   return ProjectStatus::kOk;
 }
 
+// Camera-rotation gradient of one Gaussian, for the right perturbation R_wc' = R_wc Exp(phi)
+// (phi in the camera frame): R_cw' = (I - [phi]x) R_cw, so the camera-frame mean moves by
+// dt = t x phi and M = J R_cw by -J [phi]x R_cw (J itself changes only through t). With
+// dL/dt the whole camera-frame mean gradient (pixel, depth and the J chain) and dL/dJ that of
+// compute_cov2d_vjp:
+//   dL/dphi = dL/dt x t + vee(B - B^T),  B = dL/dJ^T J (3x3; = 2 Sigma_cam dL/dSigma_cam),
+// vee([a]x) = a. The translation half needs no per-Gaussian term: everything depends on
+// mean - centre, so dL/drho = -R_cw sum dL/dmean (rasterizer backward).
+template <typename T>
+inline void camera_rotation_vjp(const T* t, const T* dL_dt, const T* J, const T* dL_dJ, T* dL_dphi) {
+  auto B = [&](int i, int j) { return dL_dJ[i] * J[j] + dL_dJ[3 + i] * J[3 + j]; };
+  dL_dphi[0] = dL_dt[1] * t[2] - dL_dt[2] * t[1] + B(2, 1) - B(1, 2);
+  dL_dphi[1] = dL_dt[2] * t[0] - dL_dt[0] * t[2] + B(0, 2) - B(2, 0);
+  dL_dphi[2] = dL_dt[0] * t[1] - dL_dt[1] * t[0] + B(1, 0) - B(0, 1);
+}
+
 // Backward of project_gaussian: given dL/d(u, v), dL/dconic and dL/dr, accumulates
-// dL/dmean and writes dL/dlog_scale, dL/dquat.
+// dL/dmean and writes dL/dlog_scale, dL/dquat, and (when dL_dphi is not null) this
+// Gaussian's camera-rotation gradient (camera_rotation_vjp).
 template <typename T>
 inline void project_gaussian_vjp(const CameraParams<T>& cam, const Projected<T>& p, const T* dL_duv, const T* dL_dconic,
-                                 T dL_dr, T* dL_dmean, T* dL_dlog_scale, T* dL_dquat) {
+                                 T dL_dr, T* dL_dmean, T* dL_dlog_scale, T* dL_dquat, T* dL_dphi = nullptr) {
   T dL_dt[3];
   T P[6];
   if (cam.erp)
@@ -669,6 +686,7 @@ inline void project_gaussian_vjp(const CameraParams<T>& cam, const Projected<T>&
   else
     pinhole_cov_jacobian_vjp(cam, p.t, dL_dJ, dJ_dt);
   for (int i = 0; i < 3; ++i) dL_dt[i] += dJ_dt[i];
+  if (dL_dphi) camera_rotation_vjp(p.t, dL_dt, p.J, dL_dJ, dL_dphi);
   T dm[3];
   mat3t_vec(cam.R, dL_dt, dm);
   for (int i = 0; i < 3; ++i) dL_dmean[i] += dm[i];

@@ -53,6 +53,9 @@ struct RasterOutputT {
 template <typename T>
 struct RasterGradsT {
   std::vector<T> mean, log_scale, quat, opacity, sh, mean2d_px;
+  // dL/dxi of the camera pose (GaussianGradients::pose): rho (translation) then phi
+  // (rotation), both in the camera frame, T_wc' = T_wc Exp(xi). Double accumulation.
+  std::array<double, 6> pose{};
 };
 
 const char* to_string(BlendKernel k);

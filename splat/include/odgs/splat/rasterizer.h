@@ -84,10 +84,16 @@ struct ImageGradients {
   const float* dL_ddepth = nullptr;  // H*W
 };
 
-// Same layout as GaussianModel, plus the screen-space mean gradient for densification.
+// Same layout as GaussianModel, plus the screen-space mean gradient for densification and
+// the photometric gradient of the camera pose.
 struct GaussianGradients {
   std::vector<float> mean, log_scale, quat, opacity, sh;
   std::vector<float> mean2d_px;  // 2N: dL/d(u, v) in pixel units
+  // dL/dxi for the right perturbation of the camera-to-world pose of the last forward,
+  // T_wc' = T_wc Exp(xi), xi = (rho, phi): rho the translation, phi the rotation vector, both
+  // in the camera frame (R_wc' = R_wc Exp(phi), c' = c + R_wc rho). Deterministic
+  // (fixed-order double sums) for any thread count. docs/rasterizer.md "Pose gradient".
+  std::array<double, 6> pose{};
   void resize_zero(std::size_t n);
   std::vector<float>& buffer(Param p);
 };
@@ -105,6 +111,13 @@ class Rasterizer {
 // CPU rasterizer (splat/src/raster/): exact ODGS ERP + pinhole EWA, forward and backward,
 // seam wrap, multithreaded and bit-identical for any thread count (docs/rasterizer.md).
 std::unique_ptr<Rasterizer> make_cpu_rasterizer();
+
+// Backend by name: "cpu", or "auto" = the best backend built (today the CPU one; a CUDA
+// backend will come first once it is built). Any other name throws odgs::InputError
+// listing the valid names.
+std::unique_ptr<Rasterizer> make_rasterizer(const std::string& name);
+// Names of the backends built into this binary, best first (without "auto").
+std::vector<std::string> rasterizer_backends();
 
 // Normalised (expected) radial depth depth / alpha per pixel; 0 where alpha < min_alpha.
 // (Added by the rasterizer helper; additive.)

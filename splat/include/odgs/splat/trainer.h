@@ -8,6 +8,7 @@
 // rate decay) are written for `reference_iterations` (30k, as 3DGS) and scaled to the
 // schedule length given by set_schedule_length() (a run of --iterations N, or the
 // estimate of how many iterations a wall-clock budget allows).
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -83,6 +84,15 @@ struct StepResult {
   bool densified = false;
   DensifyResult densify;
   std::size_t weight_pruned = 0;
+  // dL/dxi of the view's pose for T_wc' = T_wc * Exp(xi), xi = (rho, phi) in the camera
+  // frame (Rasterizer GaussianGradients::pose); the incremental mapper refines poses with it.
+  std::array<double, 6> dL_dpose{};
+};
+
+// What one fit_view() call does besides render / loss / backward / Adam.
+struct FitPlan {
+  float mean_lr = 0.0f;        // absolute position learning rate (already times the extent)
+  bool accumulate_stats = true;  // densification statistics
 };
 
 struct ViewMetrics {
@@ -132,6 +142,20 @@ class Trainer {
   // views or Gaussians.
   StepResult step();
   long long iteration() const { return iteration_; }
+  // One iteration on view `view_index` with an explicit plan and no scheduled densification,
+  // opacity reset or SH increase (the caller owns the schedule: incremental mapping).
+  StepResult fit_view(int view_index, const FitPlan& plan);
+  // Removes a training view (bounded memory of a long-running mapper).
+  void remove_view(int view_index);
+  // Moves a training view (pose updates of the front end, photometric refinement).
+  void set_view_pose(int view_index, const Pose& T_wc);
+  // Scales the whole scene about the world origin: Gaussian means and sizes, view
+  // positions and the fixed extent (metric scale found after mapping started).
+  void apply_scale(double s);
+  // The rasterizer the trainer renders with (for insertion renders and pose refinement on
+  // the same thread; not thread-safe).
+  Rasterizer& rasterizer() { return *raster_; }
+  GaussianModel& mutable_model() { return model_; }
 
   DensifyResult densify_and_prune(bool prune_big);
   // Blending-weight sweep (see TrainerOptions); returns the number pruned.

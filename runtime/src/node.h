@@ -1,0 +1,84 @@
+#pragma once
+// The mapping node: a facade that owns the threads of capture -> tracking -> Gaussian
+// mapping (stella_vslam's "system"), with a bounded queue between tracking and mapping.
+//
+//   tracking thread   pulls the FrameSource (a replay, or a live camera through its
+//                     keep-latest mailbox), runs the Tracker, fixes the metric scale from
+//                     the camera height, and hands posed frames, keyframes' points and
+//                     pose updates (after local BA) to the mapper's queue;
+//   mapping thread    runs the IncrementalMapper: a view per frame, insertion on keyframes,
+//                     a fixed number of iterations per frame (deterministic) or as many as
+//                     fit until the next frame (real time); periodic checkpoints;
+//   caller's thread   prints progress, and at the end refines, poses the held-out frames
+//                     on the map, evaluates and writes the outputs (node_finish.cpp).
+//
+// Deterministic mode (replays, the default): tracking waits for room in the queue, every
+// frame is used and the mapper runs a fixed schedule, so the same input and seed give the
+// same map. Real-time / live: tracking never waits for mapping; when the queue is full the
+// oldest non-keyframe frame is dropped (counted), so memory is bounded.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "odgs/capture/frame_source.h"
+#include "odgs/slam/tracker.h"
+#include "odgs/splat/map_checkpoint.h"
+#include "odgs/splat/mapper.h"
+#include "odgs/splat/ply.h"
+#include "stop_signal.h"
+
+namespace odgs::runtime {
+
+struct NodeOptions {
+  std::string out_dir = "out/map";
+  std::string poses = "track";       // track: the front end | gt: the frames' ground truth (ablation)
+  bool realtime = false;             // the source releases frames on their timestamps (or is live)
+  int hold_out_every = 8;            // frames 0, N, 2N ... are tracked but never trained on (0 = none)
+  int iterations_per_frame = 8;      // deterministic: mapper iterations after each frame ...
+  int iterations_per_keyframe = 30;  // ... and after each keyframe
+  int refine_iterations = 600;       // at the end (deterministic)
+  double refine_seconds = 0.0;       // > 0: refine for this long instead
+  std::size_t queue_capacity = 6;    // frames between tracking and mapping
+  std::size_t max_pending_frames = 32;  // frames kept while the tracker initialises
+  std::size_t max_held_out = 512;    // held-out frames kept for evaluation
+  double camera_height = 0.0;        // metres above the floor (slam.camera_height); 0 = scale stays arbitrary
+  int scale_after_keyframes = 8;     // fix the metric scale once the tracker has this many keyframes (and re-check every N more)
+  double scale_update_threshold = 0.01;  // a re-estimate is applied when it differs by more than this
+  int checkpoint_every_keyframes = 10;  // 0 = only at the end
+  bool write_images = true;          // OUT/test/, OUT/test_persp/
+  bool quiet = false;
+  double progress_interval_s = 2.0;
+  std::int64_t max_frames = 0;       // 0 = the whole source
+  splat::PoseRefineOptions pose_refine;  // held-out / dropped frames against the map
+  std::string log_dir;               // the 360VO log (for persp/ views), "" for other sources
+  void check() const;                // throws InputError naming the field
+};
+
+struct NodeResult {
+  int exit_code = 0;      // 0, or 130 when stopped by a signal (outputs written all the same)
+  std::string report_path;
+};
+
+class MappingNode {
+ public:
+  MappingNode(const NodeOptions& options, const slam::TrackerOptions& tracker, const splat::MapperOptions& mapper,
+              const splat::TrainerOptions& trainer, const std::string& backend);
+  ~MappingNode();
+  // Runs the node over `source` until it ends or `stop` is requested, then finishes
+  // (refinement, evaluation, outputs). Throws InputError on bad input.
+  NodeResult run(FrameSource& source, const StopToken& stop);
+  // Continues from a checkpoint: the mapper state is restored, and the first
+  // frames_consumed frames of the source only run through the front end (deterministic, so
+  // it reaches the state it had) before mapping resumes.
+  void resume(const splat::MapCheckpoint& checkpoint);
+  // --poses gt: the points the map is seeded from (the log's points3d.ply).
+  void set_ground_truth_points(splat::PointCloud points);
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace odgs::runtime

@@ -1,0 +1,208 @@
+// Mapping node, the end: refinement, every pose on the map, evaluation, outputs.
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "node_impl.h"
+#include "node_report.h"
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+#include "odgs/slam/trajectory_eval.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/metrics.h"
+
+namespace fs = std::filesystem;
+
+namespace odgs::runtime {
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void write_png(const fs::path& path, const std::vector<float>& rgb, int w, int h) {
+  std::vector<uchar> buf;
+  if (!cv::imencode(".png", splat::rgb_to_bgr8(rgb.data(), w, h), buf)) throw std::runtime_error("cannot encode " + path.string());
+  write_file_atomic(path.string(), std::string(buf.begin(), buf.end()));
+}
+
+std::string png_name(const std::string& name) { return fs::path(name).stem().string() + ".png"; }
+
+// Depth error of the map at one held-out frame: rendered expected range (alpha-normalised,
+// alpha >= 0.5) times `scale` against the frame's ray-cast range; relative errors appended
+// by latitude band (0: below -30 deg, 1: |lat| <= 30, 2: above 30).
+void depth_errors(splat::Rasterizer& raster, const splat::GaussianModel& model, const splat::RenderOptions& ro0,
+                  const Frame& f, const Pose& T_wc, double scale, std::vector<double> bands[3]) {
+  if (f.depth.empty() || f.depth.type() != CV_32F) return;
+  splat::RenderOptions ro = ro0;
+  ro.render_depth = true;
+  splat::RenderOutput out;
+  raster.forward(model, *f.camera, T_wc, ro, &out);
+  const int W = out.width, H = out.height;
+  if (f.depth.cols != W || f.depth.rows != H) return;
+  for (int y = 0; y < H; ++y) {
+    const double lat = 90.0 - 180.0 * (y + 0.5) / H;
+    const int band = lat < -30 ? 0 : (lat > 30 ? 2 : 1);
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * W + x;
+      const float gt = f.depth.at<float>(y, x);
+      if (!(gt > 0) || out.alpha[p] < 0.5f) continue;
+      const double r = scale * out.depth[p] / out.alpha[p];
+      bands[band].push_back(std::abs(r - gt) / gt);
+    }
+  }
+}
+
+}  // namespace
+
+NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop, bool interrupted) {
+  NodeReport rep;
+  const fs::path out(opt.out_dir);
+  fs::create_directories(out);
+  // 1. Refinement (skipped after a stop request: save what there is, quickly).
+  const auto t_refine = std::chrono::steady_clock::now();
+  if (!interrupted && mapper->num_views() > 0 && !mapper->model().empty()) {
+    if (opt.refine_seconds > 0) {
+      const int est = 100000;
+      int done = 0;
+      while (seconds_since(t_refine) < opt.refine_seconds && !stop.stop_requested()) {
+        // The schedule's length is unknown for a time budget: decay over the estimated total.
+        const double per_it = done > 0 ? seconds_since(t_refine) / done : 0.1;
+        const int total = std::max(done + 1, static_cast<int>(opt.refine_seconds / std::max(1e-3, per_it)));
+        mapper->refine(10, done, std::min(total, est));
+        done += 10;
+      }
+      rep.refine_iterations = done;
+    } else {
+      mapper->refine(opt.refine_iterations, 0, opt.refine_iterations);
+      rep.refine_iterations = opt.refine_iterations;
+    }
+  }
+  rep.refine_seconds = seconds_since(t_refine);
+
+  // 2. Final poses: training views (front end x photometric correction), held-out frames
+  //    refined against the map, the rest at their front-end pose.
+  const auto t_pose = std::chrono::steady_clock::now();
+  std::map<std::int64_t, Pose> frontend, final_pose;
+  if (tracker) {
+    for (const auto& p : tracker->trajectory()) {
+      const auto it = index_of_timestamp.find(p.timestamp);
+      if (it != index_of_timestamp.end()) frontend[it->second] = p.T_wc;
+    }
+  } else {
+    for (const auto& f : frames)
+      if (f.ground_truth) frontend[f.index] = *f.ground_truth;
+  }
+  final_pose = frontend;
+  for (std::size_t i = 0; i < mapper->num_views(); ++i) final_pose[mapper->view_state(i).frame_index] = mapper->view_pose(i);
+  std::vector<splat::View> test;
+  std::vector<const Frame*> test_frames;
+  std::vector<Pose> test_frontend;
+  for (const auto& [frame, index] : held_out) {
+    const auto it = frontend.find(index);
+    if (it == frontend.end()) continue;  // never posed: counted in the report
+    splat::PoseRefineResult pr;
+    const Pose refined = (tracker && !mapper->model().empty() && !interrupted)
+                             ? mapper->refine_pose(*frame.camera, splat::bgr8_to_rgb(frame.image), it->second,
+                                                   opt.pose_refine, &pr)
+                             : it->second;
+    rep.held_out_refined += pr.accepted;
+    final_pose[index] = refined;
+    test.push_back(splat::view_from_frame(frame, refined));
+    test_frames.push_back(&frame);
+    test_frontend.push_back(it->second);
+  }
+  rep.pose_refine_seconds = seconds_since(t_pose);
+
+  // 3. Trajectories and their accuracy.
+  std::vector<StampedPose> traj, traj_frontend, gt;
+  for (const auto& f : frames) {
+    if (final_pose.count(f.index)) traj.push_back({f.timestamp, final_pose[f.index]});
+    if (frontend.count(f.index)) traj_frontend.push_back({f.timestamp, frontend[f.index]});
+    if (f.ground_truth) gt.push_back({f.timestamp, *f.ground_truth});
+  }
+  if (!traj.empty()) write_tum((out / "trajectory.tum").string(), traj);
+  double align_scale = 1.0;  // map units -> metres (from the gt alignment, else the metric scale)
+  if (gt.size() >= 3 && traj.size() >= 3) {
+    slam::EvalOptions eo;
+    rep.ate = slam::evaluate_trajectory(traj, gt, eo);
+    rep.ate_frontend = slam::evaluate_trajectory(traj_frontend, gt, eo);
+    rep.has_ate = true;
+    align_scale = rep.ate->alignment.scale;
+  }
+
+  // 4. Evaluation: held-out frames at their final poses (and at the front end's, to show
+  //    what refinement did), the log's perspective views, the map's depth.
+  const auto t_eval = std::chrono::steady_clock::now();
+  splat::Trainer& tr = mapper->trainer();
+  if (!tr.model().empty() && !test.empty()) {
+    if (opt.write_images) fs::create_directories(out / "test");
+    const splat::EvalSink sink = [&](const splat::View& v, const std::vector<float>& rgb) {
+      if (opt.write_images) write_png(out / "test" / png_name(v.name), rgb, v.width(), v.height());
+    };
+    rep.test = tr.evaluate(test, splat::CameraMode::kErp, 0, sink);
+    std::vector<splat::View> at_frontend = test;
+    for (std::size_t i = 0; i < at_frontend.size(); ++i) at_frontend[i].T_wc = test_frontend[i];
+    rep.test_frontend = tr.evaluate(at_frontend, splat::CameraMode::kErp, 0);
+    std::vector<double> bands[3];
+    for (std::size_t i = 0; i < test.size(); ++i)
+      depth_errors(tr.rasterizer(), tr.model(), tr.options().render, *test_frames[i], test[i].T_wc, align_scale, bands);
+    rep.set_depth(bands);
+  }
+  if (!tr.model().empty() && !opt.log_dir.empty()) {
+    const Log360 log = read_log(opt.log_dir);
+    std::map<std::string, std::int64_t> index_of_name;
+    for (const auto& f : frames) index_of_name[f.name] = f.index;
+    std::vector<splat::View> persp;
+    for (const PerspectiveView& pv : log.views) {
+      const LogFrame* lf = nullptr;
+      for (const auto& f : log.frames)
+        if (f.frame_id == pv.frame_id) lf = &f;
+      if (!lf || !lf->T_wc || !index_of_name.count(lf->name) || !final_pose.count(index_of_name[lf->name])) continue;
+      Pose rel = lf->T_wc->inverse() * pv.T_wc;  // the view in its ERP frame's camera (metres)
+      rel.t /= align_scale;
+      splat::View v;
+      v.name = pv.name;
+      v.camera = std::make_shared<Pinhole>(pv.camera);
+      v.T_wc = final_pose[index_of_name[lf->name]] * rel;
+      v.rgb = splat::bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
+      persp.push_back(std::move(v));
+    }
+    if (opt.write_images && !persp.empty()) fs::create_directories(out / "test_persp");
+    const splat::EvalSink sink = [&](const splat::View& v, const std::vector<float>& rgb) {
+      if (opt.write_images) write_png(out / "test_persp" / png_name(v.name), rgb, v.width(), v.height());
+    };
+    rep.persp = tr.evaluate(persp, splat::CameraMode::kErp, 0, sink);
+  }
+  rep.eval_seconds = seconds_since(t_eval);
+
+  // 5. The map, the keyframes, a last checkpoint, the report.
+  const auto t_save = std::chrono::steady_clock::now();
+  if (!tr.model().empty()) tr.save((out / "map.ply").string());
+  fs::create_directories(out / "keyframes");
+  std::vector<StampedPose> kf_poses;
+  for (std::size_t i = 0; i < mapper->num_views(); ++i) {
+    const splat::MapperViewState& s = mapper->view_state(i);
+    if (!s.keyframe) continue;
+    kf_poses.push_back({s.timestamp, mapper->view_pose(i)});
+    const splat::View& v = tr.views()[i];
+    write_png(out / "keyframes" / png_name(v.name), v.rgb, v.width(), v.height());
+  }
+  if (!kf_poses.empty()) write_tum((out / "keyframes" / "keyframes.tum").string(), kf_poses);
+  if (mapper->num_views() > 0) save_checkpoint();
+  rep.save_seconds = seconds_since(t_save);
+  rep.total_seconds = seconds_since(run_start);
+  rep.interrupted = interrupted;
+  fill_report(*this, source, &rep);
+  write_report(rep, out, !opt.quiet);
+  NodeResult r;
+  r.exit_code = interrupted ? 130 : 0;
+  r.report_path = (out / "report.json").string();
+  return r;
+}
+
+}  // namespace odgs::runtime

@@ -1,0 +1,124 @@
+#pragma once
+// Internal state of the mapping node shared by node.cpp (threads), node_tracking.cpp,
+// node_mapping.cpp and node_finish.cpp. Not a public header.
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <utility>
+#include <vector>
+
+#include "bounded_queue.h"
+#include "node.h"
+#include "odgs/capture/trajectory_io.h"
+#include "odgs/splat/map_checkpoint.h"
+#include "odgs/splat/ply.h"
+
+namespace odgs::runtime {
+
+// Tracking -> mapping.
+struct MapperMsg {
+  enum class Kind { kFrame, kPoses, kScale } kind = Kind::kFrame;
+  splat::MapperFrame frame;                              // kFrame
+  std::vector<std::pair<std::int64_t, Pose>> poses;      // kPoses: front-end poses by stream index
+  double scale = 1.0;                                    // kScale
+  bool droppable() const { return kind == Kind::kFrame && !frame.keyframe; }
+};
+
+// What the node knows of every frame it read (tracking thread; read after join).
+struct FrameRecord {
+  std::int64_t index = 0;
+  double timestamp = 0.0;
+  std::string name;
+  std::optional<Pose> ground_truth;
+  bool held_out = false;
+  bool sent_to_mapper = false;
+};
+
+struct MetricScaleState {
+  bool applied = false;
+  double scale = 1.0;        // applied to the front end (new = scale x old)
+  std::string reason;        // why not applied, when camera_height is set
+  int at_keyframes = 0;
+  int updates = 0;           // re-estimates applied after the first
+  double camera_height_spread = 0.0;
+};
+
+struct MappingNode::Impl {
+  Impl(const NodeOptions& o, const slam::TrackerOptions& t, const splat::MapperOptions& m,
+       const splat::TrainerOptions& tr, const std::string& backend);
+
+  void tracking_loop(FrameSource& source, const StopToken& stop);
+  void mapping_loop(const StopToken& stop);
+  NodeResult finish(FrameSource& source, const StopToken& stop, bool interrupted);
+
+  // tracking helpers (node_tracking.cpp)
+  void send(MapperMsg msg);
+  void track_frame(Frame frame, std::int64_t index);
+  void send_posed_pending();
+  void send_pose_updates();
+  void maybe_fix_scale();
+  splat::MapperFrame mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const;
+  // mapping helpers (node_mapping.cpp)
+  void handle(MapperMsg& msg, bool fixed_schedule);
+  void save_checkpoint();
+  splat::MapCheckpoint make_checkpoint() const;
+
+  NodeOptions opt;
+  slam::TrackerOptions tracker_opt;
+  splat::MapperOptions mapper_opt;
+  splat::TrainerOptions trainer_opt;
+  std::string backend;
+  std::unique_ptr<slam::Tracker> tracker;          // track mode
+  std::unique_ptr<splat::IncrementalMapper> mapper;
+  BoundedQueue<MapperMsg> queue;
+
+  // Tracking thread state (read by others only after it joined, or through atomics).
+  std::vector<FrameRecord> frames;
+  std::map<double, std::int64_t> index_of_timestamp;
+  std::vector<std::pair<Frame, std::int64_t>> pending;  // not yet posed (initialising)
+  std::vector<std::pair<Frame, std::int64_t>> held_out;
+  std::size_t held_out_skipped = 0;
+  int keyframes_seen = 0;
+  std::vector<double> track_ms;
+  MetricScaleState scale;
+  splat::PointCloud gt_points;  // --poses gt: the log's points3d.ply
+  std::size_t unposed_dropped = 0;
+  std::int64_t current_index = 0;       // stream index of the frame being tracked
+  std::int64_t fast_forward_until = 0;  // resume: frames below this are not sent to the mapper
+  std::size_t resumed_views = 0;
+
+  // Mapping thread state.
+  std::vector<double> frame_map_ms, keyframe_map_ms;
+  std::vector<int> iterations_per_keyframe;
+  std::vector<std::pair<std::int64_t, std::size_t>> gaussians_over_time;  // (frame index, count)
+  long long iterations_since_keyframe = 0;
+  int mapped_keyframes = 0;
+  std::int64_t last_mapped_index = -1;
+  double mapper_scale = 1.0;
+  bool mapper_scale_metric = false;
+  std::string source_description;
+  int checkpoints = 0;
+  double checkpoint_ms = 0;
+
+  std::chrono::steady_clock::time_point run_start;
+  double online_seconds = 0.0;
+
+  // Shared counters for the progress line.
+  std::atomic<std::int64_t> n_frames{0}, n_posed{0}, n_mapped{0};
+  std::atomic<int> n_keyframes{0};
+  std::atomic<int> track_state{0};
+  std::atomic<std::size_t> n_gaussians{0};
+  std::atomic<long long> n_iterations{0};
+  std::atomic<bool> tracking_done{false}, mapping_done{false};
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  void fail(std::exception_ptr e) {
+    std::lock_guard<std::mutex> lock(error_mutex);
+    if (!error) error = e;
+  }
+};
+
+}  // namespace odgs::runtime

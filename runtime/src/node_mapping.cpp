@@ -1,0 +1,90 @@
+// Mapping node, mapping thread: the IncrementalMapper fed from the queue; checkpoints.
+#include <chrono>
+#include <filesystem>
+
+#include "node_impl.h"
+#include "odgs/splat/map_checkpoint.h"
+
+namespace odgs::runtime {
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+void MappingNode::Impl::handle(MapperMsg& msg, bool fixed_schedule) {
+  switch (msg.kind) {
+    case MapperMsg::Kind::kScale:
+      mapper->apply_scale(msg.scale);
+      mapper_scale *= msg.scale;
+      mapper_scale_metric = true;
+      return;
+    case MapperMsg::Kind::kPoses:
+      for (const auto& [index, pose] : msg.poses) mapper->update_frontend_pose(index, pose);
+      return;
+    case MapperMsg::Kind::kFrame: break;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool keyframe = msg.frame.keyframe;
+  const std::int64_t index = msg.frame.frame_index;
+  if (keyframe && mapped_keyframes > 0) iterations_per_keyframe.push_back(static_cast<int>(iterations_since_keyframe));
+  if (keyframe) iterations_since_keyframe = 0, ++mapped_keyframes;
+  mapper->add_frame(std::move(msg.frame));
+  const long long before = mapper->iterations();
+  if (fixed_schedule) mapper->optimise(keyframe ? opt.iterations_per_keyframe : opt.iterations_per_frame);
+  iterations_since_keyframe += mapper->iterations() - before;
+  (keyframe ? keyframe_map_ms : frame_map_ms).push_back(ms_since(t0));
+  last_mapped_index = index;
+  ++n_mapped;
+  n_gaussians = mapper->model().size();
+  n_iterations = mapper->iterations();
+  gaussians_over_time.emplace_back(index, mapper->model().size());
+  if (keyframe && opt.checkpoint_every_keyframes > 0 && mapped_keyframes % opt.checkpoint_every_keyframes == 0)
+    save_checkpoint();
+}
+
+void MappingNode::Impl::mapping_loop(const StopToken& stop) {
+  try {
+    const bool fixed = !opt.realtime;
+    while (!stop.stop_requested()) {
+      // Real time: train on what is there until the next frame arrives.
+      const bool can_train = !fixed && mapper->num_views() > 0 && !mapper->model().empty();
+      std::optional<MapperMsg> msg = queue.pop(can_train ? 0.0 : 0.2);
+      if (msg) {
+        handle(*msg, fixed);
+      } else if (queue.finished()) {
+        break;
+      } else if (can_train) {
+        mapper->optimise(1);
+        ++iterations_since_keyframe;
+        n_iterations = mapper->iterations();
+        n_gaussians = mapper->model().size();
+      }
+    }
+  } catch (...) {
+    fail(std::current_exception());
+    queue.close();
+  }
+  mapping_done = true;
+}
+
+splat::MapCheckpoint MappingNode::Impl::make_checkpoint() const {
+  splat::MapCheckpoint c = mapper->checkpoint();
+  c.frames_consumed = last_mapped_index + 1;
+  c.mapper_iterations = mapper->iterations();
+  c.metric_scale = mapper_scale;
+  c.scale_is_metric = mapper_scale_metric;
+  c.source = source_description;
+  c.metadata_json = "{\"mapped_keyframes\": " + std::to_string(mapped_keyframes) + "}";
+  return c;
+}
+
+void MappingNode::Impl::save_checkpoint() {
+  const auto t0 = std::chrono::steady_clock::now();
+  splat::save_checkpoint((std::filesystem::path(opt.out_dir) / "checkpoint.odgs").string(), make_checkpoint());
+  ++checkpoints;
+  checkpoint_ms += ms_since(t0);
+}
+
+}  // namespace odgs::runtime

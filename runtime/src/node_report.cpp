@@ -1,0 +1,226 @@
+#include "node_report.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "odgs/capture/log_io.h"
+
+namespace odgs::runtime {
+
+namespace {
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+DepthError depth_error(const std::vector<double>& e) {
+  DepthError d;
+  d.pixels = e.size();
+  d.median = quantile(e, 0.5);
+  d.p90 = quantile(e, 0.9);
+  return d;
+}
+
+Json stage(const std::vector<double>& ms) {
+  double sum = 0;
+  for (double v : ms) sum += v;
+  Json j;
+  j["count"] = ms.size();
+  j["median_ms"] = number_or_null(quantile(ms, 0.5));
+  j["p90_ms"] = number_or_null(quantile(ms, 0.9));
+  j["max_ms"] = number_or_null(quantile(ms, 1.0));
+  j["fps_median"] = number_or_null(ms.empty() ? std::nan("") : 1000.0 / std::max(1e-9, quantile(ms, 0.5)));
+  j["total_s"] = sum / 1000.0;
+  return j;
+}
+
+Json eval_json(const splat::EvalResult& r) {
+  Json j;
+  j["views"] = r.views.size();
+  j["psnr"] = number_or_null(r.psnr);
+  j["ssim"] = number_or_null(r.ssim);
+  j["ws_psnr"] = number_or_null(r.ws_psnr);
+  return j;
+}
+
+Json ate_json(const slam::TrajectoryErrors& e) {
+  Json j;
+  j["associated"] = e.num_associated;
+  j["ground_truth"] = e.num_ground_truth;
+  j["ate_rmse_m"] = number_or_null(e.ate_rmse_m);
+  j["ate_rmse_percent_of_path"] = number_or_null(e.ate_rmse_percent);
+  j["path_length_m"] = number_or_null(e.path_length_m);
+  j["sim3_scale"] = number_or_null(e.alignment.scale);
+  j["rpe_trans_rmse_m"] = number_or_null(e.rpe_trans_rmse_m);
+  j["rpe_rot_rmse_deg"] = number_or_null(e.rpe_rot_rmse_deg);
+  return j;
+}
+
+Json depth_json(const DepthError& d) {
+  Json j;
+  j["pixels"] = d.pixels;
+  j["median_rel_error"] = number_or_null(d.median);
+  j["p90_rel_error"] = number_or_null(d.p90);
+  return j;
+}
+
+long peak_rss_kb() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::atol(line.c_str() + 6);
+  return -1;
+}
+
+std::string fmt(double v, int prec = 2) {
+  if (!std::isfinite(v)) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+}  // namespace
+
+void NodeReport::set_depth(std::vector<double> bands[3]) {
+  std::vector<double> all;
+  for (int b = 0; b < 3; ++b) {
+    depth_band[b] = depth_error(bands[b]);
+    all.insert(all.end(), bands[b].begin(), bands[b].end());
+  }
+  depth_all = depth_error(all);
+}
+
+void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeReport* rep) {
+  Json& j = rep->extra;
+  const SourceStats st = source.stats();
+  const splat::IncrementalMapper& m = *n.mapper;
+  j["source"] = source.describe();
+  j["mode"] = n.opt.realtime ? "realtime" : "deterministic";
+  j["poses"] = n.opt.poses;
+  j["interrupted"] = rep->interrupted;
+  std::size_t held_out_posed = 0, trained = 0;
+  for (const auto& f : n.frames) trained += f.sent_to_mapper;
+  held_out_posed = rep->test.views.size();
+  Json frames;
+  frames["read"] = n.frames.size();
+  frames["posed_frontend"] = n.n_posed.load();
+  frames["sent_to_mapper"] = trained;
+  frames["mapped"] = n.n_mapped.load();
+  frames["held_out"] = n.held_out.size() + n.held_out_skipped;
+  frames["held_out_evaluated"] = held_out_posed;
+  frames["held_out_pose_refined"] = rep->held_out_refined;
+  frames["unposed_dropped"] = n.unposed_dropped;
+  frames["keyframes"] = n.keyframes_seen;
+  j["frames"] = frames;
+  Json drops;
+  drops["source_mailbox_overwrites"] = st.mailbox_overwrites;
+  drops["source_driver_drops"] = st.driver_drops;
+  drops["source_corrupt"] = st.corrupt;
+  drops["mapper_queue_drops"] = n.queue.drops();
+  drops["queue_capacity"] = n.queue.capacity();
+  drops["queue_max_depth"] = n.queue.max_depth();
+  j["drops"] = drops;
+  Json stages;
+  stages["tracking"] = stage(n.track_ms);
+  stages["mapping_frame"] = stage(n.frame_map_ms);
+  stages["mapping_keyframe"] = stage(n.keyframe_map_ms);
+  stages["online_wall_s"] = n.online_seconds;
+  stages["online_fps"] = n.online_seconds > 0 ? n.frames.size() / n.online_seconds : 0.0;
+  stages["refine_s"] = rep->refine_seconds;
+  stages["refine_iterations"] = rep->refine_iterations;
+  stages["pose_refine_held_out_s"] = rep->pose_refine_seconds;
+  stages["eval_s"] = rep->eval_seconds;
+  stages["save_s"] = rep->save_seconds;
+  stages["checkpoints"] = n.checkpoints;
+  stages["checkpoint_ms_mean"] = n.checkpoints ? n.checkpoint_ms / n.checkpoints : 0.0;
+  stages["total_wall_s"] = rep->total_seconds;
+  stages["peak_rss_mb"] = peak_rss_kb() / 1024.0;
+  j["stages"] = stages;
+  Json map;
+  map["gaussians"] = m.model().size();
+  map["views"] = m.num_views();
+  map["views_removed"] = m.views_removed();
+  map["views_resumed"] = n.resumed_views;
+  map["mapper_iterations"] = m.iterations();
+  std::vector<double> ipk(n.iterations_per_keyframe.begin(), n.iterations_per_keyframe.end());
+  map["iterations_per_keyframe_median"] = number_or_null(quantile(ipk, 0.5));
+  const splat::InsertStats& ins = m.total_inserted();
+  map["inserted"] = {{"candidates", ins.candidates},         {"unexplained", ins.unexplained},
+                     {"from_map_depth", ins.from_map_depth}, {"from_point_depth", ins.from_point_depth},
+                     {"from_new_points", ins.from_new_points}, {"no_depth", ins.no_depth},
+                     {"budget_limited", ins.budget_limited}};
+  Json over_time = Json::array();
+  for (const auto& [index, count] : n.gaussians_over_time) over_time.push_back(Json::array({index, count}));
+  map["gaussians_over_time"] = over_time;
+  j["map"] = map;
+  Json scale;
+  scale["camera_height_m"] = n.opt.camera_height > 0 ? Json(n.opt.camera_height) : Json(nullptr);
+  scale["metric"] = n.scale.applied || n.opt.poses == "gt";
+  scale["applied_scale"] = n.scale.scale;
+  scale["at_keyframes"] = n.scale.at_keyframes;
+  scale["re_estimates_applied"] = n.scale.updates;
+  scale["note"] = n.opt.poses == "gt" ? "ground-truth poses: metric"
+                  : n.scale.applied   ? "scaled to metres from the camera height above the floor"
+                  : n.opt.camera_height > 0 ? "camera height given but no floor found yet: " + n.scale.reason
+                                            : "arbitrary (monocular; set slam.camera_height for metres)";
+  j["scale"] = scale;
+  if (rep->has_ate) {
+    j["trajectory"] = ate_json(*rep->ate);
+    j["trajectory_frontend"] = ate_json(*rep->ate_frontend);
+  }
+  j["held_out"] = eval_json(rep->test);
+  j["held_out_at_frontend_poses"] = eval_json(rep->test_frontend);
+  j["perspective"] = eval_json(rep->persp);
+  Json depth;
+  depth["definition"] = "expected range (alpha-normalised, alpha >= 0.5) x Sim(3) scale vs ray-cast range";
+  depth["all"] = depth_json(rep->depth_all);
+  depth["below_30"] = depth_json(rep->depth_band[0]);
+  depth["equator_30"] = depth_json(rep->depth_band[1]);
+  depth["above_30"] = depth_json(rep->depth_band[2]);
+  j["depth"] = depth;
+}
+
+void write_report(const NodeReport& rep, const std::filesystem::path& out, bool print) {
+  const Json& j = rep.extra;
+  write_json_atomic((out / "report.json").string(), j);
+  std::ostringstream md;
+  md << "# odgs map report\n\n" << "source: " << j["source"].get<std::string>() << ", mode " << j["mode"].get<std::string>()
+     << ", poses " << j["poses"].get<std::string>() << (rep.interrupted ? " (interrupted)" : "") << "\n\n";
+  md << "| figure | value |\n|---|---|\n";
+  md << "| frames read / posed / mapped | " << j["frames"]["read"] << " / " << j["frames"]["posed_frontend"] << " / "
+     << j["frames"]["mapped"] << " |\n";
+  md << "| keyframes | " << j["frames"]["keyframes"] << " |\n";
+  md << "| Gaussians | " << j["map"]["gaussians"] << " |\n";
+  md << "| mapper iterations | " << j["map"]["mapper_iterations"] << " |\n";
+  md << "| held-out ERP PSNR / SSIM (final poses) | " << fmt(rep.test.psnr) << " dB / " << fmt(rep.test.ssim, 4) << " |\n";
+  md << "| held-out ERP PSNR at front-end poses | " << fmt(rep.test_frontend.psnr) << " dB |\n";
+  md << "| perspective PSNR / SSIM | " << fmt(rep.persp.psnr) << " dB / " << fmt(rep.persp.ssim, 4) << " |\n";
+  if (rep.has_ate) {
+    md << "| ATE RMSE (final poses) | " << fmt(rep.ate->ate_rmse_m, 4) << " m (" << fmt(rep.ate->ate_rmse_percent, 3)
+       << " % of path), Sim(3) scale " << fmt(rep.ate->alignment.scale, 4) << " |\n";
+    md << "| ATE RMSE (front end) | " << fmt(rep.ate_frontend->ate_rmse_m, 4) << " m ("
+       << fmt(rep.ate_frontend->ate_rmse_percent, 3) << " %) |\n";
+  }
+  md << "| depth median / p90 relative error | " << fmt(100 * rep.depth_all.median) << " % / " << fmt(100 * rep.depth_all.p90)
+     << " % |\n";
+  md << "| scale | " << j["scale"]["note"].get<std::string>() << " |\n";
+  md << "| online wall time / FPS | " << fmt(j["stages"]["online_wall_s"].get<double>(), 1) << " s / "
+     << fmt(j["stages"]["online_fps"].get<double>(), 1) << " |\n";
+  md << "| tracking median | " << j["stages"]["tracking"]["median_ms"] << " ms |\n";
+  md << "| mapping per frame / keyframe median | " << j["stages"]["mapping_frame"]["median_ms"] << " / "
+     << j["stages"]["mapping_keyframe"]["median_ms"] << " ms |\n";
+  md << "| refinement | " << rep.refine_iterations << " iterations, " << fmt(rep.refine_seconds, 1) << " s |\n";
+  md << "| total wall time | " << fmt(rep.total_seconds, 1) << " s |\n";
+  md << "| drops (source / queue) | " << j["drops"]["source_mailbox_overwrites"] << " / " << j["drops"]["mapper_queue_drops"]
+     << " |\n";
+  md << "| peak RSS | " << fmt(j["stages"]["peak_rss_mb"].get<double>(), 0) << " MB |\n";
+  write_file_atomic((out / "report.md").string(), md.str());
+  if (print) std::printf("%s", md.str().c_str());
+}
+
+}  // namespace odgs::runtime

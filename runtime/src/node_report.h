@@ -1,0 +1,36 @@
+#pragma once
+// The mapping node's report: OUT/report.json (machine-readable, through json.h) and
+// OUT/report.md (tables), also printed as a summary. Every figure is computed here.
+#include <filesystem>
+#include <optional>
+#include <vector>
+
+#include "json.h"
+#include "node_impl.h"
+#include "odgs/slam/trajectory_eval.h"
+#include "odgs/splat/trainer.h"
+
+namespace odgs::runtime {
+
+struct DepthError {
+  std::size_t pixels = 0;
+  double median = std::nan(""), p90 = std::nan("");
+};
+
+struct NodeReport {
+  bool interrupted = false;
+  int refine_iterations = 0;
+  double refine_seconds = 0, pose_refine_seconds = 0, eval_seconds = 0, save_seconds = 0, total_seconds = 0;
+  int held_out_refined = 0;
+  bool has_ate = false;
+  std::optional<slam::TrajectoryErrors> ate, ate_frontend;
+  splat::EvalResult test, test_frontend, persp;
+  DepthError depth_all, depth_band[3];  // bands: below -30 deg, |lat| <= 30, above 30
+  Json extra;  // filled by fill_report
+  void set_depth(std::vector<double> bands[3]);
+};
+
+void fill_report(const MappingNode::Impl& node, const FrameSource& source, NodeReport* rep);
+void write_report(const NodeReport& rep, const std::filesystem::path& out, bool print);
+
+}  // namespace odgs::runtime

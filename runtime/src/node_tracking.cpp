@@ -1,0 +1,209 @@
+// Mapping node, tracking thread: source -> Tracker -> metric scale -> mapper queue.
+#include <chrono>
+#include <cmath>
+
+#include "node_impl.h"
+#include "odgs/capture/error.h"
+#include "odgs/slam/metric_scale.h"
+#include "odgs/splat/dataset.h"
+
+namespace odgs::runtime {
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+void MappingNode::Impl::send(MapperMsg msg) {
+  if (current_index < fast_forward_until) return;  // resume: the mapper has these already
+  if (opt.realtime) {
+    queue.push_drop_oldest(std::move(msg), [](const MapperMsg& m) { return m.droppable(); });
+  } else {
+    queue.push_wait(std::move(msg));
+  }
+}
+
+splat::MapperFrame MappingNode::Impl::mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const {
+  splat::View v = splat::view_from_frame(frame, T_wc);
+  splat::MapperFrame f;
+  f.name = v.name;
+  f.frame_index = index;
+  f.timestamp = frame.timestamp;
+  f.camera = v.camera;
+  f.rgb = std::move(v.rgb);
+  f.T_wc = T_wc;
+  return f;
+}
+
+// Frames tracked before initialisation get their poses from the trajectory afterwards.
+void MappingNode::Impl::send_posed_pending() {
+  if (pending.empty() || !tracker || !tracker->initialised()) return;
+  const auto traj = tracker->trajectory();
+  std::map<double, Pose> by_time;
+  for (const auto& p : traj) by_time.emplace(p.timestamp, p.T_wc);
+  for (auto& [frame, index] : pending) {
+    const auto it = by_time.find(frame.timestamp);
+    if (it == by_time.end()) {
+      ++unposed_dropped;
+      continue;
+    }
+    MapperMsg m;
+    m.frame = mapper_frame(frame, index, it->second);
+    frames[index].sent_to_mapper = true;
+    ++n_posed;
+    send(std::move(m));
+  }
+  pending.clear();
+}
+
+void MappingNode::Impl::send_pose_updates() {
+  if (!tracker) return;
+  MapperMsg m;
+  m.kind = MapperMsg::Kind::kPoses;
+  for (const auto& p : tracker->trajectory()) {
+    const auto it = index_of_timestamp.find(p.timestamp);
+    if (it != index_of_timestamp.end() && frames[it->second].sent_to_mapper) m.poses.emplace_back(it->second, p.T_wc);
+  }
+  if (!m.poses.empty()) send(std::move(m));
+}
+
+// Once the tracker has enough keyframes: scale the front end (and the mapper, through the
+// queue, in order) to metres from the camera height above the floor.
+void MappingNode::Impl::maybe_fix_scale() {
+  if (!tracker || opt.camera_height <= 0 || !tracker->initialised()) return;
+  const int kfs = tracker->map().num_keyframes();
+  if (kfs < opt.scale_after_keyframes || kfs == scale.at_keyframes) return;
+  // After the first fix, re-estimate every scale_after_keyframes keyframes: the floor gains
+  // points as the robot moves and the early estimate is the least certain.
+  if (scale.applied && kfs - scale.at_keyframes < opt.scale_after_keyframes) return;
+  scale.at_keyframes = kfs;
+  slam::Points3d X;
+  std::vector<Eigen::Vector3f> rgb;
+  tracker->map_points(&X, &rgb);
+  std::vector<Pose> poses;
+  for (const auto& kf : tracker->map().keyframes()) poses.push_back(kf.T_wc);
+  const slam::MetricScaleEstimate e = slam::estimate_metric_scale(X, poses, opt.camera_height);
+  if (!e.ok) {
+    if (!scale.applied) scale.reason = e.reason;  // retried at the next keyframe
+    return;
+  }
+  // Re-estimates change the map only when they disagree by more than the estimator's noise.
+  if (scale.applied && std::abs(e.scale - 1.0) < opt.scale_update_threshold) return;
+  tracker->apply_scale(e.scale);
+  scale.scale *= e.scale;
+  scale.updates += scale.applied ? 1 : 0;
+  scale.applied = true;
+  scale.reason.clear();
+  scale.camera_height_spread = e.height_spread;
+  if (!opt.quiet)
+    std::fprintf(stderr, "[node] metric scale x%.4f (total %.4f) from camera height %.3f m (%d keyframes, %d floor points)\n",
+                 e.scale, scale.scale, opt.camera_height, kfs, e.num_inliers);
+  MapperMsg m;
+  m.kind = MapperMsg::Kind::kScale;
+  m.scale = e.scale;
+  if (current_index >= fast_forward_until) queue.push_wait(std::move(m));  // never dropped: the mapper must follow the front end's scale
+}
+
+void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
+  FrameRecord rec;
+  rec.index = index;
+  rec.timestamp = frame.timestamp;
+  rec.name = frame.name;
+  rec.ground_truth = frame.ground_truth;
+  rec.held_out = splat::is_held_out(static_cast<std::size_t>(index), opt.hold_out_every);
+  frames.push_back(rec);
+  index_of_timestamp[frame.timestamp] = index;
+  if (rec.held_out) {
+    if (held_out.size() < opt.max_held_out) held_out.emplace_back(frame, index);
+    else ++held_out_skipped;
+  }
+
+  std::optional<Pose> pose;
+  bool keyframe = false;
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector3f> pts_rgb;
+  std::vector<std::uint8_t> pts_new;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!tracker) {  // --poses gt
+    if (!frame.ground_truth) throw InputError(frame.name + ": --poses gt needs a ground-truth pose for every frame");
+    pose = frame.ground_truth;
+    keyframe = index % 4 == 0 || keyframes_seen == 0;
+    if (keyframes_seen == 0) {
+      for (std::size_t k = 0; k < gt_points.xyz.size(); ++k) {
+        pts.push_back(gt_points.xyz[k].cast<double>());
+        pts_rgb.push_back(gt_points.has_color() ? gt_points.rgb[k] : Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+        pts_new.push_back(1);
+      }
+    } else {
+      for (const auto& p : gt_points.xyz) pts.push_back(p.cast<double>());
+    }
+    if (keyframe) ++keyframes_seen;
+    track_state = 1;
+  } else {
+    const slam::TrackResult r = tracker->track(frame);
+    track_state = static_cast<int>(r.status);
+    pose = r.T_wc;
+    const int kfs = tracker->map().num_keyframes();
+    if (kfs > keyframes_seen) {
+      // Points of every keyframe created since the last frame (initialisation makes two).
+      keyframe = true;
+      for (int k = keyframes_seen; k < kfs; ++k) {
+        const slam::Keyframe& kf = tracker->map().keyframe(k);
+        for (const int id : kf.point_ids) {
+          if (id < 0) continue;
+          const slam::MapPoint& mp = tracker->map().point(id);
+          if (mp.bad) continue;
+          pts.push_back(mp.X_w);
+          pts_rgb.push_back(mp.rgb);
+          pts_new.push_back(mp.first_keyframe == k ? 1 : 0);
+        }
+      }
+      keyframes_seen = kfs;
+    }
+  }
+  track_ms.push_back(ms_since(t0));
+  n_keyframes = keyframes_seen;
+  if (!tracker || tracker->initialised()) send_posed_pending();
+  if (rec.held_out) {
+    if (pose) ++n_posed;
+  } else if (pose && pose->is_finite()) {
+    MapperMsg m;
+    m.frame = mapper_frame(frame, index, *pose);
+    m.frame.keyframe = keyframe;
+    m.frame.points_w = std::move(pts);
+    m.frame.points_rgb = std::move(pts_rgb);
+    m.frame.points_new = std::move(pts_new);
+    frames.back().sent_to_mapper = true;
+    ++n_posed;
+    send(std::move(m));
+  } else if (tracker && !tracker->initialised() && pending.size() < opt.max_pending_frames) {
+    pending.emplace_back(std::move(frame), index);
+  } else {
+    ++unposed_dropped;
+  }
+  if (keyframe && tracker) {
+    maybe_fix_scale();
+    send_pose_updates();
+  }
+}
+
+void MappingNode::Impl::tracking_loop(FrameSource& source, const StopToken& stop) {
+  try {
+    std::int64_t index = 0;
+    while (!stop.stop_requested() && (opt.max_frames <= 0 || index < opt.max_frames)) {
+      std::optional<Frame> frame = source.next();
+      if (!frame) break;
+      ++n_frames;
+      current_index = index;
+      track_frame(std::move(*frame), index++);
+    }
+    send_pose_updates();  // the final front-end poses
+  } catch (...) {
+    fail(std::current_exception());
+  }
+  tracking_done = true;
+  queue.close();
+}
+
+}  // namespace odgs::runtime

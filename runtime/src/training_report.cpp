@@ -1,0 +1,145 @@
+#include "training_report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <sstream>
+
+#include "json.h"
+#include "odgs/capture/log_io.h"
+
+namespace odgs::runtime {
+
+using splat::EvalResult;
+using splat::Trainer;
+
+namespace {
+
+// A metric in the summary: 8 significant digits, "null" when not finite (as in the JSON).
+std::string metric_text(double v) {
+  if (!std::isfinite(v)) return "null";
+  std::ostringstream s;
+  s << std::setprecision(8) << v;
+  return s.str();
+}
+
+Json views_json(const EvalResult& r) {
+  Json a = Json::array();
+  for (const splat::ViewMetrics& m : r.views) {
+    Json v;
+    v["name"] = m.name;
+    v["psnr"] = number_or_null(m.psnr);
+    v["ssim"] = number_or_null(m.ssim);
+    v["ws_psnr"] = number_or_null(m.ws_psnr);
+    v["loss"] = number_or_null(m.loss);
+    a.push_back(std::move(v));
+  }
+  return a;
+}
+
+Json time_breakdown_json(const splat::TrainerTimings& tm, double it) {
+  Json t;
+  t["render"] = number_or_null(tm.render / it);
+  t["loss"] = number_or_null(tm.loss / it);
+  t["backward"] = number_or_null(tm.backward / it);
+  t["optimizer"] = number_or_null(tm.optimizer / it);
+  t["densify"] = number_or_null(tm.densify / it);
+  return t;
+}
+
+std::string loss_definition(const Trainer& trainer) {
+  std::ostringstream s;
+  s << "(1 - l) L1 + l (1 - SSIM), l = " << trainer.options().loss.ssim_lambda << ", uniform pixel weights";
+  return s.str();
+}
+
+Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const EvalResult& test, const EvalResult& persp) {
+  const double it = static_cast<double>(std::max<long long>(1, trainer.iteration()));
+  Json j;
+  j["dataset"] = info.dataset;
+  j["kind"] = info.kind;
+  j["camera_model"] = info.camera_model;
+  j["resolution"] = {info.width, info.height};
+  j["face_size"] = info.face_size ? Json(*info.face_size) : Json(nullptr);
+  j["init"] = info.init;
+  j["iterations"] = trainer.iteration();
+  j["train_seconds"] = number_or_null(info.train_seconds);
+  j["seconds_per_iteration"] = number_or_null(info.train_seconds / it);
+  j["eval_seconds"] = number_or_null(info.eval_seconds);
+  j["num_gaussians"] = trainer.model().size();
+  j["num_train_views"] = trainer.views().size();
+  j["num_test_views"] = info.num_test_views;
+  j["psnr"] = number_or_null(test.psnr);
+  j["ssim"] = number_or_null(test.ssim);
+  j["ws_psnr"] = number_or_null(test.ws_psnr);
+  j["persp_psnr"] = number_or_null(persp.psnr);
+  j["persp_ssim"] = number_or_null(persp.ssim);
+  j["loss"] = number_or_null(test.loss);
+  j["persp_loss"] = number_or_null(persp.loss);
+  j["loss_definition"] = loss_definition(trainer);
+  j["downscale"] = info.downscale;
+  j["lpips"] = nullptr;
+  j["time_breakdown_s_per_it"] = time_breakdown_json(trainer.timings(), it);
+  j["test_views"] = views_json(test);
+  j["persp_views"] = views_json(persp);
+  return j;
+}
+
+std::string test_line(const EvalResult& test) {
+  if (test.empty()) return "n/a";
+  return "PSNR " + metric_text(test.psnr) + " dB, SSIM " + metric_text(test.ssim) +
+         (std::isfinite(test.ws_psnr) ? ", WS-PSNR " + metric_text(test.ws_psnr) + " dB" : "") + ", loss " +
+         metric_text(test.loss);
+}
+
+std::string summary_text(const Trainer& trainer, const MetricsReportInfo& info, const EvalResult& test,
+                         const EvalResult& persp) {
+  const double it = static_cast<double>(std::max<long long>(1, trainer.iteration()));
+  const splat::TrainerTimings& tm = trainer.timings();
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2);
+  s << "odgs train summary (" << info.dataset << ", " << info.camera_model << ", " << info.width << "x" << info.height
+    << ")\n"
+    << "  iterations      " << trainer.iteration() << " in " << info.train_seconds << " s (" << std::setprecision(3)
+    << info.train_seconds / it << " s/it: render " << tm.render / it << ", loss " << tm.loss / it << ", backward "
+    << tm.backward / it << ", adam " << tm.optimizer / it << ", densify " << tm.densify / it << ")\n"
+    << std::setprecision(2) << "  gaussians       " << trainer.model().size() << "\n"
+    << "  " << (info.erp ? "held-out ERP    " : "held-out frames ") << test_line(test) << " (" << info.num_test_views
+    << " frames)\n"
+    << "  perspective     "
+    << (persp.empty() ? std::string("n/a") : "PSNR " + metric_text(persp.psnr) + " dB, SSIM " + metric_text(persp.ssim))
+    << " (" << info.num_persp_views << " views, no fine-tuning)\n"
+    << "  LPIPS           not computed (no network weights offline)\n"
+    << "  outputs         " << info.map_path << ", metrics.json, train_log.csv" << (info.images ? ", test/" : "")
+    << "\n";
+  return s.str();
+}
+
+}  // namespace
+
+MetricsReportInfo metrics_report_info(const splat::Dataset& ds, int downscale) {
+  MetricsReportInfo info;
+  info.dataset = ds.source;
+  info.kind = ds.kind;
+  info.camera_model = ds.erp ? splat::to_string(ds.mode) : "pinhole";
+  info.erp = ds.erp;
+  info.width = ds.width;
+  info.height = ds.height;
+  if (ds.mode == splat::CameraMode::kCubemap) info.face_size = ds.face_size;
+  info.downscale = downscale;
+  info.num_test_views = ds.test.size();
+  info.num_persp_views = ds.persp.size();
+  return info;
+}
+
+std::string write_metrics_report(const std::string& out_dir, const Trainer& trainer, const MetricsReportInfo& info,
+                                 const EvalResult& test, const EvalResult& persp) {
+  namespace fs = std::filesystem;
+  write_json_atomic((fs::path(out_dir) / "metrics.json").string(), metrics_json(trainer, info, test, persp));
+  const std::string summary = summary_text(trainer, info, test, persp);
+  odgs::write_file_atomic((fs::path(out_dir) / "summary.txt").string(), summary);
+  return summary;
+}
+
+}  // namespace odgs::runtime

@@ -1,0 +1,39 @@
+#pragma once
+// The report of a training run: OUT/metrics.json (machine-readable; tools/bench_*.sh and the
+// tests read its top-level keys) and OUT/summary.txt (for people), from the held-out and
+// perspective evaluations. `odgs train` and the mapping node write the same files.
+#include <optional>
+#include <string>
+
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/trainer.h"
+
+namespace odgs::runtime {
+
+// What the report says besides the trainer's own state (iterations, Gaussians, timings).
+struct MetricsReportInfo {
+  std::string dataset;             // "dataset": the log directory or transforms.json path
+  std::string kind;                // "kind": "360vo" | "transforms.json" | ...
+  std::string camera_model;        // "camera_model": "erp" | "cubemap" | "pinhole"
+  bool erp = true;                 // the source frames are ERP (the summary's labels)
+  int width = 0, height = 0;       // "resolution" of the source frames
+  std::optional<int> face_size;    // "face_size" of cubemap training (null otherwise)
+  std::string init;                // "init": what the model started from
+  double train_seconds = 0.0;      // wall-clock of the training steps
+  double eval_seconds = 0.0;       // wall-clock of the evaluation (not in train_seconds)
+  int downscale = 1;
+  std::size_t num_test_views = 0;  // held-out frames
+  std::size_t num_persp_views = 0;
+  std::string map_path;            // the summary's "outputs" line
+  bool images = true;              // test/ renders were written
+};
+
+// The data-set fields of the report (dataset, kind, camera model, size, view counts).
+MetricsReportInfo metrics_report_info(const splat::Dataset& ds, int downscale);
+
+// Writes OUT/metrics.json and OUT/summary.txt (atomically); returns the summary text.
+std::string write_metrics_report(const std::string& out_dir, const splat::Trainer& trainer,
+                                 const MetricsReportInfo& info, const splat::EvalResult& test,
+                                 const splat::EvalResult& persp);
+
+}  // namespace odgs::runtime

@@ -1,0 +1,68 @@
+#pragma once
+// The incremental mapper's checkpoint: everything needed to resume mapping (the Gaussian
+// model, the training views with their images and poses, and the stream position) in ONE
+// versioned file, written atomically so that a crash (kill -9, power cut) at any moment leaves
+// the previous checkpoint loadable.
+//
+// File layout (version 1; all integers little endian):
+//   offset 0   char[8]  "ODGSCKPT"
+//          8   u32      version (1)
+//         12   u64      total file size in bytes (truncation is told apart from corruption)
+//         20   u64      FNV-1a 64 of bytes [0, 20) (a damaged size field reads as corrupt)
+//         28   u32      section count, then per section: char[4] tag, u64 length, bytes:
+//                "HEAD"  text header, one "key value" per line (see map_checkpoint.cpp):
+//                        scalar fields, source, and one "view" line per CheckpointView;
+//                        numbers are shortest round-trip decimals, so doubles are exact
+//                "META"  metadata_json, verbatim
+//                "GAUS"  u64 N, i32 active_sh_degree, i32 max_sh_degree, then the raw float32
+//                        arrays mean[3N] log_scale[3N] quat[4N] opacity[N] sh[48N]
+//                "IMG "  one per view, in view order: the image as PNG (0 bytes: no image)
+//   last 8 bytes  u64   FNV-1a 64 of every byte before it
+// Readers skip sections with unknown tags, so a version-1 writer may add sections later.
+#include <opencv2/core.hpp>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "odgs/capture/pose.h"
+#include "odgs/splat/gaussian_model.h"
+
+namespace odgs::splat {
+
+// One training view of the incremental mapper.
+struct CheckpointView {
+  std::string name;                // input image file name
+  std::int64_t frame_index = 0;    // index in the input stream
+  double timestamp = 0;
+  int width = 0, height = 0;       // ERP (the camera is Equirectangular(width, height))
+  odgs::Pose T_wc_frontend;        // pose from the front end
+  odgs::Pose T_correction;         // photometric correction: T_wc = T_wc_frontend * T_correction
+  bool keyframe = false;
+  cv::Mat image_bgr;               // CV_8UC3 width x height, or empty; stored as PNG (lossless)
+};
+
+struct MapCheckpoint {
+  static constexpr int kVersion = 1;
+  GaussianModel model;
+  std::vector<CheckpointView> views;
+  std::int64_t frames_consumed = 0;   // frames of the source read so far (resume skips them)
+  long long mapper_iterations = 0;
+  double metric_scale = 1.0;          // scale applied to the front end (1 = none)
+  bool scale_is_metric = false;
+  std::string source;                 // the log / device it was built from
+  std::string metadata_json;          // free-form JSON text the node adds; stored verbatim
+};
+
+// Writes `ckpt` to `path` atomically (temp file in the same directory, fsync, rename, fsync
+// of the directory). Also removes temp files that an earlier, killed save of the same path
+// left behind. Throws std::invalid_argument for a checkpoint that could not be loaded back
+// (inconsistent model, image of the wrong type or size, non-finite pose or scale, W != 2H)
+// and InputError when the file cannot be written.
+void save_checkpoint(const std::string& path, const MapCheckpoint& ckpt);
+
+// Reads a checkpoint. Throws odgs::InputError naming the file and what is wrong: "not an
+// odgs checkpoint", "checkpoint version V is newer than this build reads (1)", "truncated",
+// "corrupt" (checksum mismatch or malformed content). Never trusts a length in the file.
+MapCheckpoint load_checkpoint(const std::string& path);
+
+}  // namespace odgs::splat

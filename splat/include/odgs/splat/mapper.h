@@ -1,0 +1,164 @@
+#pragma once
+// Incremental ODGS mapper: a policy over the Trainer fed frame by frame by the front end.
+// No threads of its own (the node runs it on its mapping thread).
+//
+//  * Views: every posed frame the node hands over becomes a training view; its pose is the
+//    front end's pose composed with a photometric correction, T_wc = T_frontend * T_corr.
+//    Front-end updates (local BA) move the view and keep the correction.
+//  * Insertion ("only what the scene needs", on keyframes): the map is rendered at the
+//    keyframe's pose; Gaussians are added only at pixels the map does not explain (low
+//    accumulated alpha, or high colour error), sampled uniformly on the sphere, placed at a
+//    depth from the map (where it is opaque) or interpolated over the sphere from the front
+//    end's points, sized to the ERP pixel footprint at that depth and latitude. The
+//    keyframe's new triangulated points seed Gaussians where the map is empty there.
+//  * Optimisation: iterations go to the newest views and to a replay of older ones,
+//    weighted by their last loss and by how long since they were fitted; densification and
+//    pruning run on the mapper's own iteration count, within the Gaussian budget.
+//  * Poses: every training view's correction (except the first, the gauge) is optimised
+//    with the Gaussians through the rasterizer's pose gradient (Adam on se(3)).
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/pose.h"
+#include "odgs/splat/map_checkpoint.h"
+#include "odgs/splat/pose_refine.h"
+#include "odgs/splat/trainer.h"
+
+namespace odgs::splat {
+
+struct MapperOptions {
+  // Insertion.
+  int insert_stride_px = 3;           // candidate spacing at the equator (ERP px); columns widen by 1/cos(lat)
+  float insert_max_alpha = 0.7f;      // a pixel with less accumulated alpha is unexplained
+  float insert_min_error = 0.2f;      // ... or one whose mean absolute colour error exceeds this
+  float insert_opacity = 0.5f;        // alpha of inserted Gaussians
+  float insert_size_factor = 1.0f;    // sigma = factor x the angular sample spacing x depth
+  float confident_alpha = 0.95f;      // rendered depth is used where alpha reaches this
+  double point_depth_max_angle_deg = 6.0;  // front-end points within this angle give a pixel its depth
+  int point_depth_neighbours = 5;     // median range of the nearest N such points
+  std::size_t max_insert_per_keyframe = 60000;
+  // Optimisation.
+  int recent_views = 4;               // "newest" views
+  float recent_share = 0.5f;          // share of iterations spent on them
+  double staleness_iterations = 200;  // replay weight = loss x (1 + iterations since fitted / this)
+  float mean_lr_factor = 1.0f;        // position rate while mapping = train.lr.mean x extent x this
+  int densify_interval = 100;         // mapper iterations between densify / prune rounds
+  int densify_start = 200;            // first round after this many mapper iterations
+  int sh_increase_interval = 400;     // raise the active SH degree every N mapper iterations
+  // Pose optimisation of the training views (photometric correction).
+  bool optimise_poses = true;
+  float pose_lr_rotation = 2e-4f;     // Adam rate, radians
+  float pose_lr_translation = 2e-4f;  // Adam rate, times the extent
+  int pose_warmup_iterations = 100;   // mapper iterations before pose corrections start
+  // Memory bound of a long run: beyond this many views the oldest non-keyframe view goes
+  // (keyframes stay; 0 = unbounded).
+  std::size_t max_views = 400;
+  // Gaussian budget of the map (insertion and densification); 0 = train.densify.max_gaussians.
+  std::size_t max_gaussians = 150000;
+  std::uint64_t seed = 0;
+  void check() const;                 // throws InputError naming the field
+};
+
+// One frame handed to the mapper: its image, front-end pose and (for keyframes) the
+// front end's map points it sees.
+struct MapperFrame {
+  std::string name;
+  std::int64_t frame_index = 0;
+  double timestamp = 0.0;
+  std::shared_ptr<const CameraModel> camera;  // ERP
+  std::vector<float> rgb;                     // H*W*3 float RGB
+  Pose T_wc;                                  // front-end pose
+  bool keyframe = false;
+  std::vector<Eigen::Vector3d> points_w;      // points seen (keyframes)
+  std::vector<Eigen::Vector3f> points_rgb;
+  std::vector<std::uint8_t> points_new;       // 1 = triangulated at this keyframe (seeds Gaussians)
+};
+
+// What insertion did on one keyframe, by rule.
+struct InsertStats {
+  std::size_t candidates = 0;        // sphere samples looked at
+  std::size_t unexplained = 0;       // low alpha or high error
+  std::size_t from_map_depth = 0;    // added at the map's rendered depth
+  std::size_t from_point_depth = 0;  // added at a depth interpolated from the front end's points
+  std::size_t no_depth = 0;          // unexplained but no depth available: not added
+  std::size_t from_new_points = 0;   // seeded by new triangulated points
+  std::size_t budget_limited = 0;    // not added: max_insert_per_keyframe or the Gaussian budget
+  std::size_t added() const { return from_map_depth + from_point_depth + from_new_points; }
+};
+
+struct MapperViewState {
+  std::int64_t frame_index = 0;
+  double timestamp = 0.0;
+  Pose T_frontend;
+  Pose T_correction;
+  bool keyframe = false;
+  double last_loss = 1.0;
+  long long last_fitted = -1;
+  int iterations = 0;
+  std::array<double, 6> adam_m{}, adam_v{};
+  int adam_t = 0;
+};
+
+class IncrementalMapper {
+ public:
+  IncrementalMapper(const MapperOptions& options, const TrainerOptions& trainer_options,
+                    std::unique_ptr<Rasterizer> rasterizer);
+
+  // Adds the frame as a training view (and inserts Gaussians when it is a keyframe or the
+  // map is empty). Returns what insertion did.
+  InsertStats add_frame(MapperFrame frame);
+  // New front-end pose of a view (after local BA); the photometric correction is kept.
+  void update_frontend_pose(std::int64_t frame_index, const Pose& T_wc);
+  // Runs `iterations` optimisation steps over the views (newest-weighted replay).
+  void optimise(int iterations);
+  // Final refinement: `iterations` steps with the position rate decayed to train.lr.mean_final.
+  void refine(int iterations, int done_before, int total);
+  // Refines a pose (not a training view: held-out or dropped frames) against the map.
+  Pose refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
+                   const PoseRefineOptions& options, PoseRefineResult* result = nullptr);
+  // Restores a checkpointed state (model, views and their poses, iteration count); the
+  // Adam moments restart at zero.
+  void restore(const MapCheckpoint& checkpoint);
+  // The state to checkpoint (views' images as BGR8: exact for 8-bit inputs).
+  MapCheckpoint checkpoint() const;
+  std::size_t views_removed() const { return views_removed_; }
+  // Scales the map, views and front-end poses about the world origin.
+  void apply_scale(double s);
+  // Fixes the scene extent (learning rates, densification) instead of the cameras' spread.
+  void set_extent(float extent) { trainer_.set_extent(extent); }
+
+  const GaussianModel& model() const { return trainer_.model(); }
+  Trainer& trainer() { return trainer_; }
+  const Trainer& trainer() const { return trainer_; }
+  std::size_t num_views() const { return state_.size(); }
+  const MapperViewState& view_state(std::size_t i) const { return state_[i]; }
+  // Final pose of view i (front end x correction).
+  Pose view_pose(std::size_t i) const { return trainer_.views()[i].T_wc; }
+  long long iterations() const { return iterations_; }
+  const InsertStats& total_inserted() const { return total_; }
+  const MapperOptions& options() const { return options_; }
+
+ private:
+  InsertStats insert(const MapperFrame& frame);
+  int pick_view();
+  void fit(int view, float mean_lr, bool accumulate);
+  void update_pose(int view, const std::array<double, 6>& dL_dxi);
+  void housekeeping();
+  float mapping_mean_lr() const;
+
+  MapperOptions options_;
+  Trainer trainer_;
+  std::vector<MapperViewState> state_;
+  std::mt19937_64 rng_;
+  long long iterations_ = 0;
+  InsertStats total_;
+  std::size_t views_removed_ = 0;
+};
+
+}  // namespace odgs::splat

@@ -1,0 +1,587 @@
+// Checkpoint file of the incremental mapper (layout in map_checkpoint.h).
+//
+// The HEAD section is text, one "key value..." per line, so `head -c 2000 map.ckpt` shows what
+// a checkpoint holds:
+//   frames_consumed <int>
+//   mapper_iterations <int>
+//   metric_scale <real>
+//   scale_is_metric <0|1>
+//   source <string>
+//   views <count>
+//   view <name> <frame_index> <timestamp> <width> <height> <keyframe 0|1>
+//        <T_wc_frontend: tx ty tz qx qy qz qw> <T_correction: tx ty tz qx qy qz qw>
+// Strings are double-quoted with JSON-style escapes (\" \\ \n \r \t \u00XX), so a name can
+// hold any byte. Reals are written by std::to_chars (shortest text that parses back to the
+// same double) and read by std::from_chars: exact and independent of the C locale. Lines
+// starting with '#' are comments; unknown keys are skipped (a later version-1 writer may add
+// keys); every key above is required exactly once except "view".
+#include "odgs/splat/map_checkpoint.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <climits>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iterator>
+#include <stdexcept>
+#include <string_view>
+#include <system_error>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+
+namespace odgs::splat {
+namespace {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "the checkpoint format is little endian and is written with memcpy; add byte swapping");
+
+constexpr char kMagic[8] = {'O', 'D', 'G', 'S', 'C', 'K', 'P', 'T'};
+constexpr std::size_t kVersionOffset = 8;
+constexpr std::size_t kSizeOffset = 12;
+constexpr std::size_t kPreambleHashOffset = 20;
+constexpr std::size_t kPreambleSize = 28;
+constexpr std::size_t kChecksumSize = 8;
+// Bounds what a hostile header can make the PNG decoder allocate (32768 x 16384 ERP).
+constexpr int kMaxErpHeight = 16384;
+constexpr int kFloatsPerGaussian =
+    kParamWidth[0] + kParamWidth[1] + kParamWidth[2] + kParamWidth[3] + kParamWidth[4];
+
+// Malformed content inside a file whose envelope (size, checksum) is fine; load_checkpoint
+// reports it as "corrupt checkpoint: <what>".
+struct FormatError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::uint64_t fnv1a64(const char* p, std::size_t n) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(p[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+template <class T>
+T read_pod(const char* p) {
+  T v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+template <class T>
+void write_pod(std::string* out, std::size_t offset, T v) {
+  std::memcpy(&(*out)[offset], &v, sizeof v);
+}
+
+// ---------------------------------------------------------------------------------------
+// Binary writing and bounds-checked reading.
+
+class ByteWriter {
+ public:
+  template <class T>
+  void pod(T v) {
+    out_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void bytes(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
+  void section_header(const char (&tag)[5], std::uint64_t length) {
+    bytes(tag, 4);
+    pod<std::uint64_t>(length);
+  }
+  void section(const char (&tag)[5], std::string_view payload) {
+    section_header(tag, payload.size());
+    bytes(payload.data(), payload.size());
+  }
+  std::string& str() { return out_; }
+
+ private:
+  std::string out_;
+};
+
+// Every take() is checked against the bytes left, so no length from the file is trusted
+// before it is known to fit.
+class ByteReader {
+ public:
+  ByteReader(std::string_view data, const char* what) : rest_(data), what_(what) {}
+  std::size_t left() const { return rest_.size(); }
+  std::string_view take(std::uint64_t n, const char* field) {
+    if (n > rest_.size())
+      throw FormatError(std::string(field) + " runs past the end of the " + what_ + " (" + std::to_string(n) +
+                        " bytes wanted, " + std::to_string(rest_.size()) + " left)");
+    const std::string_view r = rest_.substr(0, static_cast<std::size_t>(n));
+    rest_.remove_prefix(static_cast<std::size_t>(n));
+    return r;
+  }
+  template <class T>
+  T pod(const char* field) {
+    return read_pod<T>(take(sizeof(T), field).data());
+  }
+
+ private:
+  std::string_view rest_;
+  const char* what_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Text header.
+
+std::string quote(std::string_view s) {
+  std::string q = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      q += '\\';
+      q += ch;
+    } else if (c < 0x20 || c == 0x7f) {  // keeps every record on one line
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      q += b;
+    } else {
+      q += ch;
+    }
+  }
+  return q + "\"";
+}
+
+template <class T>
+std::string num(T v) {
+  char b[64];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+std::string pose_text(const Pose& p) {
+  std::string s;
+  for (const double v : {p.t.x(), p.t.y(), p.t.z(), p.q.x(), p.q.y(), p.q.z(), p.q.w()}) s += " " + num(v);
+  return s;
+}
+
+std::string encode_header(const MapCheckpoint& c) {
+  std::string s =
+      "# odgs map checkpoint header; view: name frame_index timestamp width height keyframe "
+      "T_wc_frontend(tx ty tz qx qy qz qw) T_correction(tx ty tz qx qy qz qw)\n";
+  s += "frames_consumed " + num(c.frames_consumed) + "\n";
+  s += "mapper_iterations " + num(c.mapper_iterations) + "\n";
+  s += "metric_scale " + num(c.metric_scale) + "\n";
+  s += "scale_is_metric " + num(int{c.scale_is_metric}) + "\n";
+  s += "source " + quote(c.source) + "\n";
+  s += "views " + num(c.views.size()) + "\n";
+  for (const auto& v : c.views) {
+    s += "view " + quote(v.name) + " " + num(v.frame_index) + " " + num(v.timestamp) + " " + num(v.width) + " " +
+         num(v.height) + " " + num(int{v.keyframe}) + pose_text(v.T_wc_frontend) + pose_text(v.T_correction) + "\n";
+  }
+  return s;
+}
+
+// One header line, consumed value by value.
+class HeaderLine {
+ public:
+  HeaderLine(std::string_view text, int line) : rest_(text), line_(line) {}
+
+  [[noreturn]] void fail(const std::string& message) const {
+    throw FormatError("header line " + std::to_string(line_) + ": " + message);
+  }
+  std::string_view word(const char* what) {
+    skip_spaces();
+    const std::size_t n = std::min(rest_.find(' '), rest_.size());
+    if (n == 0) fail(std::string("missing ") + what);
+    const std::string_view w = rest_.substr(0, n);
+    rest_.remove_prefix(n);
+    return w;
+  }
+  template <class T>
+  T number(const char* what) {
+    const std::string_view w = word(what);
+    T v{};
+    const auto r = std::from_chars(w.data(), w.data() + w.size(), v);
+    if (r.ec != std::errc() || r.ptr != w.data() + w.size())
+      fail(std::string("bad ") + what + " '" + std::string(w.substr(0, 40)) + "'");
+    return v;
+  }
+  bool flag(const char* what) {
+    const int v = number<int>(what);
+    if (v != 0 && v != 1) fail(std::string(what) + " must be 0 or 1");
+    return v == 1;
+  }
+  Pose pose(const char* what) {
+    double v[7];
+    for (double& x : v) x = number<double>(what);
+    Pose p;  // members set directly: the constructor would renormalise q and change its bits
+    p.t = Eigen::Vector3d(v[0], v[1], v[2]);
+    p.q.coeffs() << v[3], v[4], v[5], v[6];  // Eigen stores x y z w
+    return p;
+  }
+  std::string quoted(const char* what);
+  void finish() {
+    skip_spaces();
+    if (!rest_.empty()) fail("unexpected text after the values: '" + std::string(rest_.substr(0, 40)) + "'");
+  }
+
+ private:
+  void skip_spaces() {
+    while (!rest_.empty() && rest_.front() == ' ') rest_.remove_prefix(1);
+  }
+  char next(const char* what) {
+    if (rest_.empty()) fail(std::string("unterminated ") + what);
+    const char c = rest_.front();
+    rest_.remove_prefix(1);
+    return c;
+  }
+  char escape(const char* what);
+
+  std::string_view rest_;
+  int line_;
+};
+
+std::string HeaderLine::quoted(const char* what) {
+  skip_spaces();
+  if (next(what) != '"') fail(std::string(what) + " must be a quoted string");
+  std::string s;
+  for (char c = next(what); c != '"'; c = next(what)) s += c == '\\' ? escape(what) : c;
+  return s;
+}
+
+char HeaderLine::escape(const char* what) {
+  switch (const char c = next(what)) {
+    case '"': case '\\': return c;
+    case 'n': return '\n';
+    case 'r': return '\r';
+    case 't': return '\t';
+    case 'u': {
+      char hex[4];
+      for (char& h : hex) h = next(what);
+      unsigned v = 0;
+      const auto r = std::from_chars(hex, hex + 4, v, 16);
+      if (r.ec != std::errc() || r.ptr != hex + 4 || v > 0xff) fail(std::string("bad \\u escape in ") + what);
+      return static_cast<char>(v);
+    }
+    default: fail(std::string("bad escape in ") + what);
+  }
+}
+
+CheckpointView read_view(HeaderLine& l) {
+  CheckpointView v;
+  v.name = l.quoted("view name");
+  v.frame_index = l.number<std::int64_t>("frame_index");
+  v.timestamp = l.number<double>("timestamp");
+  v.width = l.number<int>("width");
+  v.height = l.number<int>("height");
+  v.keyframe = l.flag("keyframe");
+  v.T_wc_frontend = l.pose("T_wc_frontend");
+  v.T_correction = l.pose("T_correction");
+  return v;
+}
+
+// Applies one "key value" line; false when the key is not one this build knows.
+bool apply_header_line(std::string_view key, HeaderLine& l, MapCheckpoint* c, long long* declared_views) {
+  if (key == "frames_consumed") c->frames_consumed = l.number<std::int64_t>("frames_consumed");
+  else if (key == "mapper_iterations") c->mapper_iterations = l.number<long long>("mapper_iterations");
+  else if (key == "metric_scale") c->metric_scale = l.number<double>("metric_scale");
+  else if (key == "scale_is_metric") c->scale_is_metric = l.flag("scale_is_metric");
+  else if (key == "source") c->source = l.quoted("source");
+  else if (key == "views") *declared_views = l.number<long long>("view count");
+  else if (key == "view") c->views.push_back(read_view(l));
+  else return false;
+  return true;
+}
+
+void decode_header(std::string_view text, MapCheckpoint* c) {
+  static constexpr std::string_view kRequired[] = {"frames_consumed", "mapper_iterations", "metric_scale",
+                                                   "scale_is_metric", "source", "views"};
+  bool seen[std::size(kRequired)] = {};
+  long long declared_views = -1;
+  int line_no = 0;
+  while (!text.empty()) {
+    const std::size_t eol = std::min(text.find('\n'), text.size());
+    const std::string_view line = text.substr(0, eol);
+    text.remove_prefix(std::min(eol + 1, text.size()));
+    ++line_no;
+    if (line.empty() || line.front() == '#') continue;
+    HeaderLine l(line, line_no);
+    const std::string_view key = l.word("key");
+    for (std::size_t k = 0; k < std::size(kRequired); ++k) {
+      if (key != kRequired[k]) continue;
+      if (seen[k]) l.fail("duplicate key '" + std::string(key) + "'");
+      seen[k] = true;
+    }
+    if (apply_header_line(key, l, c, &declared_views)) l.finish();
+  }
+  for (std::size_t k = 0; k < std::size(kRequired); ++k)
+    if (!seen[k]) throw FormatError("header lacks '" + std::string(kRequired[k]) + "'");
+  if (declared_views != static_cast<long long>(c->views.size()))
+    throw FormatError("header declares " + std::to_string(declared_views) + " views but describes " +
+                      std::to_string(c->views.size()));
+}
+
+// ---------------------------------------------------------------------------------------
+// Gaussian model and images.
+
+void write_model(ByteWriter& w, const GaussianModel& m) {
+  std::uint64_t bytes = 8 + 4 + 4;
+  for (int p = 0; p < kNumParams; ++p) bytes += m.buffer(static_cast<Param>(p)).size() * sizeof(float);
+  w.section_header("GAUS", bytes);
+  w.pod<std::uint64_t>(m.size());
+  w.pod<std::int32_t>(m.active_sh_degree);
+  w.pod<std::int32_t>(m.max_sh_degree);
+  for (int p = 0; p < kNumParams; ++p) {
+    const auto& b = m.buffer(static_cast<Param>(p));
+    w.bytes(b.data(), b.size() * sizeof(float));
+  }
+}
+
+GaussianModel decode_model(std::string_view data) {
+  ByteReader r(data, "Gaussian section");
+  const auto n = r.pod<std::uint64_t>("Gaussian count");
+  GaussianModel m;
+  m.active_sh_degree = r.pod<std::int32_t>("active_sh_degree");
+  m.max_sh_degree = r.pod<std::int32_t>("max_sh_degree");
+  if (m.active_sh_degree < 0 || m.active_sh_degree > m.max_sh_degree || m.max_sh_degree > kMaxShDegree)
+    throw FormatError("bad SH degrees (active " + std::to_string(m.active_sh_degree) + ", max " +
+                      std::to_string(m.max_sh_degree) + ")");
+  constexpr std::size_t kBytesPer = kFloatsPerGaussian * sizeof(float);
+  if (n > r.left() / kBytesPer || n * kBytesPer != r.left())  // divide first: n may be huge
+    throw FormatError("Gaussian section has " + std::to_string(r.left()) + " bytes of parameters, " +
+                      std::to_string(n) + " Gaussians need " + std::to_string(n) + " x " + std::to_string(kBytesPer));
+  m.resize(static_cast<std::size_t>(n));
+  for (int p = 0; p < kNumParams; ++p) {
+    auto& b = m.buffer(static_cast<Param>(p));
+    const std::string_view bytes = r.take(b.size() * sizeof(float), "Gaussian parameters");
+    if (!b.empty()) std::memcpy(b.data(), bytes.data(), bytes.size());  // memcpy(nullptr, ..) is UB
+  }
+  return m;
+}
+
+std::string view_label(const CheckpointView& v, std::size_t i) { return "view " + std::to_string(i) + " (" + v.name + ")"; }
+
+std::vector<uchar> encode_png(const cv::Mat& image) {
+  std::vector<uchar> png;
+  // Level 1: checkpoints are written often and PNG's higher levels buy little on photos.
+  if (!image.empty() && !cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 1}))
+    throw std::runtime_error("save_checkpoint: PNG encoding failed");
+  return png;
+}
+
+std::uint32_t read_be32(const char* p) {
+  const auto* u = reinterpret_cast<const unsigned char*>(p);
+  return (std::uint32_t{u[0]} << 24) | (std::uint32_t{u[1]} << 16) | (std::uint32_t{u[2]} << 8) | u[3];
+}
+
+// The PNG's own size is checked before decoding, so a hostile file cannot make the decoder
+// allocate more than the (bounded) view size.
+cv::Mat decode_png(std::string_view png, const CheckpointView& v, std::size_t i) {
+  if (png.empty()) return {};
+  static constexpr char kSignature[] = "\x89PNG\r\n\x1a\n";
+  if (png.size() < 24 || png.compare(0, 8, kSignature, 8) != 0 || png.compare(12, 4, "IHDR") != 0 ||
+      png.size() > static_cast<std::size_t>(INT_MAX))
+    throw FormatError("the image of " + view_label(v, i) + " is not a PNG");
+  const std::uint32_t w = read_be32(png.data() + 16), h = read_be32(png.data() + 20);
+  if (w != static_cast<std::uint32_t>(v.width) || h != static_cast<std::uint32_t>(v.height))
+    throw FormatError("the image of " + view_label(v, i) + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                      ", the header says " + std::to_string(v.width) + "x" + std::to_string(v.height));
+  cv::Mat img;
+  try {
+    const cv::Mat buf(1, static_cast<int>(png.size()), CV_8U, const_cast<char*>(png.data()));
+    img = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    img.release();
+  }
+  if (img.empty() || img.type() != CV_8UC3 || img.cols != v.width || img.rows != v.height)
+    throw FormatError("the image of " + view_label(v, i) + " does not decode to an 8-bit BGR image");
+  return img;
+}
+
+// ---------------------------------------------------------------------------------------
+// Validation shared by save (refuse to write what cannot be read back) and load.
+
+std::string check_view(const CheckpointView& v, std::size_t i) {
+  const std::string label = view_label(v, i);
+  if (v.height <= 0 || v.width != 2 * v.height || v.height > kMaxErpHeight)
+    return label + ": size " + std::to_string(v.width) + "x" + std::to_string(v.height) +
+           " is not an ERP size (W = 2H, 0 < H <= " + std::to_string(kMaxErpHeight) + ")";
+  if (v.frame_index < 0) return label + ": negative frame_index";
+  if (!std::isfinite(v.timestamp)) return label + ": non-finite timestamp";
+  if (!v.T_wc_frontend.is_finite() || !v.T_correction.is_finite()) return label + ": non-finite pose";
+  if (!v.image_bgr.empty() &&
+      (v.image_bgr.type() != CV_8UC3 || v.image_bgr.cols != v.width || v.image_bgr.rows != v.height))
+    return label + ": image is not an 8-bit BGR " + std::to_string(v.width) + "x" + std::to_string(v.height) +
+           " image";
+  return "";
+}
+
+std::string check_checkpoint(const MapCheckpoint& c) {
+  if (!c.model.consistent()) return "the Gaussian model's buffers or SH degrees are inconsistent";
+  if (c.frames_consumed < 0) return "negative frames_consumed";
+  if (c.mapper_iterations < 0) return "negative mapper_iterations";
+  if (!std::isfinite(c.metric_scale) || !(c.metric_scale > 0)) return "metric_scale must be finite and > 0";
+  for (std::size_t i = 0; i < c.views.size(); ++i)
+    if (std::string e = check_view(c.views[i], i); !e.empty()) return e;
+  return "";
+}
+
+// ---------------------------------------------------------------------------------------
+// Whole file.
+
+std::string encode_checkpoint(const MapCheckpoint& c) {
+  std::vector<std::vector<uchar>> pngs;
+  for (const auto& v : c.views) pngs.push_back(encode_png(v.image_bgr));
+  ByteWriter w;
+  w.bytes(kMagic, sizeof kMagic);
+  w.pod<std::uint32_t>(MapCheckpoint::kVersion);
+  w.pod<std::uint64_t>(0);  // total size, patched below
+  w.pod<std::uint64_t>(0);  // preamble hash, patched below
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(3 + c.views.size()));
+  w.section("HEAD", encode_header(c));
+  w.section("META", c.metadata_json);
+  write_model(w, c.model);
+  for (const auto& png : pngs) w.section("IMG ", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  std::string& out = w.str();
+  write_pod<std::uint64_t>(&out, kSizeOffset, out.size() + kChecksumSize);
+  write_pod<std::uint64_t>(&out, kPreambleHashOffset, fnv1a64(out.data(), kPreambleHashOffset));
+  const std::uint64_t sum = fnv1a64(out.data(), out.size());
+  w.pod<std::uint64_t>(sum);
+  return std::move(out);
+}
+
+// Magic, version, size and checksums: everything that tells "not ours", "newer", "truncated"
+// and "corrupt" apart, before any section is looked at.
+void check_envelope(const std::string& path, const std::string& d) {
+  auto fail = [&](const std::string& m) { throw InputError(path, 0, m); };
+  if (std::memcmp(d.data(), kMagic, std::min(d.size(), sizeof kMagic)) != 0)
+    fail("not an odgs checkpoint (bad magic)");
+  if (d.size() < kSizeOffset) fail("truncated checkpoint: only " + std::to_string(d.size()) + " bytes");
+  const auto version = read_pod<std::uint32_t>(d.data() + kVersionOffset);
+  if (version > static_cast<std::uint32_t>(MapCheckpoint::kVersion))
+    fail("checkpoint version " + std::to_string(version) + " is newer than this build reads (" +
+         std::to_string(MapCheckpoint::kVersion) + ")");
+  if (version == 0) fail("corrupt checkpoint: version 0");
+  if (d.size() < kPreambleSize) fail("truncated checkpoint: only " + std::to_string(d.size()) + " bytes");
+  if (fnv1a64(d.data(), kPreambleHashOffset) != read_pod<std::uint64_t>(d.data() + kPreambleHashOffset))
+    fail("corrupt checkpoint: damaged file header");
+  const auto total = read_pod<std::uint64_t>(d.data() + kSizeOffset);
+  if (d.size() < total)
+    fail("truncated checkpoint: " + std::to_string(d.size()) + " of " + std::to_string(total) + " bytes");
+  if (d.size() > total) fail("corrupt checkpoint: " + std::to_string(d.size() - total) + " bytes after its end");
+  if (total < kPreambleSize + kChecksumSize) fail("corrupt checkpoint: impossible size " + std::to_string(total));
+  const std::size_t body_end = d.size() - kChecksumSize;
+  if (fnv1a64(d.data(), body_end) != read_pod<std::uint64_t>(d.data() + body_end))
+    fail("corrupt checkpoint: checksum mismatch");
+}
+
+struct Sections {
+  std::vector<std::string_view> head, meta, gaus, images;
+};
+
+Sections split_sections(std::string_view body) {
+  ByteReader r(body, "file");
+  const auto count = r.pod<std::uint32_t>("section count");
+  Sections s;
+  for (std::uint32_t i = 0; i < count; ++i) {
+    const std::string_view tag = r.take(4, "section tag");
+    const auto length = r.pod<std::uint64_t>("section length");
+    const std::string_view data = r.take(length, "section");
+    if (tag == "HEAD") s.head.push_back(data);
+    else if (tag == "META") s.meta.push_back(data);
+    else if (tag == "GAUS") s.gaus.push_back(data);
+    else if (tag == "IMG ") s.images.push_back(data);
+    // other tags: sections a later version-1 writer added; skipped on purpose
+  }
+  if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last section");
+  if (s.head.size() != 1 || s.meta.size() != 1 || s.gaus.size() != 1)
+    throw FormatError("needs exactly one HEAD, META and GAUS section");
+  return s;
+}
+
+MapCheckpoint decode_body(std::string_view body) {
+  const Sections s = split_sections(body);
+  MapCheckpoint c;
+  decode_header(s.head[0], &c);
+  if (s.images.size() != c.views.size())
+    throw FormatError(std::to_string(c.views.size()) + " views but " + std::to_string(s.images.size()) + " images");
+  // Sizes first: the PNG decoder must only ever see bounded sizes.
+  for (std::size_t i = 0; i < c.views.size(); ++i)
+    if (std::string e = check_view(c.views[i], i); !e.empty()) throw FormatError(e);
+  c.metadata_json = std::string(s.meta[0]);
+  c.model = decode_model(s.gaus[0]);
+  for (std::size_t i = 0; i < c.views.size(); ++i) c.views[i].image_bgr = decode_png(s.images[i], c.views[i], i);
+  if (std::string e = check_checkpoint(c); !e.empty()) throw FormatError(e);
+  return c;
+}
+
+std::string read_file_bytes(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, 0, std::string("cannot open checkpoint: ") + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw InputError(path, 0, "cannot read checkpoint: not a regular file");
+  }
+  std::string data(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t done = 0;
+  while (done < data.size()) {
+    const ssize_t n = ::read(fd, &data[done], data.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // the file shrank under us: the size check reports it as truncated
+    done += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  data.resize(done);
+  return data;
+}
+
+// write_file_atomic names its temp files ".<name>.tmp.<pid>.<counter>" next to the target;
+// a save killed mid-write leaves one behind, and checkpoints are large. Those whose writer
+// is gone are removed; a live pid may be saving right now, so its files stay (as do this
+// process's own: another thread may be saving).
+void remove_stale_temp_files(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const std::string prefix = "." + target.filename().string() + ".tmp.";
+  std::vector<fs::path> stale;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const char* p = name.c_str() + prefix.size();
+    char* after = nullptr;
+    errno = 0;
+    const long pid = std::strtol(p, &after, 10);
+    if (errno != 0 || after == p || *after != '.' || pid <= 0 || pid > INT_MAX || pid == ::getpid()) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
+    stale.push_back(it->path());
+  }
+  for (const auto& f : stale) fs::remove(f, ec);  // best effort: a leftover only costs disk space
+}
+
+}  // namespace
+
+void save_checkpoint(const std::string& path, const MapCheckpoint& ckpt) {
+  if (const std::string e = check_checkpoint(ckpt); !e.empty())
+    throw std::invalid_argument("save_checkpoint " + path + ": " + e);
+  const std::string data = encode_checkpoint(ckpt);
+  remove_stale_temp_files(path);
+  write_file_atomic(path, data);
+}
+
+MapCheckpoint load_checkpoint(const std::string& path) {
+  const std::string data = read_file_bytes(path);
+  check_envelope(path, data);
+  try {
+    return decode_body(std::string_view(data).substr(kPreambleSize, data.size() - kPreambleSize - kChecksumSize));
+  } catch (const FormatError& e) {
+    throw InputError(path, 0, std::string("corrupt checkpoint: ") + e.what());
+  }
+}
+
+}  // namespace odgs::splat

@@ -1,0 +1,244 @@
+// IncrementalMapper: views, replay schedule, pose corrections (insertion: mapper_insert.cpp).
+#include "odgs/splat/mapper.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::splat {
+
+void MapperOptions::check() const {
+  if (insert_stride_px < 1) throw InputError("mapper.insert_stride_px must be >= 1");
+  if (!(insert_max_alpha >= 0 && insert_max_alpha <= 1)) throw InputError("mapper.insert_max_alpha must be in [0, 1]");
+  if (!(insert_min_error > 0)) throw InputError("mapper.insert_min_error must be > 0");
+  if (!(insert_opacity > 0 && insert_opacity < 1)) throw InputError("mapper.insert_opacity must be in (0, 1)");
+  if (!(insert_size_factor > 0)) throw InputError("mapper.insert_size_factor must be > 0");
+  if (!(confident_alpha > 0 && confident_alpha <= 1)) throw InputError("mapper.confident_alpha must be in (0, 1]");
+  if (!(point_depth_max_angle_deg > 0 && point_depth_max_angle_deg < 90))
+    throw InputError("mapper.point_depth_max_angle_deg must be in (0, 90)");
+  if (point_depth_neighbours < 1) throw InputError("mapper.point_depth_neighbours must be >= 1");
+  if (recent_views < 1) throw InputError("mapper.recent_views must be >= 1");
+  if (!(recent_share >= 0 && recent_share <= 1)) throw InputError("mapper.recent_share must be in [0, 1]");
+  if (!(staleness_iterations > 0)) throw InputError("mapper.staleness_iterations must be > 0");
+  if (!(mean_lr_factor > 0)) throw InputError("mapper.mean_lr_factor must be > 0");
+  if (densify_interval < 1 || densify_start < 0) throw InputError("mapper.densify_interval >= 1 and densify_start >= 0 required");
+  if (sh_increase_interval < 1) throw InputError("mapper.sh_increase_interval must be >= 1");
+  if (!(pose_lr_rotation >= 0) || !(pose_lr_translation >= 0)) throw InputError("mapper.pose_lr_* must be >= 0");
+  if (pose_warmup_iterations < 0) throw InputError("mapper.pose_warmup_iterations must be >= 0");
+}
+
+namespace {
+TrainerOptions with_budget(TrainerOptions o, std::size_t max_gaussians) {
+  if (max_gaussians > 0) o.densify.max_gaussians = max_gaussians;
+  return o;
+}
+}  // namespace
+
+IncrementalMapper::IncrementalMapper(const MapperOptions& options, const TrainerOptions& trainer_options,
+                                     std::unique_ptr<Rasterizer> rasterizer)
+    : options_(options), trainer_(with_budget(trainer_options, options.max_gaussians), std::move(rasterizer)),
+      rng_(options.seed) {
+  options_.check();
+}
+
+InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
+  if (!frame.camera) throw std::invalid_argument("IncrementalMapper::add_frame: frame without camera");
+  if (!frame.T_wc.is_finite()) throw InputError("mapper: non-finite pose for frame " + frame.name);
+  InsertStats ins;
+  if (frame.keyframe || trainer_.model().empty()) {
+    ins = insert(frame);
+    total_.candidates += ins.candidates, total_.unexplained += ins.unexplained;
+    total_.from_map_depth += ins.from_map_depth, total_.from_point_depth += ins.from_point_depth;
+    total_.no_depth += ins.no_depth, total_.from_new_points += ins.from_new_points;
+    total_.budget_limited += ins.budget_limited;
+  }
+  View v;
+  v.name = frame.name;
+  v.camera = frame.camera;
+  v.T_wc = frame.T_wc;
+  v.rgb = std::move(frame.rgb);
+  v.frame = static_cast<int>(frame.frame_index);
+  trainer_.add_view(std::move(v));
+  MapperViewState s;
+  s.frame_index = frame.frame_index;
+  s.timestamp = frame.timestamp;
+  s.T_frontend = frame.T_wc;
+  s.keyframe = frame.keyframe;
+  state_.push_back(s);
+  if (options_.max_views > 0 && state_.size() > options_.max_views) {
+    // The oldest non-keyframe view (never view 0: the gauge, nor the one just added).
+    for (std::size_t i = 1; i + 1 < state_.size(); ++i)
+      if (!state_[i].keyframe) {
+        trainer_.remove_view(static_cast<int>(i));
+        state_.erase(state_.begin() + static_cast<std::ptrdiff_t>(i));
+        ++views_removed_;
+        break;
+      }
+  }
+  return ins;
+}
+
+void IncrementalMapper::update_frontend_pose(std::int64_t frame_index, const Pose& T_wc) {
+  if (!T_wc.is_finite()) return;  // never let a NaN pose from upstream into the map
+  // Views are appended in stream order: binary search on the frame index.
+  const auto it = std::lower_bound(state_.begin(), state_.end(), frame_index,
+                                   [](const MapperViewState& s, std::int64_t f) { return s.frame_index < f; });
+  if (it == state_.end() || it->frame_index != frame_index) return;
+  it->T_frontend = T_wc;
+  trainer_.set_view_pose(static_cast<int>(it - state_.begin()), T_wc * it->T_correction);
+}
+
+float IncrementalMapper::mapping_mean_lr() const {
+  return trainer_.options().lr.mean * trainer_.extent() * options_.mean_lr_factor;
+}
+
+int IncrementalMapper::pick_view() {
+  const int n = static_cast<int>(state_.size());
+  const int recent = std::min(n, options_.recent_views);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  if (n == recent || u(rng_) < options_.recent_share) {
+    // The least-fitted of the newest views (the newest on ties): every new view is fitted.
+    int best = n - 1;
+    for (int i = n - 1; i >= n - recent; --i)
+      if (state_[i].iterations < state_[best].iterations) best = i;
+    return best;
+  }
+  // Replay of the older views, by loss and by how long since they were fitted.
+  std::vector<double> w(static_cast<std::size_t>(n - recent));
+  double sum = 0;
+  for (int i = 0; i < n - recent; ++i) {
+    const MapperViewState& s = state_[i];
+    const double age = s.last_fitted < 0 ? options_.staleness_iterations : double(iterations_ - s.last_fitted);
+    w[i] = std::max(1e-6, s.last_loss) * (1.0 + age / options_.staleness_iterations);
+    sum += w[i];
+  }
+  double r = u(rng_) * sum;
+  for (int i = 0; i < n - recent; ++i) {
+    r -= w[i];
+    if (r <= 0) return i;
+  }
+  return n - recent - 1;
+}
+
+void IncrementalMapper::fit(int vi, float mean_lr, bool accumulate) {
+  const StepResult r = trainer_.fit_view(vi, FitPlan{mean_lr, accumulate});
+  MapperViewState& s = state_[vi];
+  s.last_loss = r.loss;
+  s.last_fitted = iterations_;
+  ++s.iterations;
+  ++iterations_;
+  // View 0 fixes the gauge (the front end's world frame).
+  if (options_.optimise_poses && vi != 0 && iterations_ > options_.pose_warmup_iterations) update_pose(vi, r.dL_dpose);
+}
+
+void IncrementalMapper::update_pose(int vi, const std::array<double, 6>& dL_dxi) {
+  MapperViewState& s = state_[vi];
+  PoseAdam adam;
+  adam.m = s.adam_m, adam.v = s.adam_v, adam.t = s.adam_t;
+  const std::array<double, 6> xi =
+      adam.step(dL_dxi, options_.pose_lr_translation * trainer_.extent(), options_.pose_lr_rotation);
+  s.adam_m = adam.m, s.adam_v = adam.v, s.adam_t = adam.t;
+  s.T_correction = retract_pose(s.T_correction, xi);
+  trainer_.set_view_pose(vi, s.T_frontend * s.T_correction);
+}
+
+void IncrementalMapper::housekeeping() {
+  GaussianModel& m = trainer_.mutable_model();
+  if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
+  if (iterations_ > options_.densify_start && iterations_ % options_.densify_interval == 0)
+    trainer_.densify_and_prune(iterations_ > 3LL * options_.densify_start);
+  const int wp = trainer_.options().weight_prune_interval;
+  if (wp > 0 && iterations_ % std::max(wp, 10 * trainer_.options().weight_prune_views) == 0) trainer_.prune_by_blend_weight();
+}
+
+void IncrementalMapper::optimise(int iterations) {
+  if (state_.empty() || trainer_.model().empty()) return;
+  for (int k = 0; k < iterations; ++k) {
+    fit(pick_view(), mapping_mean_lr(), true);
+    housekeeping();
+  }
+}
+
+void IncrementalMapper::refine(int iterations, int done_before, int total) {
+  if (state_.empty() || trainer_.model().empty()) return;
+  const float lr0 = mapping_mean_lr(), lr1 = trainer_.options().mean_lr_final * trainer_.extent();
+  const double saved_share = options_.recent_share;
+  options_.recent_share = 0.0;  // no newest views any more: replay by loss and staleness
+  for (int k = 0; k < iterations; ++k) {
+    const double t = total > 0 ? std::min(1.0, double(done_before + k) / total) : 1.0;
+    const float lr = static_cast<float>(std::exp((1 - t) * std::log(lr0) + t * std::log(std::max(lr1, 1e-12f))));
+    // Densification only in the first half: the rest settles what was added.
+    const bool densify = t < 0.5;
+    fit(pick_view(), lr, densify);
+    if (densify) {
+      housekeeping();
+    } else {
+      GaussianModel& m = trainer_.mutable_model();
+      if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
+    }
+  }
+  options_.recent_share = saved_share;
+}
+
+Pose IncrementalMapper::refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
+                                    const PoseRefineOptions& options, PoseRefineResult* result) {
+  PoseRefineOptions o = options;
+  o.length_scale = trainer_.extent();
+  return splat::refine_pose(trainer_.rasterizer(), trainer_.model(), trainer_.options().render, camera, rgb, T_init, o,
+                            result);
+}
+
+void IncrementalMapper::restore(const MapCheckpoint& c) {
+  trainer_.set_model(c.model);
+  for (const CheckpointView& cv : c.views) {
+    View v;
+    v.name = cv.name;
+    v.camera = std::make_shared<Equirectangular>(cv.width, cv.height);
+    v.T_wc = cv.T_wc_frontend * cv.T_correction;
+    v.rgb = bgr8_to_rgb(cv.image_bgr);
+    v.frame = static_cast<int>(cv.frame_index);
+    trainer_.add_view(std::move(v));
+    MapperViewState s;
+    s.frame_index = cv.frame_index;
+    s.timestamp = cv.timestamp;
+    s.T_frontend = cv.T_wc_frontend;
+    s.T_correction = cv.T_correction;
+    s.keyframe = cv.keyframe;
+    state_.push_back(s);
+  }
+  iterations_ = c.mapper_iterations;
+}
+
+MapCheckpoint IncrementalMapper::checkpoint() const {
+  MapCheckpoint c;
+  c.model = trainer_.model();
+  const auto& views = trainer_.views();
+  for (std::size_t i = 0; i < state_.size(); ++i) {
+    const MapperViewState& s = state_[i];
+    CheckpointView cv;
+    cv.name = views[i].name;
+    cv.frame_index = s.frame_index;
+    cv.timestamp = s.timestamp;
+    cv.width = views[i].width();
+    cv.height = views[i].height();
+    cv.T_wc_frontend = s.T_frontend;
+    cv.T_correction = s.T_correction;
+    cv.keyframe = s.keyframe;
+    cv.image_bgr = rgb_to_bgr8(views[i].rgb.data(), views[i].width(), views[i].height());
+    c.views.push_back(std::move(cv));
+  }
+  c.mapper_iterations = iterations_;
+  return c;
+}
+
+void IncrementalMapper::apply_scale(double s) {
+  trainer_.apply_scale(s);
+  for (MapperViewState& v : state_) {
+    v.T_frontend.t *= s;
+    v.T_correction.t *= s;
+  }
+}
+
+}  // namespace odgs::splat

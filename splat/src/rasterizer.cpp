@@ -1,0 +1,100 @@
+// The rasterizer contract's own code, shared by every backend: option checks, the dilation
+// matching rule, gradient buffers, depth normalisation and the backend factory.
+// Backends live in splat/src/raster/ (CPU) and register in kBackends below.
+#include "odgs/splat/rasterizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::splat {
+
+void RenderOptions::check() const {
+  if (!(near >= 0.0f) || !std::isfinite(near))
+    throw std::invalid_argument("RenderOptions.near must be finite and >= 0");
+  for (float b : background)
+    if (!std::isfinite(b)) throw std::invalid_argument("RenderOptions.background must be finite");
+  if (threads < 0) throw std::invalid_argument("RenderOptions.threads must be >= 0");
+  if (!(max_tile_fraction > 0.0f && max_tile_fraction <= 1.0f))
+    throw std::invalid_argument("RenderOptions.max_tile_fraction must be in (0, 1]");
+  if (!(dilation >= 0.0f) || !std::isfinite(dilation))
+    throw std::invalid_argument("RenderOptions.dilation must be finite and >= 0");
+  if (ref_erp_width < 0 || (ref_erp_width > 0 && (!(ref_dilation >= 0.0f) || !std::isfinite(ref_dilation))))
+    throw std::invalid_argument("RenderOptions.ref_erp_width must be >= 0 and ref_dilation finite and >= 0");
+  if (ref_erp_width > 0 && !(std::isfinite(ref_up_world[0] + ref_up_world[1] + ref_up_world[2]) &&
+                             ref_up_world[0] * ref_up_world[0] + ref_up_world[1] * ref_up_world[1] + ref_up_world[2] * ref_up_world[2] > 1e-12))
+    throw std::invalid_argument("RenderOptions.ref_up_world must be a finite non-zero vector");
+}
+
+namespace {
+
+double pixels_per_radian(const CameraModel& c) {
+  if (c.type() == CameraType::kEquirectangular) return c.width() / (2.0 * 3.14159265358979323846);
+  const auto& p = static_cast<const Pinhole&>(c);
+  return std::sqrt(p.fx() * p.fy());
+}
+
+// Built backends, best first: "auto" takes the first. A new backend (CUDA) is one entry
+// here, ahead of "cpu", behind its build flag.
+struct Backend {
+  const char* name;
+  std::unique_ptr<Rasterizer> (*make)();
+};
+const Backend kBackends[] = {
+    {"cpu", &make_cpu_rasterizer},
+};
+
+}  // namespace
+
+float matched_dilation(const CameraModel& trained, const CameraModel& render, float base) {
+  const double ratio = pixels_per_radian(render) / pixels_per_radian(trained);
+  return static_cast<float>(base * std::max(1.0, ratio * ratio));
+}
+
+void GaussianGradients::resize_zero(std::size_t n) {
+  mean.assign(3 * n, 0.0f);
+  log_scale.assign(3 * n, 0.0f);
+  quat.assign(4 * n, 0.0f);
+  opacity.assign(n, 0.0f);
+  sh.assign(static_cast<std::size_t>(kShFloats) * n, 0.0f);
+  mean2d_px.assign(2 * n, 0.0f);
+  pose.fill(0.0);
+}
+
+std::vector<float>& GaussianGradients::buffer(Param p) {
+  switch (p) {
+    case Param::kMean: return mean;
+    case Param::kLogScale: return log_scale;
+    case Param::kQuat: return quat;
+    case Param::kOpacity: return opacity;
+    case Param::kSh: return sh;
+    default: break;
+  }
+  throw std::out_of_range("GaussianGradients::buffer: bad parameter family");
+}
+
+std::vector<float> normalised_depth(const RenderOutput& out, float min_alpha) {
+  std::vector<float> d(out.depth.size(), 0.0f);
+  for (std::size_t i = 0; i < d.size() && i < out.alpha.size(); ++i)
+    if (out.alpha[i] >= min_alpha) d[i] = out.depth[i] / out.alpha[i];
+  return d;
+}
+
+std::vector<std::string> rasterizer_backends() {
+  std::vector<std::string> names;
+  for (const Backend& b : kBackends) names.emplace_back(b.name);
+  return names;
+}
+
+std::unique_ptr<Rasterizer> make_rasterizer(const std::string& name) {
+  if (name == "auto") return kBackends[0].make();
+  for (const Backend& b : kBackends)
+    if (name == b.name) return b.make();
+  std::string valid = "auto";
+  for (const Backend& b : kBackends) valid += std::string(", ") + b.name;
+  throw InputError("rasterizer backend '" + name + "' is not available (valid: " + valid + ")");
+}
+
+}  // namespace odgs::splat

@@ -1,0 +1,231 @@
+// The mapping node end to end on small generated logs: deterministic output, accuracy
+// thresholds, bounded memory under a fast source, metric scale, checkpoints and resume.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <filesystem>
+#include <map>
+#include <signal.h>
+#include <sstream>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "json.h"
+#include "node.h"
+#include "odgs/capture/log_io.h"
+#include "odgs/capture/replay_source.h"
+#include "odgs/splat/map_checkpoint.h"
+#include "odgs/synth/synth.h"
+
+namespace odgs::runtime {
+namespace {
+
+namespace fs = std::filesystem;
+
+synth::SynthOptions small_log_options(const std::string& trajectory, int frames) {
+  synth::SynthOptions o;
+  o.width = 256;
+  o.num_frames = frames;
+  o.trajectory = trajectory;
+  o.samples_per_axis = 1;
+  o.persp_every = 8;
+  o.persp_size = 32;
+  o.sparse_points = 0;
+  o.threads = 2;
+  return o;
+}
+
+// Renders a log once per process and name.
+std::string log_dir(const std::string& name, const std::string& trajectory, int frames) {
+  static std::map<std::string, std::string> cache;
+  auto it = cache.find(name);
+  if (it != cache.end()) return it->second;
+  const fs::path dir = fs::path(::testing::TempDir()) / ("odgs_node_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  synth::write_synth_log(dir.string(), small_log_options(trajectory, frames));
+  return cache.emplace(name, dir.string()).first->second;
+}
+
+fs::path out_dir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / ("odgs_node_out_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+slam::TrackerOptions tracker_options() {
+  slam::TrackerOptions o;
+  o.features.max_features = 800;
+  o.ba_iterations = 4;
+  return o;
+}
+
+splat::TrainerOptions trainer_options() {
+  splat::TrainerOptions o;
+  o.render.threads = 2;
+  return o;
+}
+
+NodeOptions node_options(const fs::path& out) {
+  NodeOptions o;
+  o.out_dir = out.string();
+  o.iterations_per_frame = 4;
+  o.iterations_per_keyframe = 12;
+  o.refine_iterations = 80;
+  o.quiet = true;
+  o.pose_refine.iterations = 15;
+  return o;
+}
+
+Json read_json(const fs::path& p) {
+  std::ifstream f(p);
+  return Json::parse(f);
+}
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+NodeResult run_node(const std::string& log, const NodeOptions& o, const splat::MapperOptions& m = {}) {
+  ReplayOptions ro;
+  ro.verbose = false;
+  ro.with_depth = true;
+  auto src = open_replay(log, ro);
+  NodeOptions opt = o;
+  opt.log_dir = log;
+  MappingNode node(opt, tracker_options(), m, trainer_options(), "cpu");
+  return node.run(*src, StopToken());
+}
+
+TEST(MappingNode, DeterministicEndToEndOnAGeneratedLog) {
+  const std::string log = log_dir("roam", "roam", 40);
+  const fs::path a = out_dir("det_a"), b = out_dir("det_b");
+  ASSERT_EQ(run_node(log, node_options(a)).exit_code, 0);
+  ASSERT_EQ(run_node(log, node_options(b)).exit_code, 0);
+  // Same input and seed: the same map, byte for byte, and the same trajectory.
+  EXPECT_EQ(file_bytes(a / "map.ply"), file_bytes(b / "map.ply"));
+  EXPECT_EQ(file_bytes(a / "trajectory.tum"), file_bytes(b / "trajectory.tum"));
+  const Json r = read_json(a / "report.json");
+  EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
+  // Every frame posed (the tracker initialises within the first frames and back-fills them).
+  EXPECT_GE(r["trajectory"]["associated"].get<int>(), 38);
+  EXPECT_LT(r["trajectory"]["ate_rmse_percent_of_path"].get<double>(), 1.0);
+  EXPECT_EQ(r["held_out"]["views"].get<int>(), 5);
+  EXPECT_GT(r["held_out"]["psnr"].get<double>(), 18.0);
+  EXPECT_GT(r["perspective"]["views"].get<int>(), 0);
+  EXPECT_GT(r["map"]["gaussians"].get<int>(), 1000);
+  EXPECT_TRUE(fs::exists(a / "test" / "000000.png"));
+  EXPECT_TRUE(fs::exists(a / "keyframes" / "keyframes.tum"));
+  EXPECT_TRUE(fs::exists(a / "report.md"));
+  EXPECT_FALSE(r["scale"]["metric"].get<bool>());
+  // The checkpoint written at the end loads and holds the map.
+  const splat::MapCheckpoint c = splat::load_checkpoint((a / "checkpoint.odgs").string());
+  EXPECT_EQ(c.model.size(), r["map"]["gaussians"].get<std::size_t>());
+}
+
+// A source faster than mapping: frames of a closed circle, replayed in a loop as fast as
+// they can be read, in real-time mode (tracking never waits for mapping).
+class LoopingSource final : public FrameSource {
+ public:
+  LoopingSource(const std::string& log, int total) : log_(read_log(log)), total_(total) {}
+  std::optional<Frame> next() override {
+    if (n_ >= total_) return std::nullopt;
+    Frame f = log_.load_frame(static_cast<std::size_t>(n_) % log_.frames.size());
+    f.timestamp = 0.1 * n_;
+    f.sequence = n_;
+    f.name = std::to_string(n_) + ".png";
+    f.ground_truth.reset();
+    ++n_;
+    return f;
+  }
+  SourceStats stats() const override {
+    SourceStats s;
+    s.frames = n_;
+    return s;
+  }
+  std::string describe() const override { return "looping test source"; }
+
+ private:
+  Log360 log_;
+  int total_;
+  int n_ = 0;
+};
+
+TEST(MappingNode, RealTimeKeepsMemoryBoundedAndCountsDrops) {
+  const std::string log = log_dir("ego", "ego", 42);  // 42 x 0.1496 rad = one full turn
+  const fs::path out = out_dir("rt");
+  NodeOptions o = node_options(out);
+  o.realtime = true;
+  o.queue_capacity = 3;
+  o.refine_iterations = 0;
+  o.write_images = false;
+  o.hold_out_every = 0;
+  splat::MapperOptions m;
+  m.max_views = 12;
+  LoopingSource src(log, 400);
+  MappingNode node(o, tracker_options(), m, trainer_options(), "cpu");
+  ASSERT_EQ(node.run(src, StopToken()).exit_code, 0);
+  const Json r = read_json(out / "report.json");
+  EXPECT_EQ(r["frames"]["read"].get<int>(), 400);
+  EXPECT_LE(r["drops"]["queue_max_depth"].get<int>(), 3);  // the queue never grew past its capacity
+  EXPECT_GT(r["drops"]["mapper_queue_drops"].get<int>(), 0);  // mapping could not keep up: frames dropped, counted
+  EXPECT_LE(r["map"]["views"].get<int>(), 12 + r["frames"]["keyframes"].get<int>());
+  EXPECT_LT(r["frames"]["mapped"].get<int>(), 400);
+}
+
+TEST(MappingNode, MetricScaleFromTheCameraHeight) {
+  const std::string log = log_dir("ego_scale", "ego", 42);  // camera exactly 1.0 m above the floor
+  const fs::path out = out_dir("scale");
+  NodeOptions o = node_options(out);
+  o.camera_height = 1.0;
+  o.write_images = false;
+  o.refine_iterations = 20;
+  ASSERT_EQ(run_node(log, o).exit_code, 0);
+  const Json r = read_json(out / "report.json");
+  ASSERT_TRUE(r["scale"]["metric"].get<bool>()) << r["scale"]["note"];
+  EXPECT_NEAR(r["trajectory"]["sim3_scale"].get<double>(), 1.0, 0.03);
+}
+
+TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeContinues) {
+  const std::string log = log_dir("roam", "roam", 40);
+  const fs::path out = out_dir("kill");
+  NodeOptions o = node_options(out);
+  o.checkpoint_every_keyframes = 1;
+  o.write_images = false;
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    run_node(log, o);
+    _exit(0);
+  }
+  // Kill it once the first checkpoint exists (and has been overwritten a few times).
+  const fs::path ckpt = out / "checkpoint.odgs";
+  for (int i = 0; i < 600 && !fs::exists(ckpt); ++i) usleep(50 * 1000);
+  usleep(1500 * 1000);
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(fs::exists(ckpt)) << "no checkpoint was written before the kill";
+  const splat::MapCheckpoint c = splat::load_checkpoint(ckpt.string());
+  EXPECT_GT(c.views.size(), 0u);
+  EXPECT_GT(c.frames_consumed, 0);
+  EXPECT_LT(c.frames_consumed, 40);
+  // Resume: the remaining frames are mapped, the earlier views are kept.
+  ReplayOptions ro;
+  ro.verbose = false;
+  auto src = open_replay(log, ro);
+  o.log_dir = log;
+  o.checkpoint_every_keyframes = 0;
+  MappingNode node(o, tracker_options(), {}, trainer_options(), "cpu");
+  node.resume(c);
+  ASSERT_EQ(node.run(*src, StopToken()).exit_code, 0);
+  const Json r = read_json(out / "report.json");
+  EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
+  EXPECT_EQ(r["map"]["views"].get<int>(), 35);  // every frame but the 5 held out
+  EXPECT_GT(r["held_out"]["psnr"].get<double>(), 16.0);
+}
+
+}  // namespace
+}  // namespace odgs::runtime

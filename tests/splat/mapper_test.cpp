@@ -1,0 +1,171 @@
+// IncrementalMapper on the procedural room rendered at exact poses: insertion only where
+// the map does not explain a keyframe, pose updates keep the photometric correction, the
+// metric rescale, bounded views, and held-out pose refinement against the map.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "odgs/capture/error.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/mapper.h"
+#include "odgs/splat/metrics.h"
+#include "odgs/synth/synth.h"
+
+namespace odgs::splat {
+namespace {
+
+constexpr int kW = 128;
+
+struct Scene {
+  std::unique_ptr<synth::Scene> scene;
+  std::vector<Pose> poses;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3f> colours;
+};
+
+const Scene& room() {
+  static const Scene s = [] {
+    synth::SynthOptions o;
+    o.width = kW;
+    o.num_frames = 12;
+    o.trajectory = "roam";
+    Scene r;
+    r.scene = synth::make_scene(o);
+    r.poses = synth::make_trajectory(o, *r.scene);
+    r.scene->sample_surface(1500, 3, &r.points, &r.colours);
+    return r;
+  }();
+  return s;
+}
+
+MapperFrame frame_at(int k, bool keyframe) {
+  const Scene& s = room();
+  cv::Mat bgr;
+  synth::render_erp(*s.scene, s.poses[k], kW, 1, 2, &bgr, nullptr);
+  MapperFrame f;
+  f.name = std::to_string(k) + ".png";
+  f.frame_index = k;
+  f.timestamp = 0.1 * k;
+  f.camera = std::make_shared<Equirectangular>(kW, kW / 2);
+  f.rgb = bgr8_to_rgb(bgr);
+  f.T_wc = s.poses[k];
+  f.keyframe = keyframe;
+  if (keyframe) {
+    f.points_w = s.points;
+    f.points_rgb = s.colours;
+    f.points_new.assign(s.points.size(), 0);
+  }
+  return f;
+}
+
+TrainerOptions trainer_options() {
+  TrainerOptions o;
+  o.render.threads = 2;
+  return o;
+}
+
+TEST(IncrementalMapper, InsertsOnlyWhereTheMapDoesNotExplainTheKeyframe) {
+  MapperOptions mo;
+  mo.insert_stride_px = 2;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  const InsertStats first = m.add_frame(frame_at(0, true));
+  // An empty map explains nothing: every sample is unexplained and gets a depth from the points.
+  EXPECT_EQ(first.unexplained, first.candidates);
+  EXPECT_GT(first.from_point_depth, first.candidates * 7 / 10);
+  EXPECT_EQ(first.from_point_depth + first.no_depth + first.budget_limited, first.unexplained);
+  EXPECT_EQ(first.from_map_depth, 0u);
+  EXPECT_EQ(m.model().size(), first.added());
+  // Samples are uniform on the sphere: fewer than the W/s x H/s grid (about 2/pi of it).
+  EXPECT_LT(first.candidates, static_cast<std::size_t>(0.7 * (kW / 2) * (kW / 4)));
+  m.optimise(150);
+  // The same place again: the fitted map explains most of it, so little is added.
+  const InsertStats again = m.add_frame(frame_at(0, true));
+  EXPECT_LT(again.added(), first.added() / 3) << "re-inserting what the map already holds";
+  EXPECT_GT(again.from_map_depth, 0u);  // where the map is opaque but wrong, its own depth is used
+  // A non-keyframe adds nothing.
+  const InsertStats none = m.add_frame(frame_at(2, false));
+  EXPECT_EQ(none.added(), 0u);
+  EXPECT_EQ(m.num_views(), 3u);  // frame 0 twice: a view per add_frame
+}
+
+TEST(IncrementalMapper, FrontEndUpdatesKeepTheCorrectionAndRescaleScalesEverything) {
+  MapperOptions mo;
+  mo.pose_warmup_iterations = 0;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  m.add_frame(frame_at(0, true));
+  m.add_frame(frame_at(3, true));
+  m.optimise(60);
+  const Pose corr = m.view_state(1).T_correction;
+  EXPECT_GT((corr.t.norm() + rotation_angle(corr.q, Eigen::Quaterniond::Identity())), 0.0)
+      << "the pose correction of view 1 was never optimised";
+  EXPECT_EQ(m.view_state(0).T_correction.t.norm(), 0.0);  // view 0 is the gauge
+  Pose moved = room().poses[3];
+  moved.t += Eigen::Vector3d(0.05, 0, 0);
+  m.update_frontend_pose(3, moved);
+  const Pose expect = moved * corr;
+  EXPECT_LT((m.view_pose(1).t - expect.t).norm(), 1e-12);
+  const std::vector<float> mean_before = m.model().mean;
+  const Pose pose_before = m.view_pose(1);
+  m.apply_scale(2.0);
+  for (std::size_t i = 0; i < mean_before.size(); i += 97) EXPECT_FLOAT_EQ(m.model().mean[i], 2.0f * mean_before[i]);
+  EXPECT_LT((m.view_pose(1).t - 2.0 * pose_before.t).norm(), 1e-9);
+  EXPECT_LT(rotation_angle(m.view_pose(1).q, pose_before.q), 1e-12);
+}
+
+TEST(IncrementalMapper, ViewsStayWithinTheirBound) {
+  MapperOptions mo;
+  mo.max_views = 4;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  m.add_frame(frame_at(0, true));
+  for (int k = 1; k < 9; ++k) {
+    m.add_frame(frame_at(k, k == 5));
+    m.optimise(2);
+  }
+  // 4 views + keyframes beyond the bound are kept (they are never dropped).
+  EXPECT_LE(m.num_views(), 5u);
+  EXPECT_EQ(m.view_state(0).frame_index, 0);
+  EXPECT_EQ(m.view_state(m.num_views() - 1).frame_index, 8);
+  EXPECT_EQ(m.views_removed(), 9u - m.num_views());
+}
+
+TEST(IncrementalMapper, RefinePoseMovesAPerturbedHeldOutPoseOntoTheMap) {
+  IncrementalMapper m(MapperOptions{}, trainer_options(), make_rasterizer("cpu"));
+  m.add_frame(frame_at(0, true));
+  m.add_frame(frame_at(2, true));
+  m.add_frame(frame_at(4, true));
+  m.optimise(300);
+  const MapperFrame held = frame_at(3, false);
+  Pose start = held.T_wc;
+  start.t += Eigen::Vector3d(0.12, -0.06, 0.04);  // a few pixels at 128 x 64
+  start.q = start.q * Eigen::Quaterniond(Eigen::AngleAxisd(0.04, Eigen::Vector3d(0.3, 1, 0.2).normalized()));
+  PoseRefineOptions po;
+  po.iterations = 80;
+  po.downscale = 1;
+  PoseRefineResult res;
+  const Pose refined = m.refine_pose(*held.camera, held.rgb, start, po, &res);
+  ASSERT_TRUE(res.accepted);
+  EXPECT_LT(res.final_loss, res.initial_loss);
+  const double err0 = (start.t - held.T_wc.t).norm(), err1 = (refined.t - held.T_wc.t).norm();
+  EXPECT_LT(err1, 0.5 * err0) << "translation error " << err0 << " -> " << err1;
+  EXPECT_LT(rotation_angle(refined.q, held.T_wc.q), rotation_angle(start.q, held.T_wc.q));
+}
+
+TEST(IncrementalMapper, ViewFromFrameChecksItsInput) {
+  Frame f;
+  f.name = "x.png";
+  EXPECT_THROW(view_from_frame(f, Pose()), odgs::InputError);  // no camera
+  f.camera = std::make_shared<Equirectangular>(64, 32);
+  f.image = cv::Mat(32, 64, CV_8UC3, cv::Scalar(0, 128, 255));
+  const View v = view_from_frame(f, Pose());
+  EXPECT_EQ(v.width(), 64);
+  EXPECT_FLOAT_EQ(v.rgb[0], 1.0f);  // BGR -> RGB
+  f.image = cv::Mat(30, 64, CV_8UC3);
+  EXPECT_THROW(view_from_frame(f, Pose()), odgs::InputError);  // size differs from the camera
+  f.image = cv::Mat(32, 64, CV_8UC3);
+  Pose bad;
+  bad.t.x() = std::nan("");
+  EXPECT_THROW(view_from_frame(f, bad), odgs::InputError);
+}
+
+}  // namespace
+}  // namespace odgs::splat
