@@ -156,7 +156,8 @@ mapper:
   insert_size_factor: 1.0       # sigma = factor x half the angular sample spacing x depth
   confident_alpha: 0.95         # where the map reaches this alpha its rendered depth places new Gaussians
   point_depth_max_angle_deg: 6.0  # elsewhere the front end's points within this angle give the depth ...
-  point_depth_neighbours: 5     # ... the median range of the nearest N of them (no point that close: no Gaussian)
+  point_depth_neighbours: 5     # ... the median range of the nearest N of them
+  coarse_depth_max_angle_deg: 20.0  # textureless areas without a point that close: the points within this angle (0 = off)
   max_insert_per_keyframe: 60000  # insertion cap per keyframe
   recent_views: 4               # the newest views ...
   recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)
@@ -187,7 +188,7 @@ node:                           # (the hold-out split is train.hold_out_every: t
   checkpoint_every_keyframes: 10  # OUT/checkpoint.odgs (atomic) every N mapped keyframes, and at the end; 0 = only at the end
   progress_interval_s: 2.0      # seconds between progress lines
   pose_refine:                  # held-out frames' poses refined against the map at the end
-    iterations: 40              # Adam steps
+    iterations: 25              # Adam steps
     lr_rotation: 1.0e-3         # radians per step
     lr_translation: 2.0e-3      # times the scene extent
     downscale: 2                # refine on images reduced by this factor

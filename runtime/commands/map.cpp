@@ -86,6 +86,9 @@ int run_map(odgs::runtime::Args& a) {
   const odgs::runtime::SignalStopGuard signals;
   odgs::runtime::MappingNode n(node, tracker, mapper, train.trainer, backend);
   if (!resume.empty()) {
+    if (node.realtime)
+      throw odgs::InputError("odgs map: --resume needs a deterministic replay (stream indices of a live or real-time source "
+                             "depend on its drops)");
     const fs::path ckpt = fs::path(resume) / "checkpoint.odgs";
     if (!fs::exists(ckpt)) throw odgs::InputError(ckpt.string(), 0, "--resume: no checkpoint here");
     n.resume(odgs::splat::load_checkpoint(ckpt.string()));

@@ -28,23 +28,31 @@ class BoundedQueue {
     return true;
   }
 
-  // Never waits: when full, drops the oldest item for which droppable(item) is true (else
-  // the oldest item). Returns the number of items dropped (0 or 1).
-  template <typename Pred>
-  std::size_t push_drop_oldest(T item, Pred droppable) {
+  // Never waits: when full, drops the oldest item for which droppable(item) is true. When
+  // none is droppable (keyframes, scale and pose updates must arrive) the queue holds one
+  // more; the producer's rate of such items bounds it. Returns the number dropped (0 or 1).
+  // `supersedes(queued)`: the new item replaces such a queued one (a newer full pose set).
+  // `last_resort(queued)`: at twice the capacity the oldest such item goes even so.
+  template <typename Pred, typename Super, typename Last>
+  std::size_t push_drop_oldest(T item, Pred droppable, Super supersedes, Last last_resort) {
     std::lock_guard<std::mutex> lock(mutex_);
     std::size_t dropped = 0;
-    if (items_.size() >= capacity_) {
-      auto victim = items_.begin();
+    for (auto it = items_.begin(); it != items_.end(); ++it)
+      if (supersedes(*it)) {
+        items_.erase(it);
+        break;
+      }
+    auto drop_first = [&](auto pred) {
       for (auto it = items_.begin(); it != items_.end(); ++it)
-        if (droppable(*it)) {
-          victim = it;
-          break;
+        if (pred(*it)) {
+          items_.erase(it);
+          ++dropped;
+          ++drops_;
+          return true;
         }
-      items_.erase(victim);
-      ++dropped;
-      ++drops_;
-    }
+      return false;
+    };
+    if (items_.size() >= capacity_ && !drop_first(droppable) && items_.size() >= 2 * capacity_) drop_first(last_resort);
     items_.push_back(std::move(item));
     max_depth_ = std::max(max_depth_, items_.size());
     ready_.notify_one();

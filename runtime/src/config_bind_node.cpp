@@ -14,6 +14,7 @@ void mapper_fields(V& v, O& o) {
   v("confident_alpha", o.confident_alpha);
   v("point_depth_max_angle_deg", o.point_depth_max_angle_deg);
   v("point_depth_neighbours", o.point_depth_neighbours);
+  v("coarse_depth_max_angle_deg", o.coarse_depth_max_angle_deg);
   v("max_insert_per_keyframe", o.max_insert_per_keyframe);
   v("recent_views", o.recent_views);
   v("recent_share", o.recent_share);

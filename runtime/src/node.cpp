@@ -50,6 +50,7 @@ void MappingNode::resume(const splat::MapCheckpoint& c) {
   n.last_mapped_index = c.frames_consumed - 1;
   n.mapper_scale = c.metric_scale;
   n.mapper_scale_metric = c.scale_is_metric;
+  n.resumed_scale = c.metric_scale;
   n.resumed_views = c.views.size();
   if (!n.opt.quiet)
     std::fprintf(stderr, "[node] resuming: %zu Gaussians, %zu views; the first %lld frames run through the front end only\n",
@@ -65,7 +66,7 @@ const char* state_name(int s) {
 }
 
 void print_progress(const MappingNode::Impl& n, const FrameSource& source, double elapsed) {
-  const SourceStats st = source.stats();
+  (void)source;
   std::fprintf(stderr,
                "[node %6.1fs] frame %lld %s | %.1f FPS | posed %lld, keyframes %d, mapped %lld | gaussians %zu, "
                "iterations %lld | queue %zu/%zu (max %zu) | drops: source %lld, queue %zu\n",
@@ -73,7 +74,7 @@ void print_progress(const MappingNode::Impl& n, const FrameSource& source, doubl
                elapsed > 0 ? n.n_frames.load() / elapsed : 0.0, static_cast<long long>(n.n_posed.load()),
                n.n_keyframes.load(), static_cast<long long>(n.n_mapped.load()), n.n_gaussians.load(),
                n.n_iterations.load(), n.queue.depth(), n.queue.capacity(), n.queue.max_depth(),
-               static_cast<long long>(st.mailbox_overwrites + st.driver_drops), n.queue.drops());
+               static_cast<long long>(n.source_drops.load()), n.queue.drops());
 }
 
 }  // namespace
@@ -94,7 +95,7 @@ NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
   while (!(n.tracking_done && n.mapping_done)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const auto now = std::chrono::steady_clock::now();
-    if (stop.stop_requested()) {
+    if (stop.stop_requested() || n.error_set) {
       source.stop();
       n.queue.close();
     }

@@ -78,11 +78,21 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
       }
       rep.refine_iterations = done;
     } else {
-      mapper->refine(opt.refine_iterations, 0, opt.refine_iterations);
-      rep.refine_iterations = opt.refine_iterations;
+      // In chunks, so that a stop request (Ctrl-C, SIGTERM) ends it early.
+      int done = 0;
+      while (done < opt.refine_iterations && !stop.stop_requested() && !mapper->model().empty()) {
+        const int n = std::min(50, opt.refine_iterations - done);
+        mapper->refine(n, done, opt.refine_iterations);
+        done += n;
+      }
+      rep.refine_iterations = done;
     }
   }
   rep.refine_seconds = seconds_since(t_refine);
+  interrupted = interrupted || stop.stop_requested();
+  // The map and a checkpoint first: an evaluation that fails must not lose them.
+  if (!mapper->model().empty()) mapper->trainer().save((out / "map.ply").string());
+  if (mapper->num_views() > 0) save_checkpoint();
 
   // 2. Final poses: training views (front end x photometric correction), held-out frames
   //    refined against the map, the rest at their front-end pose.
@@ -91,7 +101,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
   if (tracker) {
     for (const auto& p : tracker->trajectory()) {
       const auto it = index_of_timestamp.find(p.timestamp);
-      if (it != index_of_timestamp.end()) frontend[it->second] = p.T_wc;
+      if (it != index_of_timestamp.end() && p.T_wc.is_finite()) frontend[it->second] = p.T_wc;
     }
   } else {
     for (const auto& f : frames)
@@ -106,6 +116,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
     const auto it = frontend.find(index);
     if (it == frontend.end()) continue;  // never posed: counted in the report
     splat::PoseRefineResult pr;
+    if (stop.stop_requested()) interrupted = true;
     const Pose refined = (tracker && !mapper->model().empty() && !interrupted)
                              ? mapper->refine_pose(*frame.camera, splat::bgr8_to_rgb(frame.image), it->second,
                                                    opt.pose_refine, &pr)
@@ -127,12 +138,16 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
   }
   if (!traj.empty()) write_tum((out / "trajectory.tum").string(), traj);
   double align_scale = 1.0;  // map units -> metres (from the gt alignment, else the metric scale)
-  if (gt.size() >= 3 && traj.size() >= 3) {
-    slam::EvalOptions eo;
-    rep.ate = slam::evaluate_trajectory(traj, gt, eo);
-    rep.ate_frontend = slam::evaluate_trajectory(traj_frontend, gt, eo);
-    rep.has_ate = true;
-    align_scale = rep.ate->alignment.scale;
+  if (gt.size() >= 3 && traj.size() >= 3 && traj_frontend.size() >= 3) {
+    try {
+      slam::EvalOptions eo;
+      rep.ate = slam::evaluate_trajectory(traj, gt, eo);
+      rep.ate_frontend = slam::evaluate_trajectory(traj_frontend, gt, eo);
+      rep.has_ate = true;
+      align_scale = rep.ate->alignment.scale;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "[node] no trajectory accuracy: %s\n", e.what());
+    }
   }
 
   // 4. Evaluation: held-out frames at their final poses (and at the front end's, to show
@@ -153,7 +168,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
       depth_errors(tr.rasterizer(), tr.model(), tr.options().render, *test_frames[i], test[i].T_wc, align_scale, bands);
     rep.set_depth(bands);
   }
-  if (!tr.model().empty() && !opt.log_dir.empty()) {
+  if (!tr.model().empty() && !opt.log_dir.empty()) try {
     const Log360 log = read_log(opt.log_dir);
     std::map<std::string, std::int64_t> index_of_name;
     for (const auto& f : frames) index_of_name[f.name] = f.index;
@@ -177,12 +192,13 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
       if (opt.write_images) write_png(out / "test_persp" / png_name(v.name), rgb, v.width(), v.height());
     };
     rep.persp = tr.evaluate(persp, splat::CameraMode::kErp, 0, sink);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "[node] perspective views not evaluated: %s\n", e.what());
   }
   rep.eval_seconds = seconds_since(t_eval);
 
   // 5. The map, the keyframes, a last checkpoint, the report.
   const auto t_save = std::chrono::steady_clock::now();
-  if (!tr.model().empty()) tr.save((out / "map.ply").string());
   fs::create_directories(out / "keyframes");
   std::vector<StampedPose> kf_poses;
   for (std::size_t i = 0; i < mapper->num_views(); ++i) {
@@ -193,7 +209,6 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
     write_png(out / "keyframes" / png_name(v.name), v.rgb, v.width(), v.height());
   }
   if (!kf_poses.empty()) write_tum((out / "keyframes" / "keyframes.tum").string(), kf_poses);
-  if (mapper->num_views() > 0) save_checkpoint();
   rep.save_seconds = seconds_since(t_save);
   rep.total_seconds = seconds_since(run_start);
   rep.interrupted = interrupted;

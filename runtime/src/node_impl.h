@@ -89,6 +89,12 @@ struct MappingNode::Impl {
   std::int64_t current_index = 0;       // stream index of the frame being tracked
   std::int64_t fast_forward_until = 0;  // resume: frames below this are not sent to the mapper
   std::size_t resumed_views = 0;
+  double resumed_scale = 0.0;           // metric scale of the checkpoint resumed from
+  bool gt_seeded = false;
+  splat::MapperFrame carry;             // points of keyframes not sent yet
+  std::atomic<std::int64_t> source_drops{0};
+  std::atomic<bool> error_set{false};
+  void rescale_after_resume();
 
   // Mapping thread state.
   std::vector<double> frame_map_ms, keyframe_map_ms;
@@ -101,6 +107,7 @@ struct MappingNode::Impl {
   bool mapper_scale_metric = false;
   std::string source_description;
   int checkpoints = 0;
+  int checkpoint_failures = 0;
   double checkpoint_ms = 0;
 
   std::chrono::steady_clock::time_point run_start;
@@ -118,6 +125,7 @@ struct MappingNode::Impl {
   void fail(std::exception_ptr e) {
     std::lock_guard<std::mutex> lock(error_mutex);
     if (!error) error = e;
+    error_set = true;
   }
 };
 

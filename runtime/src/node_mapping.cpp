@@ -1,6 +1,9 @@
 // Mapping node, mapping thread: the IncrementalMapper fed from the queue; checkpoints.
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
+
+#include "odgs/capture/error.h"
 
 #include "node_impl.h"
 #include "odgs/splat/map_checkpoint.h"
@@ -62,6 +65,10 @@ void MappingNode::Impl::mapping_loop(const StopToken& stop) {
         n_gaussians = mapper->model().size();
       }
     }
+    // Stopped: frames still queued are not mapped, but scale and pose updates are applied
+    // so the map and the front end agree in what is saved.
+    while (std::optional<MapperMsg> rest = queue.pop(0.0))
+      if (rest->kind != MapperMsg::Kind::kFrame) handle(*rest, fixed);
   } catch (...) {
     fail(std::current_exception());
     queue.close();
@@ -82,7 +89,13 @@ splat::MapCheckpoint MappingNode::Impl::make_checkpoint() const {
 
 void MappingNode::Impl::save_checkpoint() {
   const auto t0 = std::chrono::steady_clock::now();
-  splat::save_checkpoint((std::filesystem::path(opt.out_dir) / "checkpoint.odgs").string(), make_checkpoint());
+  try {
+    splat::save_checkpoint((std::filesystem::path(opt.out_dir) / "checkpoint.odgs").string(), make_checkpoint());
+  } catch (const InputError& e) {  // e.g. disk full: mapping goes on, the previous checkpoint stays
+    std::fprintf(stderr, "[node] checkpoint not written: %s\n", e.what());
+    ++checkpoint_failures;
+    return;
+  }
   ++checkpoints;
   checkpoint_ms += ms_since(t0);
 }

@@ -137,6 +137,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   stages["eval_s"] = rep->eval_seconds;
   stages["save_s"] = rep->save_seconds;
   stages["checkpoints"] = n.checkpoints;
+  stages["checkpoint_failures"] = n.checkpoint_failures;
   stages["checkpoint_ms_mean"] = n.checkpoints ? n.checkpoint_ms / n.checkpoints : 0.0;
   stages["total_wall_s"] = rep->total_seconds;
   stages["peak_rss_mb"] = peak_rss_kb() / 1024.0;
@@ -152,6 +153,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   const splat::InsertStats& ins = m.total_inserted();
   map["inserted"] = {{"candidates", ins.candidates},         {"unexplained", ins.unexplained},
                      {"from_map_depth", ins.from_map_depth}, {"from_point_depth", ins.from_point_depth},
+                     {"from_coarse_depth", ins.from_coarse_depth},
                      {"from_new_points", ins.from_new_points}, {"no_depth", ins.no_depth},
                      {"budget_limited", ins.budget_limited}};
   Json over_time = Json::array();

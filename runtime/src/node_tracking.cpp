@@ -18,7 +18,11 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 void MappingNode::Impl::send(MapperMsg msg) {
   if (current_index < fast_forward_until) return;  // resume: the mapper has these already
   if (opt.realtime) {
-    queue.push_drop_oldest(std::move(msg), [](const MapperMsg& m) { return m.droppable(); });
+    const bool poses = msg.kind == MapperMsg::Kind::kPoses;
+    queue.push_drop_oldest(
+        std::move(msg), [](const MapperMsg& m) { return m.droppable(); },
+        [poses](const MapperMsg& m) { return poses && m.kind == MapperMsg::Kind::kPoses; },
+        [](const MapperMsg& m) { return m.kind == MapperMsg::Kind::kFrame; });
   } else {
     queue.push_wait(std::move(msg));
   }
@@ -44,7 +48,7 @@ void MappingNode::Impl::send_posed_pending() {
   for (const auto& p : traj) by_time.emplace(p.timestamp, p.T_wc);
   for (auto& [frame, index] : pending) {
     const auto it = by_time.find(frame.timestamp);
-    if (it == by_time.end()) {
+    if (it == by_time.end() || !it->second.is_finite()) {
       ++unposed_dropped;
       continue;
     }
@@ -63,7 +67,8 @@ void MappingNode::Impl::send_pose_updates() {
   m.kind = MapperMsg::Kind::kPoses;
   for (const auto& p : tracker->trajectory()) {
     const auto it = index_of_timestamp.find(p.timestamp);
-    if (it != index_of_timestamp.end() && frames[it->second].sent_to_mapper) m.poses.emplace_back(it->second, p.T_wc);
+    if (it != index_of_timestamp.end() && frames[it->second].sent_to_mapper && p.T_wc.is_finite())
+      m.poses.emplace_back(it->second, p.T_wc);
   }
   if (!m.poses.empty()) send(std::move(m));
 }
@@ -128,8 +133,9 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   if (!tracker) {  // --poses gt
     if (!frame.ground_truth) throw InputError(frame.name + ": --poses gt needs a ground-truth pose for every frame");
     pose = frame.ground_truth;
-    keyframe = index % 4 == 0 || keyframes_seen == 0;
-    if (keyframes_seen == 0) {
+    keyframe = index % 4 == 0 || !gt_seeded;
+    if (!gt_seeded && !rec.held_out) {
+      gt_seeded = true;
       for (std::size_t k = 0; k < gt_points.xyz.size(); ++k) {
         pts.push_back(gt_points.xyz[k].cast<double>());
         pts_rgb.push_back(gt_points.has_color() ? gt_points.rgb[k] : Eigen::Vector3f(0.5f, 0.5f, 0.5f));
@@ -143,7 +149,9 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   } else {
     const slam::TrackResult r = tracker->track(frame);
     track_state = static_cast<int>(r.status);
-    pose = r.T_wc;
+    // While initialising the tracker returns a rotation-only guess: such frames wait in
+    // `pending` for their pose from the trajectory once initialisation succeeded.
+    if (r.status == slam::TrackStatus::kTracking || r.status == slam::TrackStatus::kRelocalised) pose = r.T_wc;
     const int kfs = tracker->map().num_keyframes();
     if (kfs > keyframes_seen) {
       // Points of every keyframe created since the last frame (initialisation makes two).
@@ -165,15 +173,24 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   track_ms.push_back(ms_since(t0));
   n_keyframes = keyframes_seen;
   if (!tracker || tracker->initialised()) send_posed_pending();
+  // A keyframe whose own frame is not sent (held out, not posed yet) hands its points to
+  // the next frame that is.
+  if (keyframe) {
+    carry.keyframe = true;
+    carry.points_w.insert(carry.points_w.end(), pts.begin(), pts.end());
+    carry.points_rgb.insert(carry.points_rgb.end(), pts_rgb.begin(), pts_rgb.end());
+    carry.points_new.insert(carry.points_new.end(), pts_new.begin(), pts_new.end());
+  }
   if (rec.held_out) {
     if (pose) ++n_posed;
   } else if (pose && pose->is_finite()) {
     MapperMsg m;
     m.frame = mapper_frame(frame, index, *pose);
-    m.frame.keyframe = keyframe;
-    m.frame.points_w = std::move(pts);
-    m.frame.points_rgb = std::move(pts_rgb);
-    m.frame.points_new = std::move(pts_new);
+    m.frame.keyframe = carry.keyframe;
+    m.frame.points_w = std::move(carry.points_w);
+    m.frame.points_rgb = std::move(carry.points_rgb);
+    m.frame.points_new = std::move(carry.points_new);
+    carry = splat::MapperFrame();
     frames.back().sent_to_mapper = true;
     ++n_posed;
     send(std::move(m));
@@ -188,13 +205,29 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   }
 }
 
+// Resume: the front end's metric scale may have been re-estimated after the checkpoint was
+// taken (messages queued behind it were lost with the process): bring the map along.
+void MappingNode::Impl::rescale_after_resume() {
+  if (!scale.applied || !(resumed_scale > 0)) return;
+  const double ratio = scale.scale / resumed_scale;
+  if (std::abs(ratio - 1.0) < 1e-12) return;
+  MapperMsg m;
+  m.kind = MapperMsg::Kind::kScale;
+  m.scale = ratio;
+  queue.push_wait(std::move(m));
+}
+
 void MappingNode::Impl::tracking_loop(FrameSource& source, const StopToken& stop) {
   try {
     std::int64_t index = 0;
     while (!stop.stop_requested() && (opt.max_frames <= 0 || index < opt.max_frames)) {
+      if (queue.finished() || error_set) break;  // mapping failed or the node is stopping
       std::optional<Frame> frame = source.next();
+      const SourceStats st = source.stats();  // read on this thread only (sources lock or not)
+      source_drops = st.mailbox_overwrites + st.driver_drops;
       if (!frame) break;
       ++n_frames;
+      if (index == fast_forward_until && fast_forward_until > 0) rescale_after_resume();
       current_index = index;
       track_frame(std::move(*frame), index++);
     }

@@ -18,6 +18,8 @@ void MapperOptions::check() const {
   if (!(confident_alpha > 0 && confident_alpha <= 1)) throw InputError("mapper.confident_alpha must be in (0, 1]");
   if (!(point_depth_max_angle_deg > 0 && point_depth_max_angle_deg < 90))
     throw InputError("mapper.point_depth_max_angle_deg must be in (0, 90)");
+  if (!(coarse_depth_max_angle_deg >= 0 && coarse_depth_max_angle_deg < 90))
+    throw InputError("mapper.coarse_depth_max_angle_deg must be in [0, 90)");
   if (point_depth_neighbours < 1) throw InputError("mapper.point_depth_neighbours must be >= 1");
   if (recent_views < 1) throw InputError("mapper.recent_views must be >= 1");
   if (!(recent_share >= 0 && recent_share <= 1)) throw InputError("mapper.recent_share must be in [0, 1]");
@@ -51,6 +53,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
     ins = insert(frame);
     total_.candidates += ins.candidates, total_.unexplained += ins.unexplained;
     total_.from_map_depth += ins.from_map_depth, total_.from_point_depth += ins.from_point_depth;
+    total_.from_coarse_depth += ins.from_coarse_depth;
     total_.no_depth += ins.no_depth, total_.from_new_points += ins.from_new_points;
     total_.budget_limited += ins.budget_limited;
   }
@@ -155,7 +158,7 @@ void IncrementalMapper::housekeeping() {
 
 void IncrementalMapper::optimise(int iterations) {
   if (state_.empty() || trainer_.model().empty()) return;
-  for (int k = 0; k < iterations; ++k) {
+  for (int k = 0; k < iterations && !trainer_.model().empty(); ++k) {
     fit(pick_view(), mapping_mean_lr(), true);
     housekeeping();
   }
@@ -166,7 +169,7 @@ void IncrementalMapper::refine(int iterations, int done_before, int total) {
   const float lr0 = mapping_mean_lr(), lr1 = trainer_.options().mean_lr_final * trainer_.extent();
   const double saved_share = options_.recent_share;
   options_.recent_share = 0.0;  // no newest views any more: replay by loss and staleness
-  for (int k = 0; k < iterations; ++k) {
+  for (int k = 0; k < iterations && !trainer_.model().empty(); ++k) {
     const double t = total > 0 ? std::min(1.0, double(done_before + k) / total) : 1.0;
     const float lr = static_cast<float>(std::exp((1 - t) * std::log(lr0) + t * std::log(std::max(lr1, 1e-12f))));
     // Densification only in the first half: the rest settles what was added.

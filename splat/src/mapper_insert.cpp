@@ -73,6 +73,9 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
   }
   const PointBearings pb = bearings_of(f.points_w, f.T_wc);
   const double cos_max = std::cos(options_.point_depth_max_angle_deg * M_PI / 180.0);
+  const double cos_coarse = options_.coarse_depth_max_angle_deg > options_.point_depth_max_angle_deg
+                                ? std::cos(options_.coarse_depth_max_angle_deg * M_PI / 180.0)
+                                : 1.0;
   const std::size_t budget = trainer_.options().densify.max_gaussians;
   std::size_t room = options_.max_insert_per_keyframe;
   if (budget > 0) room = std::min(room, budget > trainer_.model().size() ? budget - trainer_.model().size() : 0);
@@ -107,12 +110,16 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       ++st.unexplained;
       const Eigen::Vector3d b = cam.unproject({i + 0.5, j + 0.5});
       double range = 0;
-      bool from_map = false;
+      bool from_map = false, coarse = false;
       if (!empty && alpha >= options_.confident_alpha) {
         range = out.depth[p] / alpha;
         from_map = true;
       } else {
         range = interpolated_range(pb, b, cos_max, options_.point_depth_neighbours, &scratch);
+        if (!(range > 0) && cos_coarse < 1.0) {
+          range = interpolated_range(pb, b, cos_coarse, options_.point_depth_neighbours, &scratch);
+          coarse = range > 0;
+        }
       }
       if (!(range > trainer_.options().render.near) || !std::isfinite(range)) {
         ++st.no_depth;
@@ -124,7 +131,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       }
       append_gaussian(&add, f.T_wc.t + R_wc * (b * range), options_.insert_size_factor * spacing * range * 0.5, target,
                       options_.insert_opacity);
-      ++(from_map ? st.from_map_depth : st.from_point_depth);
+      ++(from_map ? st.from_map_depth : coarse ? st.from_coarse_depth : st.from_point_depth);
     }
   }
   // New triangulated points where the map is still transparent.

@@ -42,6 +42,9 @@ struct MapperOptions {
   float confident_alpha = 0.95f;      // rendered depth is used where alpha reaches this
   double point_depth_max_angle_deg = 6.0;  // front-end points within this angle give a pixel its depth
   int point_depth_neighbours = 5;     // median range of the nearest N such points
+  // Textureless areas (floors, ceilings) have no point that close: there the median range of
+  // the points within this wider angle places the Gaussian (counted apart); 0 = off.
+  double coarse_depth_max_angle_deg = 20.0;
   std::size_t max_insert_per_keyframe = 60000;
   // Optimisation.
   int recent_views = 4;               // "newest" views
@@ -86,10 +89,11 @@ struct InsertStats {
   std::size_t unexplained = 0;       // low alpha or high error
   std::size_t from_map_depth = 0;    // added at the map's rendered depth
   std::size_t from_point_depth = 0;  // added at a depth interpolated from the front end's points
+  std::size_t from_coarse_depth = 0; // ... from points farther away (coarse_depth_max_angle_deg)
   std::size_t no_depth = 0;          // unexplained but no depth available: not added
   std::size_t from_new_points = 0;   // seeded by new triangulated points
   std::size_t budget_limited = 0;    // not added: max_insert_per_keyframe or the Gaussian budget
-  std::size_t added() const { return from_map_depth + from_point_depth + from_new_points; }
+  std::size_t added() const { return from_map_depth + from_point_depth + from_coarse_depth + from_new_points; }
 };
 
 struct MapperViewState {

@@ -20,7 +20,7 @@ namespace odgs::splat {
 Pose retract_pose(const Pose& T_wc, const std::array<double, 6>& xi);
 
 struct PoseRefineOptions {
-  int iterations = 40;
+  int iterations = 25;
   float lr_rotation = 1e-3f;     // Adam rate, radians per iteration
   float lr_translation = 2e-3f;  // Adam rate, metres per iteration (times `length_scale` below)
   float length_scale = 1.0f;     // the scene's length unit (the mapper passes its extent)
