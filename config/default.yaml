@@ -189,6 +189,6 @@ node:                           # (the hold-out split is train.hold_out_every: t
   progress_interval_s: 2.0      # seconds between progress lines
   pose_refine:                  # held-out frames' poses refined against the map at the end
     iterations: 25              # Adam steps
-    lr_rotation: 1.0e-3         # radians per step
-    lr_translation: 2.0e-3      # times the scene extent
+    lr_rotation: 5.0e-4         # radians per step
+    lr_translation: 1.0e-3      # times the scene extent
     downscale: 2                # refine on images reduced by this factor

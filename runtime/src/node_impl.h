@@ -59,7 +59,7 @@ struct MappingNode::Impl {
   void track_frame(Frame frame, std::int64_t index);
   void send_posed_pending();
   void send_pose_updates();
-  void maybe_fix_scale();
+  void maybe_fix_scale(bool end_of_stream = false);
   splat::MapperFrame mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const;
   // mapping helpers (node_mapping.cpp)
   void handle(MapperMsg& msg, bool fixed_schedule);

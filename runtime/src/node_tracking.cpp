@@ -75,13 +75,14 @@ void MappingNode::Impl::send_pose_updates() {
 
 // Once the tracker has enough keyframes: scale the front end (and the mapper, through the
 // queue, in order) to metres from the camera height above the floor.
-void MappingNode::Impl::maybe_fix_scale() {
+void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
   if (!tracker || opt.camera_height <= 0 || !tracker->initialised()) return;
   const int kfs = tracker->map().num_keyframes();
   if (kfs < opt.scale_after_keyframes || kfs == scale.at_keyframes) return;
-  // After the first fix, re-estimate every scale_after_keyframes keyframes: the floor gains
-  // points as the robot moves and the early estimate is the least certain.
-  if (scale.applied && kfs - scale.at_keyframes < opt.scale_after_keyframes) return;
+  // After the first fix, re-estimate every scale_after_keyframes keyframes and once more at
+  // the end of the stream: the floor gains points as the robot moves and the early estimate
+  // is the least certain.
+  if (scale.applied && !end_of_stream && kfs - scale.at_keyframes < opt.scale_after_keyframes) return;
   scale.at_keyframes = kfs;
   slam::Points3d X;
   std::vector<Eigen::Vector3f> rgb;
@@ -231,6 +232,7 @@ void MappingNode::Impl::tracking_loop(FrameSource& source, const StopToken& stop
       current_index = index;
       track_frame(std::move(*frame), index++);
     }
+    if (!stop.stop_requested()) maybe_fix_scale(true);
     send_pose_updates();  // the final front-end poses
   } catch (...) {
     fail(std::current_exception());

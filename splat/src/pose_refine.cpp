@@ -98,6 +98,17 @@ Pose refine_pose(Rasterizer& rasterizer, const GaussianModel& model, const Rende
   }
   res.final_loss = best_loss;
   res.accepted = best_loss < res.initial_loss;
+  if (res.accepted && factor > 1) {
+    // Judge the result where it is used: at full resolution (a reduced image hides the
+    // sub-pixel misalignment the refinement is for).
+    auto full_loss = [&](const Pose& T) {
+      rasterizer.forward(model, camera, T, ro, &out);
+      return photometric_loss(out.rgb.data(), rgb.data(), camera.width(), camera.height(), nullptr, options.loss, nullptr).loss;
+    };
+    const double l0 = full_loss(T_init), l1 = full_loss(best);
+    res.accepted = l1 < l0;
+    res.initial_loss = l0, res.final_loss = l1;
+  }
   res.rotation_change_deg = rotation_angle(best.q, T_init.q) * 180.0 / M_PI;
   res.translation_change = (best.t - T_init.t).norm();
   if (result) *result = res;

@@ -21,8 +21,8 @@ Pose retract_pose(const Pose& T_wc, const std::array<double, 6>& xi);
 
 struct PoseRefineOptions {
   int iterations = 25;
-  float lr_rotation = 1e-3f;     // Adam rate, radians per iteration
-  float lr_translation = 2e-3f;  // Adam rate, metres per iteration (times `length_scale` below)
+  float lr_rotation = 5e-4f;     // Adam rate, radians per iteration
+  float lr_translation = 1e-3f;  // Adam rate, metres per iteration (times `length_scale` below)
   float length_scale = 1.0f;     // the scene's length unit (the mapper passes its extent)
   int downscale = 2;             // refine on an image reduced by this integer factor (ERP / pinhole)
   LossOptions loss;              // photometric loss (uniform pixels)
@@ -31,8 +31,8 @@ struct PoseRefineOptions {
 
 struct PoseRefineResult {
   int iterations = 0;
-  double initial_loss = 0, final_loss = 0;  // at the refinement resolution
-  bool accepted = false;                    // final loss below the initial one (else T_init returned)
+  double initial_loss = 0, final_loss = 0;  // at full resolution when the refinement ran reduced
+  bool accepted = false;                    // final loss below the initial one at full resolution (else T_init returned)
   double rotation_change_deg = 0, translation_change = 0;
 };
 
