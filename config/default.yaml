@@ -176,9 +176,9 @@ mapper:
 
 # --- node: the mapping node's threads and schedule (runtime/node.h, `odgs map`) ---------
 node:                           # (the hold-out split is train.hold_out_every: tracked, never trained on, evaluated)
-  iterations_per_frame: 8       # deterministic mode: mapper iterations after each frame ...
-  iterations_per_keyframe: 30   # ... and after each keyframe
-  refine_iterations: 600        # final refinement (deterministic); --refine-seconds S refines for S seconds instead
+  iterations_per_frame: 2       # deterministic mode: mapper iterations after each frame ...
+  iterations_per_keyframe: 15   # ... and after each keyframe (oa-roam-A: 2 / 15 / 1100 gives 30.94 dB, 8 / 30 / 600 29.40 dB)
+  refine_iterations: 1100       # final refinement (deterministic); --refine-seconds S refines for S seconds instead
   refine_seconds: 0.0
   queue_capacity: 6             # frames between tracking and mapping (real time: the oldest non-keyframe is dropped)
   max_pending_frames: 32        # frames kept while the tracker initialises (posed afterwards)

@@ -35,9 +35,12 @@ struct NodeOptions {
   std::string poses = "track";       // track: the front end | gt: the frames' ground truth (ablation)
   bool realtime = false;             // the source releases frames on their timestamps (or is live)
   int hold_out_every = 8;            // frames 0, N, 2N ... are tracked but never trained on (0 = none)
-  int iterations_per_frame = 8;      // deterministic: mapper iterations after each frame ...
-  int iterations_per_keyframe = 30;  // ... and after each keyframe
-  int refine_iterations = 600;       // at the end (deterministic)
+  // Deterministic schedule: few iterations while the frames arrive, a long final refinement
+  // (replay by loss and staleness, decaying position rate): measured on oa-roam-A, 2 / 15 /
+  // 1100 gives 30.94 dB where 8 / 30 / 600 gave 29.40 dB, with fewer iterations in all.
+  int iterations_per_frame = 2;      // deterministic: mapper iterations after each frame ...
+  int iterations_per_keyframe = 15;  // ... and after each keyframe
+  int refine_iterations = 1100;      // at the end (deterministic)
   double refine_seconds = 0.0;       // > 0: refine for this long instead
   std::size_t queue_capacity = 6;    // frames between tracking and mapping
   std::size_t max_pending_frames = 32;  // frames kept while the tracker initialises
