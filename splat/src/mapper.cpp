@@ -51,25 +51,14 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   InsertStats ins;
   if (frame.keyframe || trainer_.model().empty()) {
     ins = insert(frame);
-    total_.candidates += ins.candidates, total_.unexplained += ins.unexplained;
-    total_.from_map_depth += ins.from_map_depth, total_.from_point_depth += ins.from_point_depth;
-    total_.from_coarse_depth += ins.from_coarse_depth;
-    total_.no_depth += ins.no_depth, total_.from_new_points += ins.from_new_points;
-    total_.budget_limited += ins.budget_limited;
+    total_ += ins;
   }
-  View v;
-  v.name = frame.name;
-  v.camera = frame.camera;
-  v.T_wc = frame.T_wc;
-  v.rgb = std::move(frame.rgb);
-  v.frame = static_cast<int>(frame.frame_index);
-  trainer_.add_view(std::move(v));
   MapperViewState s;
   s.frame_index = frame.frame_index;
   s.timestamp = frame.timestamp;
   s.T_frontend = frame.T_wc;
   s.keyframe = frame.keyframe;
-  state_.push_back(s);
+  append_view(frame.name, frame.camera, std::move(frame.rgb), s);
   if (options_.max_views > 0 && state_.size() > options_.max_views) {
     // The oldest non-keyframe view (never view 0: the gauge, nor the one just added).
     for (std::size_t i = 1; i + 1 < state_.size(); ++i)
@@ -81,6 +70,25 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
       }
   }
   return ins;
+}
+
+InsertStats& InsertStats::operator+=(const InsertStats& o) {
+  candidates += o.candidates, unexplained += o.unexplained;
+  from_map_depth += o.from_map_depth, from_point_depth += o.from_point_depth, from_coarse_depth += o.from_coarse_depth;
+  no_depth += o.no_depth, from_new_points += o.from_new_points, budget_limited += o.budget_limited;
+  return *this;
+}
+
+void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<const CameraModel> camera,
+                                    std::vector<float> rgb, const MapperViewState& s) {
+  View v;
+  v.name = name;
+  v.camera = std::move(camera);
+  v.T_wc = s.T_frontend * s.T_correction;
+  v.rgb = std::move(rgb);
+  v.frame = static_cast<int>(s.frame_index);
+  trainer_.add_view(std::move(v));
+  state_.push_back(s);
 }
 
 void IncrementalMapper::update_frontend_pose(std::int64_t frame_index, const Pose& T_wc) {
@@ -147,9 +155,13 @@ void IncrementalMapper::update_pose(int vi, const std::array<double, 6>& dL_dxi)
   trainer_.set_view_pose(vi, s.T_frontend * s.T_correction);
 }
 
-void IncrementalMapper::housekeeping() {
+void IncrementalMapper::raise_sh_degree_on_schedule() {
   GaussianModel& m = trainer_.mutable_model();
   if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
+}
+
+void IncrementalMapper::housekeeping() {
+  raise_sh_degree_on_schedule();
   if (iterations_ > options_.densify_start && iterations_ % options_.densify_interval == 0)
     trainer_.densify_and_prune(iterations_ > 3LL * options_.densify_start);
   const int wp = trainer_.options().weight_prune_interval;
@@ -175,12 +187,8 @@ void IncrementalMapper::refine(int iterations, int done_before, int total) {
     // Densification only in the first half: the rest settles what was added.
     const bool densify = t < 0.5;
     fit(pick_view(), lr, densify);
-    if (densify) {
-      housekeeping();
-    } else {
-      GaussianModel& m = trainer_.mutable_model();
-      if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
-    }
+    if (densify) housekeeping();
+    else raise_sh_degree_on_schedule();
   }
   options_.recent_share = saved_share;
 }
@@ -196,20 +204,13 @@ Pose IncrementalMapper::refine_pose(const CameraModel& camera, const std::vector
 void IncrementalMapper::restore(const MapCheckpoint& c) {
   trainer_.set_model(c.model);
   for (const CheckpointView& cv : c.views) {
-    View v;
-    v.name = cv.name;
-    v.camera = std::make_shared<Equirectangular>(cv.width, cv.height);
-    v.T_wc = cv.T_wc_frontend * cv.T_correction;
-    v.rgb = bgr8_to_rgb(cv.image_bgr);
-    v.frame = static_cast<int>(cv.frame_index);
-    trainer_.add_view(std::move(v));
     MapperViewState s;
     s.frame_index = cv.frame_index;
     s.timestamp = cv.timestamp;
     s.T_frontend = cv.T_wc_frontend;
     s.T_correction = cv.T_correction;
     s.keyframe = cv.keyframe;
-    state_.push_back(s);
+    append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr), s);
   }
   iterations_ = c.mapper_iterations;
 }

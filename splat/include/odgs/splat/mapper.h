@@ -94,6 +94,7 @@ struct InsertStats {
   std::size_t from_new_points = 0;   // seeded by new triangulated points
   std::size_t budget_limited = 0;    // not added: max_insert_per_keyframe or the Gaussian budget
   std::size_t added() const { return from_map_depth + from_point_depth + from_coarse_depth + from_new_points; }
+  InsertStats& operator+=(const InsertStats& o);
 };
 
 struct MapperViewState {
@@ -150,6 +151,10 @@ class IncrementalMapper {
 
  private:
   InsertStats insert(const MapperFrame& frame);
+  // A training view and its state; the view's pose is s.T_frontend * s.T_correction.
+  void append_view(const std::string& name, std::shared_ptr<const CameraModel> camera, std::vector<float> rgb,
+                   const MapperViewState& s);
+  void raise_sh_degree_on_schedule();
   int pick_view();
   void fit(int view, float mean_lr, bool accumulate);
   void update_pose(int view, const std::array<double, 6>& dL_dxi);
