@@ -45,6 +45,9 @@ train:
     cos_latitude_weighting: false  # weight pixels by cos(latitude) (neither ODGS nor OmniGS train with it)
     mask_top_fraction: 0.0      # ignore rays in the top fraction of the sphere (ERP rows from the top)
     mask_bottom_fraction: 0.0   # ignore the bottom fraction (a robot's own body; 360Roam uses 0.063)
+    depth_weight: 0.0           # sparse range term on views that carry range samples (the mapping node's
+                                # keyframes: the front end's points): weight x mean |D/A - r| / r; 0 = off
+    depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
   render:
     backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
@@ -158,6 +161,9 @@ mapper:
   point_depth_max_angle_deg: 6.0  # elsewhere the front end's points within this angle give the depth ...
   point_depth_neighbours: 5     # ... the median range of the nearest N of them
   coarse_depth_max_angle_deg: 20.0  # textureless areas without a point that close: the points within this angle (0 = off)
+  floor_bound: true             # with the front end's floor plane (fitted to its points under the cameras): no Gaussian
+                                # is inserted beyond where its ray meets the floor; rays without other depth get that range
+  floor_min_depression_deg: 5.0  # ... for rays at least this far below the floor's horizon
   max_insert_per_keyframe: 60000  # insertion cap per keyframe
   recent_views: 4               # the newest views ...
   recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)

@@ -119,6 +119,8 @@ void loss_fields(V& v, O& o) {
   v("cos_latitude_weighting", o.cos_latitude_weighting);
   v("mask_top_fraction", o.mask_top_fraction);
   v("mask_bottom_fraction", o.mask_bottom_fraction);
+  v("depth_weight", o.depth_weight);
+  v("depth_min_alpha", o.depth_min_alpha);
 }
 
 template <class V, class C>

@@ -15,6 +15,8 @@ void mapper_fields(V& v, O& o) {
   v("point_depth_max_angle_deg", o.point_depth_max_angle_deg);
   v("point_depth_neighbours", o.point_depth_neighbours);
   v("coarse_depth_max_angle_deg", o.coarse_depth_max_angle_deg);
+  v("floor_bound", o.floor_bound);
+  v("floor_min_depression_deg", o.floor_min_depression_deg);
   v("max_insert_per_keyframe", o.max_insert_per_keyframe);
   v("recent_views", o.recent_views);
   v("recent_share", o.recent_share);

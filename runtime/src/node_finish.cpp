@@ -136,6 +136,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
     if (frontend.count(f.index)) traj_frontend.push_back({f.timestamp, frontend[f.index]});
     if (f.ground_truth) gt.push_back({f.timestamp, *f.ground_truth});
   }
+  rep.frames_posed = traj.size();
   if (!traj.empty()) write_tum((out / "trajectory.tum").string(), traj);
   double align_scale = 1.0;  // map units -> metres (from the gt alignment, else the metric scale)
   if (gt.size() >= 3 && traj.size() >= 3 && traj_frontend.size() >= 3) {

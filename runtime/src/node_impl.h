@@ -60,6 +60,7 @@ struct MappingNode::Impl {
   void send_posed_pending();
   void send_pose_updates();
   void maybe_fix_scale(bool end_of_stream = false);
+  void update_floor();
   splat::MapperFrame mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const;
   // mapping helpers (node_mapping.cpp)
   void handle(MapperMsg& msg, bool fixed_schedule);
@@ -84,6 +85,11 @@ struct MappingNode::Impl {
   int keyframes_seen = 0;
   std::vector<double> track_ms;
   MetricScaleState scale;
+  // The front end's floor plane (n, d), refitted at every keyframe; handed to the mapper
+  // with each frame (its floor bound on insertion).
+  std::optional<Eigen::Vector4d> floor_w;
+  int floor_fits = 0, floor_failures = 0;
+  double floor_ms = 0.0;
   splat::PointCloud gt_points;  // --poses gt: the log's points3d.ply
   std::size_t unposed_dropped = 0;
   std::int64_t current_index = 0;       // stream index of the frame being tracked

@@ -108,7 +108,10 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   held_out_posed = rep->test.views.size();
   Json frames;
   frames["read"] = n.frames.size();
-  frames["posed_frontend"] = n.n_posed.load();
+  // Final count: frames tracked before initialisation (held-out ones included) are posed
+  // once the front end initialises; the live counter of the progress line misses those.
+  frames["posed"] = rep->frames_posed;
+  frames["posed_while_running"] = n.n_posed.load();
   frames["sent_to_mapper"] = trained;
   frames["mapped"] = n.n_mapped.load();
   frames["held_out"] = n.held_out.size() + n.held_out_skipped;
@@ -154,7 +157,8 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   map["inserted"] = {{"candidates", ins.candidates},         {"unexplained", ins.unexplained},
                      {"from_map_depth", ins.from_map_depth}, {"from_point_depth", ins.from_point_depth},
                      {"from_coarse_depth", ins.from_coarse_depth},
-                     {"from_new_points", ins.from_new_points}, {"no_depth", ins.no_depth},
+                     {"from_new_points", ins.from_new_points}, {"from_floor", ins.from_floor},
+                     {"floor_clamped", ins.floor_clamped},     {"no_depth", ins.no_depth},
                      {"budget_limited", ins.budget_limited}};
   Json over_time = Json::array();
   for (const auto& [index, count] : n.gaussians_over_time) over_time.push_back(Json::array({index, count}));
@@ -171,6 +175,13 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
                   : n.opt.camera_height > 0 ? "camera height given but no floor found yet: " + n.scale.reason
                                             : "arbitrary (monocular; set slam.camera_height for metres)";
   j["scale"] = scale;
+  Json floor;
+  floor["fits"] = n.floor_fits;
+  floor["failures"] = n.floor_failures;
+  floor["fit_ms_total"] = n.floor_ms;
+  const auto& fp = m.floor_plane();
+  floor["plane_map_frame"] = fp ? Json::array({(*fp)[0], (*fp)[1], (*fp)[2], (*fp)[3]}) : Json(nullptr);
+  j["floor"] = floor;
   if (rep->has_ate) {
     j["trajectory"] = ate_json(*rep->ate);
     j["trajectory_frontend"] = ate_json(*rep->ate_frontend);
@@ -194,7 +205,7 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
   md << "# odgs map report\n\n" << "source: " << j["source"].get<std::string>() << ", mode " << j["mode"].get<std::string>()
      << ", poses " << j["poses"].get<std::string>() << (rep.interrupted ? " (interrupted)" : "") << "\n\n";
   md << "| figure | value |\n|---|---|\n";
-  md << "| frames read / posed / mapped | " << j["frames"]["read"] << " / " << j["frames"]["posed_frontend"] << " / "
+  md << "| frames read / posed / mapped | " << j["frames"]["read"] << " / " << j["frames"]["posed"] << " / "
      << j["frames"]["mapped"] << " |\n";
   md << "| keyframes | " << j["frames"]["keyframes"] << " |\n";
   md << "| Gaussians | " << j["map"]["gaussians"] << " |\n";

@@ -22,6 +22,7 @@ struct NodeReport {
   int refine_iterations = 0;
   double refine_seconds = 0, pose_refine_seconds = 0, eval_seconds = 0, save_seconds = 0, total_seconds = 0;
   int held_out_refined = 0;
+  std::size_t frames_posed = 0;  // frames with a pose in the written trajectory
   bool has_ate = false;
   std::optional<slam::TrajectoryErrors> ate, ate_frontend;
   splat::EvalResult test, test_frontend, persp;

@@ -111,6 +111,26 @@ void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
   if (current_index >= fast_forward_until) queue.push_wait(std::move(m));  // never dropped: the mapper must follow the front end's scale
 }
 
+// The floor under the keyframes, fitted to the front end's points (slam::estimate_ground_plane,
+// which needs no camera height). A failed fit keeps the last plane.
+void MappingNode::Impl::update_floor() {
+  if (!tracker || !tracker->initialised() || !mapper_opt.floor_bound) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  slam::Points3d X;
+  std::vector<Eigen::Vector3f> rgb;
+  tracker->map_points(&X, &rgb);
+  std::vector<Pose> poses;
+  for (const auto& kf : tracker->map().keyframes()) poses.push_back(kf.T_wc);
+  const slam::GroundPlaneEstimate g = slam::estimate_ground_plane(X, poses, slam::GroundPlaneOptions());
+  if (g.ok) {
+    floor_w = Eigen::Vector4d(g.plane.normal.x(), g.plane.normal.y(), g.plane.normal.z(), g.plane.offset);
+    ++floor_fits;
+  } else {
+    ++floor_failures;
+  }
+  floor_ms += ms_since(t0);
+}
+
 void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   FrameRecord rec;
   rec.index = index;
@@ -172,6 +192,7 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
     }
   }
   track_ms.push_back(ms_since(t0));
+  if (keyframe) update_floor();
   n_keyframes = keyframes_seen;
   if (!tracker || tracker->initialised()) send_posed_pending();
   // A keyframe whose own frame is not sent (held out, not posed yet) hands its points to
@@ -191,6 +212,7 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
     m.frame.points_w = std::move(carry.points_w);
     m.frame.points_rgb = std::move(carry.points_rgb);
     m.frame.points_new = std::move(carry.points_new);
+    m.frame.floor_w = floor_w;
     carry = splat::MapperFrame();
     frames.back().sent_to_mapper = true;
     ++n_posed;

@@ -55,6 +55,53 @@ void LossOptions::check() const {
   if (!(ssim_lambda >= 0.0f && ssim_lambda <= 1.0f)) throw InputError("loss: ssim_lambda must be in [0, 1]");
   if (!(mask_top_fraction >= 0.0f && mask_bottom_fraction >= 0.0f && mask_top_fraction + mask_bottom_fraction < 1.0f))
     throw InputError("loss: mask_top_fraction and mask_bottom_fraction must be >= 0 and sum to < 1");
+  if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("loss: depth_weight must be finite and >= 0");
+  if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("loss: depth_min_alpha must be in (0, 1]");
+}
+
+std::vector<DepthSample> depth_samples(const CameraModel& camera, const std::vector<Eigen::Vector3f>& points_c,
+                                       float min_range) {
+  std::vector<DepthSample> out;
+  out.reserve(points_c.size());
+  const int W = camera.width(), H = camera.height();
+  for (const Eigen::Vector3f& p : points_c) {
+    const float r = p.norm();
+    if (!p.allFinite() || !(r > min_range)) continue;
+    Eigen::Vector2d px;
+    if (!camera.project(p.cast<double>(), &px) || !px.allFinite()) continue;
+    const int x = static_cast<int>(std::floor(px.x())), y = static_cast<int>(std::floor(px.y()));
+    if (x < 0 || y < 0 || x >= W || y >= H) continue;
+    out.push_back({static_cast<std::int32_t>(y * W + x), r});
+  }
+  return out;
+}
+
+DepthLossValue sparse_depth_loss(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
+                                 std::size_t num_pixels, const LossOptions& options, float* dL_ddepth, float* dL_dalpha) {
+  DepthLossValue v;
+  if (options.depth_weight <= 0.0f || samples.empty()) return v;
+  double sum = 0.0;
+  for (const DepthSample& s : samples) {
+    if (s.pixel < 0 || static_cast<std::size_t>(s.pixel) >= num_pixels) continue;
+    const float A = alpha[s.pixel];
+    if (!(A >= options.depth_min_alpha)) continue;
+    sum += std::abs(depth[s.pixel] / A - s.range) / s.range;
+    ++v.used;
+  }
+  if (v.used == 0) return v;
+  v.mean_rel_error = sum / static_cast<double>(v.used);
+  v.loss = options.depth_weight * v.mean_rel_error;
+  const float k = options.depth_weight / static_cast<float>(v.used);
+  for (const DepthSample& s : samples) {
+    if (s.pixel < 0 || static_cast<std::size_t>(s.pixel) >= num_pixels) continue;
+    const float A = alpha[s.pixel];
+    if (!(A >= options.depth_min_alpha)) continue;
+    const float D = depth[s.pixel], e = D / A - s.range;
+    const float sg = e > 0 ? 1.0f : (e < 0 ? -1.0f : 0.0f);
+    dL_ddepth[s.pixel] += k * sg / (s.range * A);
+    dL_dalpha[s.pixel] -= k * sg * D / (s.range * A * A);
+  }
+  return v;
 }
 
 std::vector<float> loss_pixel_weights(const CameraModel& camera, const Eigen::Matrix3d& R_erp_cam,

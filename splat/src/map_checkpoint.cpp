@@ -327,6 +327,29 @@ void decode_header(std::string_view text, MapCheckpoint* c) {
 // ---------------------------------------------------------------------------------------
 // Gaussian model and images.
 
+std::string encode_depth_points(const std::vector<CheckpointView>& views) {
+  ByteWriter w;
+  for (const auto& v : views) {
+    w.pod<std::uint32_t>(static_cast<std::uint32_t>(v.depth_points.size()));
+    for (const Eigen::Vector3f& p : v.depth_points) w.bytes(p.data(), 3 * sizeof(float));
+  }
+  return std::move(w.str());
+}
+
+void decode_depth_points(std::string_view data, std::vector<CheckpointView>* views) {
+  ByteReader r(data, "DPTS section");
+  for (auto& v : *views) {
+    const auto m = r.pod<std::uint32_t>("depth point count");
+    const std::string_view raw = r.take(std::uint64_t(m) * 3 * sizeof(float), "depth points");
+    v.depth_points.resize(m);
+    for (std::uint32_t k = 0; k < m; ++k) {
+      std::memcpy(v.depth_points[k].data(), raw.data() + std::size_t(k) * 3 * sizeof(float), 3 * sizeof(float));
+      if (!v.depth_points[k].allFinite()) throw FormatError("non-finite depth point in view " + v.name);
+    }
+  }
+  if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last view's depth points");
+}
+
 void write_model(ByteWriter& w, const GaussianModel& m) {
   std::uint64_t bytes = 8 + 4 + 4;
   for (int p = 0; p < kNumParams; ++p) bytes += m.buffer(static_cast<Param>(p)).size() * sizeof(float);
@@ -412,6 +435,8 @@ std::string check_view(const CheckpointView& v, std::size_t i) {
   if (v.frame_index < 0) return label + ": negative frame_index";
   if (!std::isfinite(v.timestamp)) return label + ": non-finite timestamp";
   if (!v.T_wc_frontend.is_finite() || !v.T_correction.is_finite()) return label + ": non-finite pose";
+  for (const Eigen::Vector3f& p : v.depth_points)
+    if (!p.allFinite()) return label + ": non-finite depth point";
   if (!v.image_bgr.empty() &&
       (v.image_bgr.type() != CV_8UC3 || v.image_bgr.cols != v.width || v.image_bgr.rows != v.height))
     return label + ": image is not an 8-bit BGR " + std::to_string(v.width) + "x" + std::to_string(v.height) +
@@ -440,11 +465,12 @@ std::string encode_checkpoint(const MapCheckpoint& c) {
   w.pod<std::uint32_t>(MapCheckpoint::kVersion);
   w.pod<std::uint64_t>(0);  // total size, patched below
   w.pod<std::uint64_t>(0);  // preamble hash, patched below
-  w.pod<std::uint32_t>(static_cast<std::uint32_t>(3 + c.views.size()));
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(4 + c.views.size()));
   w.section("HEAD", encode_header(c));
   w.section("META", c.metadata_json);
   write_model(w, c.model);
   for (const auto& png : pngs) w.section("IMG ", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  w.section("DPTS", encode_depth_points(c.views));
   std::string& out = w.str();
   write_pod<std::uint64_t>(&out, kSizeOffset, out.size() + kChecksumSize);
   write_pod<std::uint64_t>(&out, kPreambleHashOffset, fnv1a64(out.data(), kPreambleHashOffset));
@@ -479,7 +505,7 @@ void check_envelope(const std::string& path, const std::string& d) {
 }
 
 struct Sections {
-  std::vector<std::string_view> head, meta, gaus, images;
+  std::vector<std::string_view> head, meta, gaus, images, depth_points;
 };
 
 Sections split_sections(std::string_view body) {
@@ -494,11 +520,13 @@ Sections split_sections(std::string_view body) {
     else if (tag == "META") s.meta.push_back(data);
     else if (tag == "GAUS") s.gaus.push_back(data);
     else if (tag == "IMG ") s.images.push_back(data);
+    else if (tag == "DPTS") s.depth_points.push_back(data);
     // other tags: sections a later version-1 writer added; skipped on purpose
   }
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last section");
   if (s.head.size() != 1 || s.meta.size() != 1 || s.gaus.size() != 1)
     throw FormatError("needs exactly one HEAD, META and GAUS section");
+  if (s.depth_points.size() > 1) throw FormatError("more than one DPTS section");
   return s;
 }
 
@@ -514,6 +542,7 @@ MapCheckpoint decode_body(std::string_view body) {
   c.metadata_json = std::string(s.meta[0]);
   c.model = decode_model(s.gaus[0]);
   for (std::size_t i = 0; i < c.views.size(); ++i) c.views[i].image_bgr = decode_png(s.images[i], c.views[i], i);
+  if (!s.depth_points.empty()) decode_depth_points(s.depth_points[0], &c.views);
   if (std::string e = check_checkpoint(c); !e.empty()) throw FormatError(e);
   return c;
 }

@@ -28,6 +28,8 @@ void MapperOptions::check() const {
   if (densify_interval < 1 || densify_start < 0) throw InputError("mapper.densify_interval >= 1 and densify_start >= 0 required");
   if (sh_increase_interval < 1) throw InputError("mapper.sh_increase_interval must be >= 1");
   if (!(pose_lr_rotation >= 0) || !(pose_lr_translation >= 0)) throw InputError("mapper.pose_lr_* must be >= 0");
+  if (!(floor_min_depression_deg >= 0 && floor_min_depression_deg < 90))
+    throw InputError("mapper.floor_min_depression_deg must be in [0, 90)");
   if (pose_warmup_iterations < 0) throw InputError("mapper.pose_warmup_iterations must be >= 0");
 }
 
@@ -49,6 +51,10 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   if (!frame.camera) throw std::invalid_argument("IncrementalMapper::add_frame: frame without camera");
   if (!frame.T_wc.is_finite()) throw InputError("mapper: non-finite pose for frame " + frame.name);
   InsertStats ins;
+  if (frame.floor_w) {
+    const Eigen::Vector4d& f = *frame.floor_w;
+    if (f.allFinite() && std::abs(f.head<3>().norm() - 1.0) < 1e-6) floor_w_ = f;
+  }
   if (frame.keyframe || trainer_.model().empty()) {
     ins = insert(frame);
     total_ += ins;
@@ -58,7 +64,13 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   s.timestamp = frame.timestamp;
   s.T_frontend = frame.T_wc;
   s.keyframe = frame.keyframe;
-  append_view(frame.name, frame.camera, std::move(frame.rgb), s);
+  // The front end's points this keyframe sees, as range samples in its camera frame (they
+  // stay with the camera when its pose is corrected).
+  std::vector<Eigen::Vector3f> depth_points;
+  const Pose T_cw = frame.T_wc.inverse();
+  for (const Eigen::Vector3d& X : frame.points_w)
+    if (X.allFinite()) depth_points.push_back((T_cw * X).cast<float>());
+  append_view(frame.name, frame.camera, std::move(frame.rgb), std::move(depth_points), s);
   if (options_.max_views > 0 && state_.size() > options_.max_views) {
     // The oldest non-keyframe view (never view 0: the gauge, nor the one just added).
     for (std::size_t i = 1; i + 1 < state_.size(); ++i)
@@ -76,12 +88,15 @@ InsertStats& InsertStats::operator+=(const InsertStats& o) {
   candidates += o.candidates, unexplained += o.unexplained;
   from_map_depth += o.from_map_depth, from_point_depth += o.from_point_depth, from_coarse_depth += o.from_coarse_depth;
   no_depth += o.no_depth, from_new_points += o.from_new_points, budget_limited += o.budget_limited;
+  from_floor += o.from_floor, floor_clamped += o.floor_clamped;
   return *this;
 }
 
 void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<const CameraModel> camera,
-                                    std::vector<float> rgb, const MapperViewState& s) {
+                                    std::vector<float> rgb, std::vector<Eigen::Vector3f> depth_points,
+                                    const MapperViewState& s) {
   View v;
+  v.depth_points = std::move(depth_points);
   v.name = name;
   v.camera = std::move(camera);
   v.T_wc = s.T_frontend * s.T_correction;
@@ -210,7 +225,8 @@ void IncrementalMapper::restore(const MapCheckpoint& c) {
     s.T_frontend = cv.T_wc_frontend;
     s.T_correction = cv.T_correction;
     s.keyframe = cv.keyframe;
-    append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr), s);
+    append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr),
+                cv.depth_points, s);
   }
   iterations_ = c.mapper_iterations;
 }
@@ -231,6 +247,7 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
     cv.T_correction = s.T_correction;
     cv.keyframe = s.keyframe;
     cv.image_bgr = rgb_to_bgr8(views[i].rgb.data(), views[i].width(), views[i].height());
+    cv.depth_points = views[i].depth_points;
     c.views.push_back(std::move(cv));
   }
   c.mapper_iterations = iterations_;
@@ -239,6 +256,7 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
 
 void IncrementalMapper::apply_scale(double s) {
   trainer_.apply_scale(s);
+  if (floor_w_) floor_w_->w() *= s;
   for (MapperViewState& v : state_) {
     v.T_frontend.t *= s;
     v.T_correction.t *= s;

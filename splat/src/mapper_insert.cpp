@@ -89,6 +89,12 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
                                                                       : std::abs(cam.unproject({W * 0.5 + 0.5, H * 0.5}).x() /
                                                                                  cam.unproject({W * 0.5 + 0.5, H * 0.5}).z());
   const double spacing = stride * pixel_angle;
+  // Floor bound: camera height above the floor plane (map units) and the rays' downward
+  // component threshold.
+  const bool floor = options_.floor_bound && floor_w_.has_value();
+  const Eigen::Vector3d floor_n = floor ? Eigen::Vector3d(floor_w_->head<3>()) : Eigen::Vector3d::UnitZ();
+  const double cam_height = floor ? floor_n.dot(f.T_wc.t) + floor_w_->w() : 0.0;
+  const double min_down = std::sin(options_.floor_min_depression_deg * M_PI / 180.0);
   std::vector<std::pair<double, double>> scratch;
   for (int j = stride / 2; j < H; j += stride) {
     // Uniform on the sphere: an ERP row at latitude lat holds cos(lat) x W px of circumference.
@@ -121,6 +127,20 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
           coarse = range > 0;
         }
       }
+      bool on_floor = false;
+      if (floor && cam_height > 0) {
+        const double down = -floor_n.dot(R_wc * b);  // > 0: the ray heads down
+        if (down > min_down) {
+          const double t = cam_height / down;
+          if (!(range > 0)) {
+            range = t;
+            on_floor = true;
+          } else if (range > t) {
+            range = t;
+            ++st.floor_clamped;
+          }
+        }
+      }
       if (!(range > trainer_.options().render.near) || !std::isfinite(range)) {
         ++st.no_depth;
         continue;
@@ -131,7 +151,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       }
       append_gaussian(&add, f.T_wc.t + R_wc * (b * range), options_.insert_size_factor * spacing * range * 0.5, target,
                       options_.insert_opacity);
-      ++(from_map ? st.from_map_depth : coarse ? st.from_coarse_depth : st.from_point_depth);
+      ++(on_floor ? st.from_floor : from_map ? st.from_map_depth : coarse ? st.from_coarse_depth : st.from_point_depth);
     }
   }
   // New triangulated points where the map is still transparent.

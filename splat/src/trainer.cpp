@@ -158,8 +158,9 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   const View& view = views_[vi];
   const int W = view.width(), H = view.height();
   auto t0 = Clock::now();
+  const bool depth_term = options_.loss.depth_weight > 0.0f && !view.depth_points.empty();
   RenderOptions ro = options_.render;
-  ro.render_depth = false;
+  ro.render_depth = depth_term;
   raster_->forward(model_, *view.camera, view.T_wc, ro, &render_);
   timings_.render += seconds_since(t0);
 
@@ -170,11 +171,27 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
                                         options_.loss, dL_drgb_.data());
   r.loss = lv.loss;
   r.psnr = psnr(render_.rgb.data(), view.rgb.data(), W, H);
+  ImageGradients ig;
+  ig.dL_drgb = dL_drgb_.data();
+  if (depth_term) {
+    const std::size_t np = static_cast<std::size_t>(W) * H;
+    dL_ddepth_.assign(np, 0.0f);
+    dL_dalpha_.assign(np, 0.0f);
+    const DepthLossValue dv =
+        sparse_depth_loss(depth_samples(*view.camera, view.depth_points, options_.render.near), render_.depth.data(),
+                          render_.alpha.data(), np, options_.loss, dL_ddepth_.data(), dL_dalpha_.data());
+    r.loss += dv.loss;
+    r.depth_loss = dv.loss;
+    r.depth_rel_error = dv.mean_rel_error;
+    r.depth_samples = dv.used;
+    if (dv.used > 0) {
+      ig.dL_ddepth = dL_ddepth_.data();
+      ig.dL_dalpha = dL_dalpha_.data();
+    }
+  }
   timings_.loss += seconds_since(t0);
 
   t0 = Clock::now();
-  ImageGradients ig;
-  ig.dL_drgb = dL_drgb_.data();
   raster_->backward(model_, ig, &grads_);
   r.dL_dpose = grads_.pose;
   timings_.backward += seconds_since(t0);
@@ -208,7 +225,10 @@ void Trainer::apply_scale(double s) {
   const float fs = static_cast<float>(s), log_s = static_cast<float>(std::log(s));
   for (float& m : model_.mean) m *= fs;
   for (float& l : model_.log_scale) l += log_s;
-  for (View& v : views_) v.T_wc.t *= s;
+  for (View& v : views_) {
+    v.T_wc.t *= s;
+    for (Eigen::Vector3f& p : v.depth_points) p *= fs;
+  }
   if (extent_override_ > 0) extent_override_ *= fs;
 }
 

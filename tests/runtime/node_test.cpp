@@ -112,6 +112,7 @@ TEST(MappingNode, DeterministicEndToEndOnAGeneratedLog) {
   EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
   // Every frame posed (the tracker initialises within the first frames and back-fills them).
   EXPECT_GE(r["trajectory"]["associated"].get<int>(), 38);
+  EXPECT_EQ(r["frames"]["posed"].get<int>(), r["trajectory"]["associated"].get<int>());
   EXPECT_LT(r["trajectory"]["ate_rmse_percent_of_path"].get<double>(), 1.0);
   EXPECT_EQ(r["held_out"]["views"].get<int>(), 5);
   // Measured 17.0 dB on this busy 256 x 128 procedural room after ~400 iterations; a map

@@ -111,6 +111,7 @@ MapCheckpoint make_checkpoint(std::size_t gaussians, unsigned seed, int views = 
     v.keyframe = i % 2 == 0;
     v.image_bgr = cv::Mat(v.height, v.width, CV_8UC3);
     cv::randu(v.image_bgr, 0, 256);
+    for (int k = 0; k < 2 * i; ++k) v.depth_points.emplace_back(0.1f * k, -1.0f / 3.0f, 2.5f + k);  // view 0: none
     c.views.push_back(v);
   }
   c.frames_consumed = 1234567890123ll + seed;
@@ -171,6 +172,9 @@ bool expect_same(const MapCheckpoint& a, const MapCheckpoint& b) {
     check(same_pose(u.T_correction, v.T_correction), at + "T_correction");
     check(u.keyframe == v.keyframe, at + "keyframe");
     check(same_image(u.image_bgr, v.image_bgr), at + "image");
+    check(u.depth_points.size() == v.depth_points.size() &&
+              same_bits(u.depth_points.data(), v.depth_points.data(), u.depth_points.size() * sizeof(Eigen::Vector3f)),
+          at + "depth_points");
   }
   return ok;
 }
@@ -194,6 +198,29 @@ TEST(MapCheckpoint, RoundTripIsBitExact) {
   save_checkpoint(path.string(), c);
   expect_same(load_checkpoint(path.string()), c);
   EXPECT_EQ(read_bytes(path).compare(0, 8, "ODGSCKPT"), 0);
+}
+
+// A file written before the DPTS section existed (same version): its views load without
+// range samples.
+TEST(MapCheckpoint, LoadsFilesWithoutDepthPoints) {
+  const TempDir tmp("nodpts");
+  const fs::path path = tmp.path / "map.ckpt";
+  MapCheckpoint c = make_checkpoint(20, 2);
+  save_checkpoint(path.string(), c);
+  std::string d = read_bytes(path);
+  std::size_t payload = 0;
+  for (const auto& v : c.views) payload += 4 + 12 * v.depth_points.size();
+  const std::size_t section = 4 + 8 + payload;  // the last section, before the checksum
+  ASSERT_EQ(d.compare(d.size() - 8 - section, 4, "DPTS"), 0);
+  d.erase(d.size() - 8 - section, section);
+  std::uint32_t count;
+  std::memcpy(&count, &d[28], 4);
+  --count;
+  std::memcpy(&d[28], &count, 4);
+  write_bytes(path, reseal(d));
+  const MapCheckpoint back = load_checkpoint(path.string());
+  for (auto& v : c.views) v.depth_points.clear();
+  expect_same(back, c);
 }
 
 TEST(MapCheckpoint, RoundTripEdgeCases) {

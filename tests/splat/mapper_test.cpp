@@ -112,6 +112,67 @@ TEST(IncrementalMapper, FrontEndUpdatesKeepTheCorrectionAndRescaleScalesEverythi
   EXPECT_LT(rotation_angle(m.view_pose(1).q, pose_before.q), 1e-12);
 }
 
+// A camera 1 m above a floor (world = camera axes, y down: floor n = -y, d = 1) whose only
+// points are 10 m away and all above the horizon: without the floor bound the downward rays
+// get the coarse depth of those points (far below the floor); with it every Gaussian is on
+// or above the floor, the downward rays without depth are placed on it.
+struct FloorInsert {
+  InsertStats stats;
+  double lowest = 0;  // smallest signed height above the floor of any inserted mean
+  double highest_below_horizon = -1e9;  // of the means of rays >= 10 deg below the horizon
+  std::size_t on_floor = 0;             // means within 1 cm of the floor
+};
+FloorInsert insert_over_floor(bool floor_bound, bool hand_floor, double floor_angle_deg = 0) {
+  MapperOptions mo;
+  mo.floor_bound = floor_bound;
+  mo.coarse_depth_max_angle_deg = 60.0;  // reaches down from the upper hemisphere's points
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  MapperFrame f;
+  f.name = "floor.png";
+  f.camera = std::make_shared<Equirectangular>(64, 32);
+  f.rgb.assign(64 * 32 * 3, 0.5f);
+  f.keyframe = true;
+  for (int k = 0; k < 400; ++k) {
+    const double lon = 2 * M_PI * k / 400.0, lat = (5 + (k % 7) * 10) * M_PI / 180.0;  // 5..65 deg up
+    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
+    f.points_rgb.emplace_back(0.5f, 0.5f, 0.5f);
+    f.points_new.push_back(0);
+  }
+  // The floor, optionally tilted about x (a bad fit must still bound: the plane is the plane).
+  const double a = floor_angle_deg * M_PI / 180.0;
+  const Eigen::Vector3d n(0, -std::cos(a), std::sin(a));
+  if (hand_floor) f.floor_w = Eigen::Vector4d(n.x(), n.y(), n.z(), 1.0);
+  FloorInsert r;
+  r.stats = m.add_frame(f);
+  const GaussianModel& g = m.model();
+  r.lowest = 1e9;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const Eigen::Vector3d x(g.mean[3 * i], g.mean[3 * i + 1], g.mean[3 * i + 2]);
+    const double h = n.dot(x) + 1.0;
+    r.lowest = std::min(r.lowest, h);
+    if (std::abs(h) < 0.01) ++r.on_floor;
+    if (x.y() / x.norm() > std::sin(10 * M_PI / 180)) r.highest_below_horizon = std::max(r.highest_below_horizon, h);
+  }
+  return r;
+}
+
+TEST(IncrementalMapper, FloorBoundKeepsInsertedGaussiansOnOrAboveTheFloor) {
+  const FloorInsert without = insert_over_floor(false, true);
+  EXPECT_LT(without.lowest, -3.0) << "the test scene should put coarse-depth Gaussians under the floor";
+  EXPECT_EQ(without.stats.from_floor + without.stats.floor_clamped, 0u);
+  const FloorInsert no_plane = insert_over_floor(true, false);  // bound on, but no plane handed over
+  EXPECT_LT(no_plane.lowest, -3.0);
+  const FloorInsert with = insert_over_floor(true, true);
+  EXPECT_GT(with.lowest, -1e-4);
+  EXPECT_GT(with.stats.floor_clamped, 30u);   // coarse depths beyond the floor brought onto it
+  EXPECT_GT(with.stats.from_floor, 4u);       // rays with no point within 60 deg: placed on the floor
+  EXPECT_LT(with.highest_below_horizon, 0.01);  // every ray well below the horizon ends on the floor
+  EXPECT_GE(with.on_floor, with.stats.floor_clamped + with.stats.from_floor);
+  EXPECT_EQ(with.stats.added(), with.stats.from_point_depth + with.stats.from_coarse_depth + with.stats.from_floor);
+  // A tilted plane bounds just the same.
+  EXPECT_GT(insert_over_floor(true, true, 15.0).lowest, -1e-4);
+}
+
 TEST(IncrementalMapper, ViewsStayWithinTheirBound) {
   MapperOptions mo;
   mo.max_views = 4;

@@ -42,6 +42,9 @@ struct View {
   int frame = -1;                             // index of the source frame in the data set
   int face = -1;                              // cube face (CubeFace) or -1
   Eigen::Matrix3d R_frame_cam = Eigen::Matrix3d::Identity();  // camera axes in the source frame's camera
+  // Sparse range samples in this view's camera frame (the front end's points a keyframe
+  // observes; empty for most views): the depth term of the loss (LossOptions::depth_weight).
+  std::vector<Eigen::Vector3f> depth_points;
   int width() const { return camera->width(); }
   int height() const { return camera->height(); }
   bool is_erp() const { return camera->type() == CameraType::kEquirectangular; }

@@ -4,6 +4,7 @@
 // gradient with respect to the rendered image. Optional per-pixel weights implement the
 // cos(latitude) weighting and row masks (a robot's own body at the bottom of the ERP).
 // Images are float RGB, H*W*3 row-major, nominally in [0, 1].
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -17,6 +18,12 @@ struct LossOptions {
   bool cos_latitude_weighting = false;  // weight every pixel by cos(latitude of its ray)
   float mask_top_fraction = 0.0f;    // ignore rays above this fraction of the sphere (ERP rows from the top)
   float mask_bottom_fraction = 0.0f;  // ignore rays below (e.g. 0.063 for 360Roam's rig)
+  // Sparse range supervision, on views that carry range samples (View::depth_points: the
+  // mapping node's keyframes carry the front end's triangulated points they observe):
+  // depth_weight x mean |D/A - r| / r over the samples whose pixel has alpha >= depth_min_alpha
+  // (D the rendered expected range, A the alpha, r the sample's range). 0 = off.
+  float depth_weight = 0.0f;
+  float depth_min_alpha = 0.5f;
   void check() const;                // throws InputError naming the field
   bool uniform() const { return !cos_latitude_weighting && mask_top_fraction <= 0 && mask_bottom_fraction <= 0; }
 };
@@ -37,6 +44,31 @@ std::vector<float> loss_pixel_weights(const CameraModel& camera, const Eigen::Ma
 // `dL_drender` is non-null it receives H*W*3 gradients (overwritten).
 LossValue photometric_loss(const float* render, const float* target, int width, int height, const float* weights,
                            const LossOptions& options, float* dL_drender);
+
+// One range sample at a pixel (index y * W + x) of a view.
+struct DepthSample {
+  std::int32_t pixel = 0;
+  float range = 0.0f;
+};
+
+// Range samples of camera-frame points through a camera: the pixel each projects into and
+// its range; points that do not project, are not finite or lie closer than min_range are
+// left out.
+std::vector<DepthSample> depth_samples(const CameraModel& camera, const std::vector<Eigen::Vector3f>& points_c,
+                                       float min_range);
+
+struct DepthLossValue {
+  double loss = 0.0;             // depth_weight x mean relative error over the samples used
+  double mean_rel_error = 0.0;   // unweighted
+  std::size_t used = 0;          // samples whose pixel reached depth_min_alpha
+};
+
+// Sparse relative range loss (LossOptions::depth_weight) of a render's expected-range image
+// `depth` (sum_i w_i r_i, not divided by alpha) and `alpha`, both H*W. Its gradients are
+// ADDED to dL_ddepth and dL_dalpha (H*W each, the caller zeroes them): for e = D/A - r,
+// dL/dD = k sign(e) / (r A), dL/dA = -k sign(e) D / (r A^2), k = depth_weight / used.
+DepthLossValue sparse_depth_loss(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
+                                 std::size_t num_pixels, const LossOptions& options, float* dL_ddepth, float* dL_dalpha);
 
 // SSIM map (H*W*3) and its weighted mean; the gradient of the mean SSIM with respect to
 // `x` is written to dmean_dx (H*W*3) when non-null. Exposed for metrics and tests.

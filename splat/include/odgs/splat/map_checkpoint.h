@@ -17,6 +17,8 @@
 //                "GAUS"  u64 N, i32 active_sh_degree, i32 max_sh_degree, then the raw float32
 //                        arrays mean[3N] log_scale[3N] quat[4N] opacity[N] sh[48N]
 //                "IMG "  one per view, in view order: the image as PNG (0 bytes: no image)
+//                "DPTS"  optional (absent in older files = none): per view in view order, u32 M
+//                        then float32 xyz[3M], its camera-frame range samples
 //   last 8 bytes  u64   FNV-1a 64 of every byte before it
 // Readers skip sections with unknown tags, so a version-1 writer may add sections later.
 #include <opencv2/core.hpp>
@@ -39,6 +41,7 @@ struct CheckpointView {
   odgs::Pose T_correction;         // photometric correction: T_wc = T_wc_frontend * T_correction
   bool keyframe = false;
   cv::Mat image_bgr;               // CV_8UC3 width x height, or empty; stored as PNG (lossless)
+  std::vector<Eigen::Vector3f> depth_points;  // camera-frame range samples (View::depth_points)
 };
 
 struct MapCheckpoint {

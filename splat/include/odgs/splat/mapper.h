@@ -20,6 +20,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -45,6 +46,13 @@ struct MapperOptions {
   // Textureless areas (floors, ceilings) have no point that close: there the median range of
   // the points within this wider angle places the Gaussian (counted apart); 0 = off.
   double coarse_depth_max_angle_deg = 20.0;
+  // Floor bound (when the node hands over a floor plane, MapperFrame::floor_w): a ray more
+  // than floor_min_depression_deg below the floor's horizon meets the floor at range t; no
+  // inserted Gaussian goes farther than t along it (nothing is seen through the floor), and
+  // rays with no other depth get t. Textureless floors have few points: the coarse
+  // interpolation otherwise places floor Gaussians at the range of walls behind.
+  bool floor_bound = true;
+  double floor_min_depression_deg = 5.0;
   std::size_t max_insert_per_keyframe = 60000;
   // Optimisation.
   int recent_views = 4;               // "newest" views
@@ -81,6 +89,9 @@ struct MapperFrame {
   std::vector<Eigen::Vector3d> points_w;      // points seen (keyframes)
   std::vector<Eigen::Vector3f> points_rgb;
   std::vector<std::uint8_t> points_new;       // 1 = triangulated at this keyframe (seeds Gaussians)
+  // The front end's current floor plane, world frame and map units: n . x + d = 0 with
+  // (n, d) = floor_w, n unit and pointing up (towards the cameras). Kept until the next.
+  std::optional<Eigen::Vector4d> floor_w;
 };
 
 // What insertion did on one keyframe, by rule.
@@ -92,8 +103,10 @@ struct InsertStats {
   std::size_t from_coarse_depth = 0; // ... from points farther away (coarse_depth_max_angle_deg)
   std::size_t no_depth = 0;          // unexplained but no depth available: not added
   std::size_t from_new_points = 0;   // seeded by new triangulated points
+  std::size_t from_floor = 0;        // no other depth: placed where the ray meets the floor plane
+  std::size_t floor_clamped = 0;     // a depth beyond the floor plane brought onto it (counted in its rule too)
   std::size_t budget_limited = 0;    // not added: max_insert_per_keyframe or the Gaussian budget
-  std::size_t added() const { return from_map_depth + from_point_depth + from_coarse_depth + from_new_points; }
+  std::size_t added() const { return from_map_depth + from_point_depth + from_coarse_depth + from_new_points + from_floor; }
   InsertStats& operator+=(const InsertStats& o);
 };
 
@@ -147,13 +160,15 @@ class IncrementalMapper {
   Pose view_pose(std::size_t i) const { return trainer_.views()[i].T_wc; }
   long long iterations() const { return iterations_; }
   const InsertStats& total_inserted() const { return total_; }
+  // The floor plane insertion is bounded by (MapperOptions::floor_bound), if any.
+  const std::optional<Eigen::Vector4d>& floor_plane() const { return floor_w_; }
   const MapperOptions& options() const { return options_; }
 
  private:
   InsertStats insert(const MapperFrame& frame);
   // A training view and its state; the view's pose is s.T_frontend * s.T_correction.
   void append_view(const std::string& name, std::shared_ptr<const CameraModel> camera, std::vector<float> rgb,
-                   const MapperViewState& s);
+                   std::vector<Eigen::Vector3f> depth_points, const MapperViewState& s);
   void raise_sh_degree_on_schedule();
   int pick_view();
   void fit(int view, float mean_lr, bool accumulate);
@@ -168,6 +183,7 @@ class IncrementalMapper {
   long long iterations_ = 0;
   InsertStats total_;
   std::size_t views_removed_ = 0;
+  std::optional<Eigen::Vector4d> floor_w_;  // latest MapperFrame::floor_w (scaled with the map)
 };
 
 }  // namespace odgs::splat

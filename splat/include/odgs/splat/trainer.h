@@ -87,6 +87,10 @@ struct StepResult {
   // dL/dxi of the view's pose for T_wc' = T_wc * Exp(xi), xi = (rho, phi) in the camera
   // frame (Rasterizer GaussianGradients::pose); the incremental mapper refines poses with it.
   std::array<double, 6> dL_dpose{};
+  // Sparse depth term (views with depth_points and loss.depth_weight > 0): its share of
+  // `loss`, the mean relative range error at the samples used, and how many were used.
+  double depth_loss = 0.0, depth_rel_error = 0.0;
+  std::size_t depth_samples = 0;
 };
 
 // What one fit_view() call does besides render / loss / backward / Adam.
@@ -186,7 +190,7 @@ class Trainer {
   DensifyStats stats_;
   GaussianGradients grads_;
   RenderOutput render_;
-  std::vector<float> dL_drgb_;
+  std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_;
   std::vector<int> order_;
   std::mt19937_64 rng_;
   long long iteration_ = 0;

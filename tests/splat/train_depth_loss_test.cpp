@@ -1,0 +1,165 @@
+// Sparse range supervision (LossOptions::depth_weight): the samples' pixels, the loss and
+// its gradients against finite differences, and its effect through the Trainer (it moves
+// the rendered range toward the samples; with weight 0 nothing changes).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/error.h"
+#include "odgs/splat/init.h"
+#include "odgs/splat/loss.h"
+#include "odgs/splat/trainer.h"
+
+using namespace odgs::splat;
+
+namespace {
+
+LossOptions depth_options(float weight) {
+  LossOptions o;
+  o.depth_weight = weight;
+  o.depth_min_alpha = 0.5f;
+  return o;
+}
+
+// Unit directions spread evenly over the sphere (Fibonacci lattice).
+std::vector<Eigen::Vector3f> sphere_directions(int n) {
+  std::vector<Eigen::Vector3f> d;
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < n; ++i) {
+    const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y), phi = golden * i;
+    d.emplace_back(float(r * std::cos(phi)), float(y), float(r * std::sin(phi)));
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST(DepthLoss, SamplesAreThePixelsThePointsProjectInto) {
+  const odgs::Equirectangular erp(64, 32);
+  const float nan = std::nanf("");
+  const std::vector<Eigen::Vector3f> pts = {
+      {0, 0, 2},        // forward: the ERP centre, pixel (32, 16)
+      {3, 0, 0},        // right: u = 3W/4 = 48
+      {0, 0, 0.1f},     // closer than min_range: left out
+      {nan, 0, 1},      // not finite: left out
+  };
+  const std::vector<DepthSample> s = depth_samples(erp, pts, 0.2f);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].pixel, 16 * 64 + 32);
+  EXPECT_FLOAT_EQ(s[0].range, 2.0f);
+  EXPECT_EQ(s[1].pixel, 16 * 64 + 48);
+  EXPECT_FLOAT_EQ(s[1].range, 3.0f);
+}
+
+TEST(DepthLoss, GradientsMatchFiniteDifferences) {
+  const std::size_t np = 50;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> U(0.0f, 1.0f);
+  std::vector<float> D(np), A(np);
+  for (std::size_t p = 0; p < np; ++p) {
+    A[p] = 0.55f + 0.44f * U(rng);
+    D[p] = A[p] * (1.0f + 4.0f * U(rng));
+  }
+  std::vector<DepthSample> s;
+  for (int k = 0; k < 20; ++k) s.push_back({static_cast<std::int32_t>(k * 2), 1.0f + 4.0f * U(rng)});
+  s.push_back({7, 2.0f});  // two samples in one pixel: their gradients add
+  s.push_back({7, 3.0f});
+  const LossOptions o = depth_options(0.3f);
+  std::vector<float> gD(np, 0.0f), gA(np, 0.0f);
+  const DepthLossValue v = sparse_depth_loss(s, D.data(), A.data(), np, o, gD.data(), gA.data());
+  ASSERT_EQ(v.used, s.size());
+  EXPECT_NEAR(v.loss, 0.3 * v.mean_rel_error, 1e-7);
+  std::vector<float> dummy(np);
+  auto loss_at = [&](const std::vector<float>& d, const std::vector<float>& a) {
+    std::vector<float> g1(np, 0.0f), g2(np, 0.0f);
+    return sparse_depth_loss(s, d.data(), a.data(), np, o, g1.data(), g2.data()).loss;
+  };
+  const float h = 1e-3f;
+  for (std::size_t p = 0; p < np; ++p) {
+    std::vector<float> dp = D, dm = D, ap = A, am = A;
+    dp[p] += h, dm[p] -= h, ap[p] += h, am[p] -= h;
+    const double fd_D = (loss_at(dp, A) - loss_at(dm, A)) / (2.0 * h);
+    const double fd_A = (loss_at(D, ap) - loss_at(D, am)) / (2.0 * h);
+    EXPECT_NEAR(gD[p], fd_D, 2e-3 * std::max(1.0, std::abs(fd_D))) << "pixel " << p;
+    EXPECT_NEAR(gA[p], fd_A, 2e-3 * std::max(1.0, std::abs(fd_A))) << "pixel " << p;
+  }
+}
+
+TEST(DepthLoss, OffOrLowAlphaMeansNoTerm) {
+  std::vector<float> D = {1.0f, 0.2f}, A = {1.0f, 0.3f}, gD(2, 0.0f), gA(2, 0.0f);
+  const std::vector<DepthSample> s = {{0, 2.0f}, {1, 2.0f}};
+  DepthLossValue v = sparse_depth_loss(s, D.data(), A.data(), 2, depth_options(0.0f), gD.data(), gA.data());
+  EXPECT_EQ(v.used, 0u);
+  EXPECT_EQ(gD[0], 0.0f);
+  v = sparse_depth_loss(s, D.data(), A.data(), 2, depth_options(1.0f), gD.data(), gA.data());
+  EXPECT_EQ(v.used, 1u);  // pixel 1 has alpha 0.3 < 0.5
+  EXPECT_NEAR(v.mean_rel_error, 0.5, 1e-6);
+  EXPECT_EQ(gD[1], 0.0f);
+  EXPECT_EQ(gA[1], 0.0f);
+  EXPECT_LT(gD[0], 0.0f);  // rendered too near: more range lowers the loss
+  // Out-of-image sample pixels are ignored, never read.
+  const std::vector<DepthSample> bad = {{-1, 1.0f}, {2, 1.0f}};
+  EXPECT_EQ(sparse_depth_loss(bad, D.data(), A.data(), 2, depth_options(1.0f), gD.data(), gA.data()).used, 0u);
+}
+
+TEST(DepthLoss, OptionsAreChecked) {
+  LossOptions o;
+  o.depth_weight = -1.0f;
+  EXPECT_THROW(o.check(), odgs::InputError);
+  o.depth_weight = 0.1f;
+  o.depth_min_alpha = 0.0f;
+  EXPECT_THROW(o.check(), odgs::InputError);
+}
+
+// A shell of opaque grey Gaussians at range 2 around an ERP camera, a view whose image is
+// the shell's own render (no photometric pull toward any range) and range samples at 2.6:
+// the depth term moves the rendered range to 2.6.
+double rendered_range_after_fitting(float depth_weight) {
+  PointCloud cloud;
+  for (const Eigen::Vector3f& d : sphere_directions(1500)) {
+    cloud.xyz.push_back(2.0f * d);
+    cloud.rgb.emplace_back(0.5f, 0.5f, 0.5f);
+  }
+  InitOptions io;
+  io.initial_opacity = 0.9f;
+  io.max_sh_degree = 0;
+  TrainerOptions to;
+  to.render.threads = 1;
+  to.loss.depth_weight = depth_weight;
+  Trainer tr(to, make_cpu_rasterizer());
+  tr.set_model(init_from_points(cloud, io));
+  View v;
+  v.name = "shell.png";
+  v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
+  v.rgb = tr.render_rgb(*v.camera, v.T_wc);
+  for (const Eigen::Vector3f& d : sphere_directions(300))
+    if (std::abs(d.y()) < 0.8f) v.depth_points.push_back(2.6f * d);
+  tr.add_view(v);
+  tr.set_extent(2.0f);
+  double rel = 0.0;
+  for (int it = 0; it < 150; ++it) {
+    const StepResult r = tr.fit_view(0, FitPlan{0.01f, false});
+    if (depth_weight > 0) {
+      EXPECT_GT(r.depth_samples, 100u) << "iteration " << it;
+    } else {
+      EXPECT_EQ(r.depth_samples, 0u);
+    }
+  }
+  // Rendered range at the samples (alpha-normalised).
+  RenderOutput out;
+  tr.rasterizer().forward(tr.model(), *v.camera, v.T_wc, to.render, &out);
+  const std::vector<DepthSample> s = depth_samples(*v.camera, v.depth_points, 0.2f);
+  for (const DepthSample& d : s) rel += out.depth[d.pixel] / std::max(1e-6f, out.alpha[d.pixel]);
+  return rel / static_cast<double>(s.size());
+}
+
+TEST(DepthLoss, TrainerMovesTheRenderedRangeTowardTheSamples) {
+  // (Without the term the shell does not stay exactly at 2 either: Adam, eps 1e-15, turns the
+  // rounding-level photometric gradients of a perfect fit into full-size steps.)
+  const double without = rendered_range_after_fitting(0.0f);
+  const double with = rendered_range_after_fitting(1.0f);
+  EXPECT_NEAR(with, 2.6, 0.15) << "without the term: " << without;
+  EXPECT_GT(std::abs(without - 2.6), 0.3) << "the shell reached 2.6 without the depth term";
+}
