@@ -17,6 +17,7 @@ void mapper_fields(V& v, O& o) {
   v("coarse_depth_max_angle_deg", o.coarse_depth_max_angle_deg);
   v("floor_bound", o.floor_bound);
   v("floor_min_depression_deg", o.floor_min_depression_deg);
+  v("floor_tolerance", o.floor_tolerance);
   v("max_insert_per_keyframe", o.max_insert_per_keyframe);
   v("recent_views", o.recent_views);
   v("recent_share", o.recent_share);

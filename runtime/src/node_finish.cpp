@@ -12,6 +12,7 @@
 #include "odgs/capture/log_io.h"
 #include "odgs/slam/trajectory_eval.h"
 #include "odgs/splat/dataset.h"
+#include "odgs/splat/depth_eval.h"
 #include "odgs/splat/metrics.h"
 
 namespace fs = std::filesystem;
@@ -31,31 +32,6 @@ void write_png(const fs::path& path, const std::vector<float>& rgb, int w, int h
 }
 
 std::string png_name(const std::string& name) { return fs::path(name).stem().string() + ".png"; }
-
-// Depth error of the map at one held-out frame: rendered expected range (alpha-normalised,
-// alpha >= 0.5) times `scale` against the frame's ray-cast range; relative errors appended
-// by latitude band (0: below -30 deg, 1: |lat| <= 30, 2: above 30).
-void depth_errors(splat::Rasterizer& raster, const splat::GaussianModel& model, const splat::RenderOptions& ro0,
-                  const Frame& f, const Pose& T_wc, double scale, std::vector<double> bands[3]) {
-  if (f.depth.empty() || f.depth.type() != CV_32F) return;
-  splat::RenderOptions ro = ro0;
-  ro.render_depth = true;
-  splat::RenderOutput out;
-  raster.forward(model, *f.camera, T_wc, ro, &out);
-  const int W = out.width, H = out.height;
-  if (f.depth.cols != W || f.depth.rows != H) return;
-  for (int y = 0; y < H; ++y) {
-    const double lat = 90.0 - 180.0 * (y + 0.5) / H;
-    const int band = lat < -30 ? 0 : (lat > 30 ? 2 : 1);
-    for (int x = 0; x < W; ++x) {
-      const std::size_t p = static_cast<std::size_t>(y) * W + x;
-      const float gt = f.depth.at<float>(y, x);
-      if (!(gt > 0) || out.alpha[p] < 0.5f) continue;
-      const double r = scale * out.depth[p] / out.alpha[p];
-      bands[band].push_back(std::abs(r - gt) / gt);
-    }
-  }
-}
 
 }  // namespace
 
@@ -164,10 +140,17 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
     std::vector<splat::View> at_frontend = test;
     for (std::size_t i = 0; i < at_frontend.size(); ++i) at_frontend[i].T_wc = test_frontend[i];
     rep.test_frontend = tr.evaluate(at_frontend, splat::CameraMode::kErp, 0);
-    std::vector<double> bands[3];
-    for (std::size_t i = 0; i < test.size(); ++i)
-      depth_errors(tr.rasterizer(), tr.model(), tr.options().render, *test_frames[i], test[i].T_wc, align_scale, bands);
-    rep.set_depth(bands);
+    splat::DepthErrorAccumulator depth;
+    for (std::size_t i = 0; i < test.size(); ++i) {
+      const Frame& f = *test_frames[i];
+      if (f.depth.empty()) continue;
+      splat::RenderOptions ro = tr.options().render;
+      ro.render_depth = true;
+      splat::RenderOutput r;
+      tr.rasterizer().forward(tr.model(), *f.camera, test[i].T_wc, ro, &r);
+      depth.add(r, f.depth, align_scale);
+    }
+    if (depth.report().frames > 0) rep.depth = depth.report();
   }
   if (!tr.model().empty() && !opt.log_dir.empty()) try {
     const Log360 log = read_log(opt.log_dir);

@@ -1,5 +1,7 @@
 #include "node_report.h"
 
+#include "depth_json.h"
+
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
@@ -16,14 +18,6 @@ double quantile(std::vector<double> v, double q) {
   const std::size_t k = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
   std::nth_element(v.begin(), v.begin() + k, v.end());
   return v[k];
-}
-
-DepthError depth_error(const std::vector<double>& e) {
-  DepthError d;
-  d.pixels = e.size();
-  d.median = quantile(e, 0.5);
-  d.p90 = quantile(e, 0.9);
-  return d;
 }
 
 Json stage(const std::vector<double>& ms) {
@@ -61,14 +55,6 @@ Json ate_json(const slam::TrajectoryErrors& e) {
   return j;
 }
 
-Json depth_json(const DepthError& d) {
-  Json j;
-  j["pixels"] = d.pixels;
-  j["median_rel_error"] = number_or_null(d.median);
-  j["p90_rel_error"] = number_or_null(d.p90);
-  return j;
-}
-
 long peak_rss_kb() {
   std::ifstream f("/proc/self/status");
   std::string line;
@@ -85,15 +71,6 @@ std::string fmt(double v, int prec = 2) {
 }
 
 }  // namespace
-
-void NodeReport::set_depth(std::vector<double> bands[3]) {
-  std::vector<double> all;
-  for (int b = 0; b < 3; ++b) {
-    depth_band[b] = depth_error(bands[b]);
-    all.insert(all.end(), bands[b].begin(), bands[b].end());
-  }
-  depth_all = depth_error(all);
-}
 
 void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeReport* rep) {
   Json& j = rep->extra;
@@ -179,6 +156,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   floor["fits"] = n.floor_fits;
   floor["failures"] = n.floor_failures;
   floor["fit_ms_total"] = n.floor_ms;
+  floor["gaussians_moved_onto_floor"] = m.floor_moved();
   const auto& fp = m.floor_plane();
   floor["plane_map_frame"] = fp ? Json::array({(*fp)[0], (*fp)[1], (*fp)[2], (*fp)[3]}) : Json(nullptr);
   j["floor"] = floor;
@@ -189,13 +167,9 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   j["held_out"] = eval_json(rep->test);
   j["held_out_at_frontend_poses"] = eval_json(rep->test_frontend);
   j["perspective"] = eval_json(rep->persp);
-  Json depth;
-  depth["definition"] = "expected range (alpha-normalised, alpha >= 0.5) x Sim(3) scale vs ray-cast range";
-  depth["all"] = depth_json(rep->depth_all);
-  depth["below_30"] = depth_json(rep->depth_band[0]);
-  depth["equator_30"] = depth_json(rep->depth_band[1]);
-  depth["above_30"] = depth_json(rep->depth_band[2]);
-  j["depth"] = depth;
+  j["depth"] = rep->depth ? depth_report_json(*rep->depth, "held-out frames at their final poses: expected range "
+                                                             "(alpha-normalised, alpha >= 0.5) x Sim(3) scale vs ray-cast range")
+                         : Json(nullptr);
 }
 
 void write_report(const NodeReport& rep, const std::filesystem::path& out, bool print) {
@@ -219,8 +193,9 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
     md << "| ATE RMSE (front end) | " << fmt(rep.ate_frontend->ate_rmse_m, 4) << " m ("
        << fmt(rep.ate_frontend->ate_rmse_percent, 3) << " %) |\n";
   }
-  md << "| depth median / p90 relative error | " << fmt(100 * rep.depth_all.median) << " % / " << fmt(100 * rep.depth_all.p90)
-     << " % |\n";
+  if (rep.depth)
+    md << "| depth median / p90 relative error (below -30 deg) | " << fmt(100 * rep.depth->all.median) << " % / "
+       << fmt(100 * rep.depth->all.p90) << " % (" << fmt(100 * rep.depth->below_30.median) << " %) |\n";
   md << "| scale | " << j["scale"]["note"].get<std::string>() << " |\n";
   md << "| online wall time / FPS | " << fmt(j["stages"]["online_wall_s"].get<double>(), 1) << " s / "
      << fmt(j["stages"]["online_fps"].get<double>(), 1) << " |\n";

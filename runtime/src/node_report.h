@@ -8,14 +8,10 @@
 #include "json.h"
 #include "node_impl.h"
 #include "odgs/slam/trajectory_eval.h"
+#include "odgs/splat/depth_eval.h"
 #include "odgs/splat/trainer.h"
 
 namespace odgs::runtime {
-
-struct DepthError {
-  std::size_t pixels = 0;
-  double median = std::nan(""), p90 = std::nan("");
-};
 
 struct NodeReport {
   bool interrupted = false;
@@ -26,9 +22,8 @@ struct NodeReport {
   bool has_ate = false;
   std::optional<slam::TrajectoryErrors> ate, ate_frontend;
   splat::EvalResult test, test_frontend, persp;
-  DepthError depth_all, depth_band[3];  // bands: below -30 deg, |lat| <= 30, above 30
+  std::optional<splat::DepthErrorReport> depth;  // when the log has depth/
   Json extra;  // filled by fill_report
-  void set_depth(std::vector<double> bands[3]);
 };
 
 void fill_report(const MappingNode::Impl& node, const FrameSource& source, NodeReport* rep);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "odgs/capture/error.h"
@@ -30,6 +31,7 @@ void MapperOptions::check() const {
   if (!(pose_lr_rotation >= 0) || !(pose_lr_translation >= 0)) throw InputError("mapper.pose_lr_* must be >= 0");
   if (!(floor_min_depression_deg >= 0 && floor_min_depression_deg < 90))
     throw InputError("mapper.floor_min_depression_deg must be in [0, 90)");
+  if (!(floor_tolerance >= 0 && floor_tolerance < 1)) throw InputError("mapper.floor_tolerance must be in [0, 1)");
   if (pose_warmup_iterations < 0) throw InputError("mapper.pose_warmup_iterations must be >= 0");
 }
 
@@ -55,6 +57,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
     const Eigen::Vector4d& f = *frame.floor_w;
     if (f.allFinite() && std::abs(f.head<3>().norm() - 1.0) < 1e-6) floor_w_ = f;
   }
+  if (frame.keyframe && !trainer_.model().empty()) move_gaussians_above_floor();
   if (frame.keyframe || trainer_.model().empty()) {
     ins = insert(frame);
     total_ += ins;
@@ -175,10 +178,46 @@ void IncrementalMapper::raise_sh_degree_on_schedule() {
   if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
 }
 
+std::size_t IncrementalMapper::move_gaussians_above_floor() {
+  if (!options_.floor_bound || !floor_w_ || trainer_.views().empty()) return 0;
+  const Eigen::Vector3d n = floor_w_->head<3>();
+  const double d = floor_w_->w();
+  std::vector<Eigen::Vector3d> centres;
+  for (const View& v : trainer_.views()) centres.push_back(v.T_wc.t);
+  GaussianModel& m = trainer_.mutable_model();
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    const Eigen::Vector3d x(m.mean[3 * i], m.mean[3 * i + 1], m.mean[3 * i + 2]);
+    const double hx = n.dot(x) + d;
+    if (!(hx < 0)) continue;  // on or above the floor (NaN too: not ours to judge)
+    std::size_t best = 0;
+    double best_d2 = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < centres.size(); ++k) {
+      const double d2 = (centres[k] - x).squaredNorm();
+      if (d2 < best_d2) best_d2 = d2, best = k;
+    }
+    const Eigen::Vector3d& c = centres[best];
+    const double hc = n.dot(c) + d;
+    if (!(hc > 0) || hx >= -options_.floor_tolerance * hc) continue;
+    // The ray c -> x meets the floor at c + s (x - c), s = hc / (hc - hx) in (0, 1).
+    const double s = hc / (hc - hx);
+    const Eigen::Vector3d y = c + s * (x - c);
+    for (int k = 0; k < 3; ++k) {
+      m.mean[3 * i + k] = static_cast<float>(y[k]);
+      m.log_scale[3 * i + k] += static_cast<float>(std::log(s));
+    }
+    ++moved;
+  }
+  floor_moved_ += moved;
+  return moved;
+}
+
 void IncrementalMapper::housekeeping() {
   raise_sh_degree_on_schedule();
-  if (iterations_ > options_.densify_start && iterations_ % options_.densify_interval == 0)
+  if (iterations_ > options_.densify_start && iterations_ % options_.densify_interval == 0) {
     trainer_.densify_and_prune(iterations_ > 3LL * options_.densify_start);
+    move_gaussians_above_floor();
+  }
   const int wp = trainer_.options().weight_prune_interval;
   if (wp > 0 && iterations_ % std::max(wp, 10 * trainer_.options().weight_prune_views) == 0) trainer_.prune_by_blend_weight();
 }

@@ -173,6 +173,51 @@ TEST(IncrementalMapper, FloorBoundKeepsInsertedGaussiansOnOrAboveTheFloor) {
   EXPECT_GT(insert_over_floor(true, true, 15.0).lowest, -1e-4);
 }
 
+// Gaussians inserted before the floor was known (or grown under it) are moved onto it along
+// the nearest view's ray when a keyframe brings the plane, shrunk with the range.
+TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {
+  MapperOptions mo;
+  mo.coarse_depth_max_angle_deg = 60.0;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  MapperFrame f;
+  f.name = "a.png";
+  f.camera = std::make_shared<Equirectangular>(64, 32);
+  f.rgb.assign(64 * 32 * 3, 0.5f);
+  f.keyframe = true;
+  for (int k = 0; k < 400; ++k) {  // 10 m away in every direction: most downward rays end under the floor
+    const double lon = 2 * M_PI * k / 400.0, lat = (-65 + (k % 14) * 10) * M_PI / 180.0;
+    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
+  }
+  m.add_frame(f);  // no floor yet
+  const Eigen::Vector3d n(0, -1, 0);  // 1 m under the camera (y down)
+  auto lowest = [&] {
+    double h = 1e9;
+    for (std::size_t i = 0; i < m.model().size(); ++i)
+      h = std::min(h, n.y() * m.model().mean[3 * i + 1] + 1.0);
+    return h;
+  };
+  ASSERT_LT(lowest(), -3.0);
+  const GaussianModel before = m.model();
+  f.name = "b.png";
+  f.frame_index = 1;
+  f.floor_w = Eigen::Vector4d(0, -1, 0, 1.0);
+  m.add_frame(f);
+  EXPECT_GE(lowest(), -mo.floor_tolerance - 1e-5);
+  EXPECT_GT(m.floor_moved(), 20u);
+  // A moved Gaussian keeps its direction from the camera and shrinks with its range.
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    const Eigen::Vector3f x0(before.mean[3 * i], before.mean[3 * i + 1], before.mean[3 * i + 2]);
+    const Eigen::Vector3f x1(m.model().mean[3 * i], m.model().mean[3 * i + 1], m.model().mean[3 * i + 2]);
+    if ((x0 - x1).norm() < 1e-6f) continue;
+    EXPECT_NEAR(x1.y(), 1.0f, 1e-4f);  // on the floor
+    EXPECT_GT(x0.normalized().dot(x1.normalized()), 0.99999f);
+    EXPECT_NEAR(m.model().log_scale[3 * i] - before.log_scale[3 * i], std::log(x1.norm() / x0.norm()), 1e-4);
+    ++checked;
+  }
+  EXPECT_EQ(checked, m.floor_moved());
+}
+
 TEST(IncrementalMapper, ViewsStayWithinTheirBound) {
   MapperOptions mo;
   mo.max_views = 4;

@@ -53,6 +53,12 @@ struct MapperOptions {
   // interpolation otherwise places floor Gaussians at the range of walls behind.
   bool floor_bound = true;
   double floor_min_depression_deg = 5.0;
+  // ... and Gaussians already in the map (added before the floor was known, or grown by
+  // densification) lying under the floor by more than this share of the nearest view's
+  // height above it are moved onto the floor along the ray from that view's centre (their
+  // size scaled with the range, so that view sees the same footprint). Checked at every
+  // keyframe and after every densification round.
+  double floor_tolerance = 0.05;
   std::size_t max_insert_per_keyframe = 60000;
   // Optimisation.
   int recent_views = 4;               // "newest" views
@@ -162,6 +168,10 @@ class IncrementalMapper {
   const InsertStats& total_inserted() const { return total_; }
   // The floor plane insertion is bounded by (MapperOptions::floor_bound), if any.
   const std::optional<Eigen::Vector4d>& floor_plane() const { return floor_w_; }
+  // Gaussians moved onto the floor so far (MapperOptions::floor_tolerance).
+  std::size_t floor_moved() const { return floor_moved_; }
+  // Moves the Gaussians under the floor onto it (see floor_tolerance); returns how many.
+  std::size_t move_gaussians_above_floor();
   const MapperOptions& options() const { return options_; }
 
  private:
@@ -184,6 +194,7 @@ class IncrementalMapper {
   InsertStats total_;
   std::size_t views_removed_ = 0;
   std::optional<Eigen::Vector4d> floor_w_;  // latest MapperFrame::floor_w (scaled with the map)
+  std::size_t floor_moved_ = 0;
 };
 
 }  // namespace odgs::splat

@@ -1,0 +1,28 @@
+#pragma once
+// `odgs eval depth` as library code: a map's rendered range against a log's ray-cast depth/
+// at its frames (every Nth, the held-out convention), at the log's ground-truth poses or at
+// the poses of a TUM trajectory (a mapping node's trajectory.tum).
+#include <string>
+
+#include "odgs/splat/depth_eval.h"
+#include "odgs/splat/gaussian_model.h"
+
+namespace odgs::runtime {
+
+struct MapDepthEvalOptions {
+  int every = 8;               // frames i with i % every == 0 (train.hold_out_every); 0 = all
+  std::string poses_tum;       // "" = the log's gt.txt
+  double max_dt = 0.005;       // TUM association tolerance, seconds
+  double scale = 1.0;          // map units -> metres (1: a metric map)
+  float min_alpha = 0.5f;      // rays the map leaves below this alpha are empty (counted apart)
+  int threads = 0;             // rasterizer threads
+  bool progress = true;        // one line per frame on stderr
+  void check() const;          // throws InputError naming the flag
+};
+
+// Throws InputError naming the file and frame: a log without depth/, a frame without a
+// pose, a trajectory that misses a frame.
+splat::DepthErrorReport evaluate_map_depth(const splat::GaussianModel& model, const std::string& log_dir,
+                                           const MapDepthEvalOptions& options);
+
+}  // namespace odgs::runtime

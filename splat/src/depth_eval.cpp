@@ -1,0 +1,99 @@
+#include "odgs/splat/depth_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace odgs::splat {
+
+namespace {
+
+DepthErrorSummary summarise(std::vector<float> e) {
+  DepthErrorSummary s;
+  s.pixels = e.size();
+  if (e.empty()) {
+    s.median = s.p90 = std::nan("");
+    return s;
+  }
+  auto at = [&](double q) {
+    const std::size_t k = std::min(e.size() - 1, static_cast<std::size_t>(q * static_cast<double>(e.size() - 1) + 0.5));
+    std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(k), e.end());
+    return static_cast<double>(e[k]);
+  };
+  s.median = at(0.5);
+  s.p90 = at(0.9);
+  return s;
+}
+
+LatBand band_of(double lat_deg) {
+  if (lat_deg < -60) return LatBand::kBelow60;
+  if (lat_deg < -30) return LatBand::kBelow30to60;
+  if (lat_deg <= 30) return LatBand::kEquator30;
+  if (lat_deg <= 60) return LatBand::kAbove30to60;
+  return LatBand::kAbove60;
+}
+
+}  // namespace
+
+const char* to_string(LatBand b) {
+  switch (b) {
+    case LatBand::kBelow60: return "below_60";
+    case LatBand::kBelow30to60: return "below_30_60";
+    case LatBand::kEquator30: return "equator_30";
+    case LatBand::kAbove30to60: return "above_30_60";
+    case LatBand::kAbove60: return "above_60";
+    default: return "?";
+  }
+}
+
+DepthErrorAccumulator::DepthErrorAccumulator(float min_alpha, double near_far_split_m)
+    : min_alpha_(min_alpha), split_(near_far_split_m) {}
+
+void DepthErrorAccumulator::add(const RenderOutput& out, const cv::Mat& range_m, double scale) {
+  const int W = out.width, H = out.height;
+  if (range_m.type() != CV_32F || range_m.cols != W || range_m.rows != H)
+    throw std::invalid_argument("depth evaluation: the range image is not CV_32F " + std::to_string(W) + "x" +
+                                std::to_string(H) + " like the render");
+  if (out.depth.size() != static_cast<std::size_t>(W) * H)
+    throw std::invalid_argument("depth evaluation: the render has no depth (RenderOptions::render_depth)");
+  for (int y = 0; y < H; ++y) {
+    const double lat = 90.0 - 180.0 * (y + 0.5) / H;
+    const auto band = static_cast<std::int8_t>(band_of(lat));
+    const float* gt = range_m.ptr<float>(y);
+    for (int x = 0; x < W; ++x) {
+      const std::size_t p = static_cast<std::size_t>(y) * W + x;
+      if (!(gt[x] > 0) || !std::isfinite(gt[x])) continue;
+      if (!(out.alpha[p] >= min_alpha_)) {
+        ++empty_;
+        continue;
+      }
+      const double r = scale * out.depth[p] / out.alpha[p];
+      error_.push_back(static_cast<float>(std::abs(r - gt[x]) / gt[x]));
+      range_.push_back(gt[x]);
+      band_.push_back(band);
+    }
+  }
+  ++frames_;
+}
+
+DepthErrorReport DepthErrorAccumulator::report() const {
+  DepthErrorReport r;
+  r.near_far_split_m = split_;
+  r.frames = frames_;
+  r.empty_rays = empty_;
+  r.all = summarise(error_);
+  std::array<std::vector<float>, static_cast<int>(LatBand::kCount)> bands;
+  std::vector<float> below30, near, far;
+  for (std::size_t i = 0; i < error_.size(); ++i) {
+    bands[band_[i]].push_back(error_[i]);
+    if (band_[i] <= static_cast<int>(LatBand::kBelow30to60)) below30.push_back(error_[i]);
+    (range_[i] < split_ ? near : far).push_back(error_[i]);
+  }
+  for (int b = 0; b < static_cast<int>(LatBand::kCount); ++b) r.bands[b] = summarise(std::move(bands[b]));
+  r.below_30 = summarise(std::move(below30));
+  r.near = summarise(std::move(near));
+  r.far = summarise(std::move(far));
+  return r;
+}
+
+}  // namespace odgs::splat
