@@ -164,7 +164,7 @@ mapper:
   floor_bound: true             # with the front end's floor plane (fitted to its points under the cameras): no Gaussian
                                 # is inserted beyond where its ray meets the floor; rays without other depth get that range
   floor_min_depression_deg: 5.0  # ... for rays at least this far below the floor's horizon
-  floor_tolerance: 0.05         # Gaussians under the floor by more than this share of the nearest view's height are moved
+  floor_tolerance: 0.25         # Gaussians under the floor by more than this share of the nearest view's height are moved
                                 # onto it along that view's ray (at every keyframe and after every densification round)
   max_insert_per_keyframe: 60000  # insertion cap per keyframe
   recent_views: 4               # the newest views ...

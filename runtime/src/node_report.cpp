@@ -39,6 +39,10 @@ Json eval_json(const splat::EvalResult& r) {
   j["psnr"] = number_or_null(r.psnr);
   j["ssim"] = number_or_null(r.ssim);
   j["ws_psnr"] = number_or_null(r.ws_psnr);
+  Json per_view = Json::array();
+  for (const auto& v : r.views)
+    per_view.push_back({{"name", v.name}, {"psnr", number_or_null(v.psnr)}, {"ssim", number_or_null(v.ssim)}});
+  j["per_view"] = per_view;
   return j;
 }
 

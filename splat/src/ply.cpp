@@ -18,8 +18,9 @@ enum class PlyFormat { kAscii, kBinaryLE, kBinaryBE };
 
 struct PlyProperty {
   std::string name;
-  std::string type;  // scalar type ("float", "uchar" ...); list properties are rejected
-  int size = 0;      // bytes in binary files
+  std::string type;  // scalar type ("float", "uchar" ...), or the item type of a list
+  int size = 0;      // bytes in binary files; -1 for a list
+  std::string count_type;  // lists only: the type of the item count
 };
 
 struct PlyElement {
@@ -86,6 +87,11 @@ PlyHeader parse_header(const std::string& path, const std::string& data) {
       long long count = -1;
       ls >> e.name >> count;
       if (count < 0) throw InputError(path, line_no, "bad element line '" + line + "'");
+      // Every row takes at least one byte of the file: a count above the file size is a lie
+      // (checked exactly, per format, when the element is read).
+      if (static_cast<unsigned long long>(count) > data.size())
+        throw InputError(path, line_no, "element '" + e.name + "' declares " + std::to_string(count) +
+                                            " rows, more than the file's " + std::to_string(data.size()) + " bytes");
       e.count = static_cast<std::size_t>(count);
       h.elements.push_back(e);
     } else if (key == "property") {
@@ -93,9 +99,11 @@ PlyHeader parse_header(const std::string& path, const std::string& data) {
       PlyProperty p;
       ls >> p.type;
       if (p.type == "list") {
-        std::string ct, vt;
-        ls >> ct >> vt >> p.name;
+        ls >> p.count_type >> p.type >> p.name;
         p.size = -1;
+        if (type_size(p.count_type) == 0 || type_size(p.type) == 0 || p.count_type == "float" ||
+            p.count_type == "float32" || p.count_type == "double" || p.count_type == "float64")
+          throw InputError(path, line_no, "bad list property line '" + line + "'");
       } else {
         ls >> p.name;
         p.size = type_size(p.type);
@@ -128,24 +136,81 @@ double read_binary_scalar(const char* p, const std::string& type, bool big_endia
   return v;
 }
 
-// Returns the vertex element's rows as doubles (row-major, props.size() per row).
-std::vector<double> read_vertex_rows(const std::string& path, const std::string& data, const PlyHeader& h,
-                                     const PlyElement** vertex_out) {
+// Bytes of one binary row of `e` at `p` (lists read their counts), bounds-checked against
+// `end`; throws InputError when the row runs past the end of the file.
+std::size_t binary_row_bytes(const std::string& path, const PlyElement& e, std::size_t row_index, const char* p,
+                             const char* end, bool big_endian) {
+  std::size_t n = 0;
+  for (const auto& prop : e.props) {
+    if (prop.size >= 0) {
+      n += static_cast<std::size_t>(prop.size);
+      continue;
+    }
+    const std::size_t cs = static_cast<std::size_t>(type_size(prop.count_type));
+    if (static_cast<std::size_t>(end - p) < n + cs)
+      throw InputError(path, 0, "truncated: element '" + e.name + "' row " + std::to_string(row_index) +
+                                    " runs past the end of the file");
+    const double count = read_binary_scalar(p + n, prop.count_type, big_endian);
+    if (!(count >= 0)) throw InputError(path, 0, "element '" + e.name + "' row " + std::to_string(row_index) +
+                                                     ": negative list count in '" + prop.name + "'");
+    n += cs + static_cast<std::size_t>(count) * static_cast<std::size_t>(type_size(prop.type));
+  }
+  if (static_cast<std::size_t>(end - p) < n)
+    throw InputError(path, 0, "truncated: element '" + e.name + "' row " + std::to_string(row_index) +
+                                  " runs past the end of the file");
+  return n;
+}
+
+// Byte offset of the data of element `target` in a binary file: the elements before it are
+// walked row by row when they hold lists (their size is in the data), else skipped whole.
+std::size_t binary_element_offset(const std::string& path, const std::string& data, const PlyHeader& h,
+                                  const PlyElement* target) {
   std::size_t offset = h.data_offset;
+  const bool be = h.format == PlyFormat::kBinaryBE;
+  const char* end = data.data() + data.size();
   for (const auto& e : h.elements) {
-    const bool is_vertex = e.name == "vertex";
-    for (const auto& p : e.props)
-      if (p.size < 0 && (is_vertex || h.format != PlyFormat::kAscii))
-        throw InputError(path, 0, "list property '" + p.name + "' in element '" + e.name + "' is not supported");
-    if (!is_vertex) {
-      if (h.format == PlyFormat::kAscii) throw InputError(path, 0, "element '" + e.name + "' before 'vertex' is not supported");
-      std::size_t row = 0;
-      for (const auto& p : e.props) row += p.size;
+    if (&e == target) return offset;
+    bool has_list = false;
+    std::size_t row = 0;
+    for (const auto& p : e.props) {
+      has_list = has_list || p.size < 0;
+      if (p.size >= 0) row += static_cast<std::size_t>(p.size);
+    }
+    if (!has_list) {
+      const std::size_t left = data.size() - std::min(offset, data.size());
+      if (row > 0 && e.count > left / row)
+        throw InputError(path, 0, "truncated: element '" + e.name + "' declares " + std::to_string(e.count) + " rows of " +
+                                      std::to_string(row) + " bytes, " + std::to_string(left) + " bytes left");
       offset += row * e.count;
       continue;
     }
+    for (std::size_t i = 0; i < e.count; ++i) offset += binary_row_bytes(path, e, i, data.data() + offset, end, be);
+  }
+  throw std::logic_error("binary_element_offset: element not in header");
+}
+
+// Returns the vertex element's rows as doubles (row-major, props.size() per row).
+std::vector<double> read_vertex_rows(const std::string& path, const std::string& data, const PlyHeader& h,
+                                     const PlyElement** vertex_out) {
+  for (const auto& e : h.elements) {
+    const bool is_vertex = e.name == "vertex";
+    if (!is_vertex) {
+      if (h.format == PlyFormat::kAscii) throw InputError(path, 0, "element '" + e.name + "' before 'vertex' is not supported");
+      continue;
+    }
+    for (const auto& p : e.props)
+      if (p.size < 0) throw InputError(path, 0, "list property '" + p.name + "' in element 'vertex' is not supported");
     *vertex_out = &e;
     const std::size_t np = e.props.size();
+    if (np == 0) throw InputError(path, 0, "element 'vertex' has no properties");
+    const std::size_t offset = h.format == PlyFormat::kAscii ? h.data_offset : binary_element_offset(path, data, h, &e);
+    // Sizes before allocating: binary rows are exact, an ASCII value takes >= 2 bytes.
+    const std::size_t left = data.size() - std::min(offset, data.size());
+    std::size_t row_bytes = 0;
+    for (const auto& p : e.props) row_bytes += static_cast<std::size_t>(p.size);
+    if (h.format == PlyFormat::kAscii ? e.count > left / (2 * np) : e.count > left / row_bytes)
+      throw InputError(path, 0, "truncated: header declares " + std::to_string(e.count) + " vertices, the file has " +
+                                    std::to_string(left) + " data bytes");
     std::vector<double> rows(np * e.count);
     if (h.format == PlyFormat::kAscii) {
       std::istringstream in(data.substr(offset));
@@ -182,8 +247,23 @@ int sh_degree_for_rest(int rest, const std::string& path) {
 
 }  // namespace
 
+std::string first_nonfinite(const GaussianModel& m) {
+  static const char* names[] = {"position", "log-scale", "rotation", "opacity", "colour (SH)"};
+  for (int p = 0; p < kNumParams; ++p) {
+    const auto& buf = m.buffer(static_cast<Param>(p));
+    const std::size_t w = kParamWidth[p];
+    for (std::size_t j = 0; j < buf.size(); ++j)
+      if (!std::isfinite(buf[j]))
+        return "Gaussian " + std::to_string(j / w) + " has a non-finite " + names[p] + " value (" +
+               std::to_string(buf[j]) + ")";
+  }
+  return "";
+}
+
 std::string encode_gaussian_ply(const GaussianModel& model) {
   if (!model.consistent()) throw std::invalid_argument("encode_gaussian_ply: inconsistent model buffers");
+  if (const std::string bad = first_nonfinite(model); !bad.empty())
+    throw std::invalid_argument("encode_gaussian_ply: refusing to write a non-finite map: " + bad);
   const int deg = model.max_sh_degree;
   const int coeffs = (deg + 1) * (deg + 1);
   const int rest = (coeffs - 1) * 3;
@@ -255,20 +335,17 @@ GaussianModel load_gaussian_ply(const std::string& path) {
     idx.push_back(need(n));
   // Byte offsets of each property inside a row (floats read bit-exactly, no double round trip).
   std::vector<std::size_t> offs(vertex->props.size());
-  std::size_t row = 0, offset = h.data_offset;
+  std::size_t row = 0;
   for (std::size_t k = 0; k < vertex->props.size(); ++k) {
     if (vertex->props[k].size < 0) throw InputError(path, 0, "list properties are not supported in a Gaussian PLY");
     offs[k] = row;
     row += vertex->props[k].size;
   }
-  for (const auto& e : h.elements) {
-    if (&e == vertex) break;
-    std::size_t r = 0;
-    for (const auto& p : e.props) r += p.size;
-    offset += r * e.count;
-  }
-  if (data.size() < offset + row * vertex->count)
-    throw InputError(path, 0, "truncated: header declares " + std::to_string(vertex->count) + " Gaussians");
+  const std::size_t offset = binary_element_offset(path, data, h, vertex);
+  if (vertex->count > (data.size() - std::min(offset, data.size())) / row)
+    throw InputError(path, 0, "truncated: header declares " + std::to_string(vertex->count) + " Gaussians of " +
+                                  std::to_string(row) + " bytes, the file has " +
+                                  std::to_string(data.size() - std::min(offset, data.size())) + " data bytes");
   GaussianModel m;
   m.max_sh_degree = deg;
   m.active_sh_degree = deg;
@@ -289,6 +366,8 @@ GaussianModel load_gaussian_ply(const std::string& path) {
     for (int a = 0; a < 3; ++a) m.log_scale[i * 3 + a] = get(i, idx[k++]);
     for (int a = 0; a < 4; ++a) m.quat[i * 4 + a] = get(i, idx[k++]);
   }
+  // A NaN or Inf renders as nothing and trains into more NaN: refuse it, naming the place.
+  if (const std::string bad = first_nonfinite(m); !bad.empty()) throw InputError(path, 0, bad);
   return m;
 }
 

@@ -232,7 +232,26 @@ void Trainer::apply_scale(double s) {
   if (extent_override_ > 0) extent_override_ *= fs;
 }
 
+std::size_t Trainer::remove_nonfinite() {
+  const std::size_t n = model_.size();
+  std::vector<std::uint8_t> keep(n, 1);
+  std::size_t bad = 0;
+  for (int p = 0; p < kNumParams; ++p) {
+    const auto& buf = model_.buffer(static_cast<Param>(p));
+    const std::size_t w = kParamWidth[p];
+    for (std::size_t j = 0; j < buf.size(); ++j)
+      if (!std::isfinite(buf[j]) && keep[j / w]) keep[j / w] = 0, ++bad;
+  }
+  if (bad == 0) return 0;
+  model_.keep_only(keep);
+  adam_.keep_only(keep);
+  stats_.keep_only(keep);
+  nonfinite_removed_ += bad;
+  return bad;
+}
+
 DensifyResult Trainer::densify_and_prune(bool prune_big) {
+  remove_nonfinite();
   return splat::densify_and_prune(&model_, &adam_, &stats_, options_.densify, extent(), prune_big, &rng_);
 }
 
@@ -359,6 +378,9 @@ EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, in
   return r;
 }
 
-void Trainer::save(const std::string& path) const { save_gaussian_ply(path, model_); }
+void Trainer::save(const std::string& path) {
+  remove_nonfinite();
+  save_gaussian_ply(path, model_);
+}
 
 }  // namespace odgs::splat

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "odgs/capture/error.h"
@@ -12,6 +13,7 @@
 #include "odgs/splat/ply.h"
 
 using namespace odgs::splat;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
@@ -144,4 +146,101 @@ TEST(TrainPly, BadFilesGiveClearErrors) {
   std::ofstream(d / "empty.ply") << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   const PointCloud e = read_point_cloud((d / "empty.ply").string());
   EXPECT_THAT(error_of([&] { init_from_points(e, InitOptions{}, "empty.ply"); }), HasSubstr("empty.ply: empty point cloud"));
+}
+
+namespace {
+
+// encode_gaussian_ply's bytes with a binary element `face` (a list property) put before
+// 'vertex', holding `faces` rows of 3 and 4 indices (or declaring `declared` rows).
+std::string with_face_element_first(const std::string& ply, int faces, long long declared = -1) {
+  const std::size_t v = ply.find("element vertex");
+  const std::size_t end = ply.find("end_header\n") + 11;
+  std::string header = ply.substr(0, v) + "element face " + std::to_string(declared >= 0 ? declared : faces) +
+                       "\nproperty list uchar int vertex_indices\n" + ply.substr(v, end - v);
+  std::string data;
+  for (int f = 0; f < faces; ++f) {
+    const unsigned char n = f % 2 ? 4 : 3;
+    data.push_back(static_cast<char>(n));
+    for (int k = 0; k < n; ++k) {
+      const std::int32_t idx = f * 7 + k;
+      data.append(reinterpret_cast<const char*>(&idx), 4);
+    }
+  }
+  return header + data + ply.substr(end);
+}
+
+void write_file(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+}  // namespace
+
+// Issue 11: a list element before 'vertex' used to give a wrapped offset (segfault, or a
+// silently misaligned map); NaN / Inf used to be read and written back.
+TEST(TrainPly, ListElementsBeforeVertexAreSkippedExactly) {
+  const fs::path d = temp_dir();
+  const GaussianModel m = random_model(50, 3, 5);
+  write_file(d / "faces.ply", with_face_element_first(encode_gaussian_ply(m), 5));
+  const GaussianModel back = load_gaussian_ply((d / "faces.ply").string());
+  for (int p = 0; p < kNumParams; ++p)
+    EXPECT_TRUE(bit_equal(back.buffer(static_cast<Param>(p)), m.buffer(static_cast<Param>(p)))) << "family " << p;
+  // A list element that claims more rows than the file holds is refused, not read past the end.
+  write_file(d / "faces_huge.ply", with_face_element_first(encode_gaussian_ply(m), 5, 1000));
+  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "faces_huge.ply").string()); }), HasSubstr("truncated"));
+  // ... and one that claims more rows than the file has bytes is refused at its header line.
+  write_file(d / "faces_huger.ply", with_face_element_first(encode_gaussian_ply(m), 5, 100000));
+  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "faces_huger.ply").string()); }),
+              HasSubstr("element 'face' declares 100000 rows"));
+  // A point cloud behind a list element reads too.
+  std::string pc = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
+                   "element vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  pc.push_back(2);
+  for (std::int32_t k : {7, 9}) pc.append(reinterpret_cast<const char*>(&k), 4);
+  for (float f : {1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f}) pc.append(reinterpret_cast<const char*>(&f), 4);
+  write_file(d / "pc_faces.ply", pc);
+  const PointCloud c = read_point_cloud((d / "pc_faces.ply").string());
+  ASSERT_EQ(c.xyz.size(), 2u);
+  EXPECT_EQ(c.xyz[1], Eigen::Vector3f(4, 5, 6));
+}
+
+TEST(TrainPly, SizesTheFileCannotHoldAreRefusedBeforeAllocating) {
+  const fs::path d = temp_dir();
+  for (const char* count : {"9223372036854775807", "4000000000"}) {
+    write_file(d / "huge.ply", std::string("ply\nformat binary_little_endian 1.0\nelement vertex ") + count +
+                                   "\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234");
+    EXPECT_THAT(error_of([&] { read_point_cloud((d / "huge.ply").string()); }), HasSubstr("rows, more than the file"))
+        << count;
+  }
+  // Within the file size but more ASCII values than it can hold.
+  write_file(d / "ascii.ply", "ply\nformat ascii 1.0\nelement vertex 40\nproperty float x\nproperty float y\n"
+                              "property float z\nend_header\n" + std::string(100, ' '));
+  EXPECT_THAT(error_of([&] { read_point_cloud((d / "ascii.ply").string()); }), HasSubstr("truncated"));
+}
+
+TEST(TrainPly, NonFiniteValuesAreRefusedOnReadAndWrite) {
+  const fs::path d = temp_dir();
+  const float bad[] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()};
+  for (int p = 0; p < kNumParams; ++p) {
+    for (const float b : bad) {
+      GaussianModel m = random_model(10, 1, 3);
+      m.buffer(static_cast<Param>(p))[kParamWidth[p] * 7] = b;  // Gaussian 7
+      EXPECT_THROW(encode_gaussian_ply(m), std::invalid_argument) << "family " << p;
+      EXPECT_THAT(first_nonfinite(m), HasSubstr("Gaussian 7"));
+      // The same bytes written past the guard are refused by the reader.
+      std::string bytes = encode_gaussian_ply(random_model(10, 1, 3));
+      const std::string header = bytes.substr(0, bytes.find("end_header\n") + 11);
+      // Find where that float is stored (a marker value) and patch the NaN / Inf in.
+      GaussianModel probe = random_model(10, 1, 3);
+      const float marker = 1234.5f;
+      probe.buffer(static_cast<Param>(p))[kParamWidth[p] * 7] = marker;
+      const std::string pb = encode_gaussian_ply(probe);
+      std::size_t at = std::string::npos;
+      for (std::size_t o = header.size(); o + 4 <= pb.size(); o += 4)
+        if (std::memcmp(pb.data() + o, &marker, 4) == 0) at = o;
+      ASSERT_NE(at, std::string::npos);
+      std::memcpy(&bytes[at], &b, 4);
+      write_file(d / "nan.ply", bytes);
+      EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "nan.ply").string()); }),
+                  AllOf(HasSubstr("Gaussian 7"), HasSubstr("non-finite")))
+          << "family " << p;
+    }
+  }
 }

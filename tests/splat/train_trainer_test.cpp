@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "odgs/capture/error.h"
@@ -236,6 +237,35 @@ TEST(TrainTrainer, GrowsAndPrunesConsistently) {
   EXPECT_LT(pruned, trainer.model().size() + pruned);
   EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
   EXPECT_EQ(trainer.stats().size(), trainer.model().size());
+}
+
+// Finiteness guard (issue 11): NaN / Inf that appear mid-training are removed at the next
+// densification round (and before any save), counted, and never reach the written map.
+TEST(TrainTrainer, NonFiniteGaussiansNeverReachTheMap) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  TrainerOptions o = fast_options(120);
+  o.weight_prune_interval = 0;
+  Trainer t(o, make_cpu_rasterizer());
+  for (const auto& v : ds.train) t.add_view(v);
+  t.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+  t.set_schedule_length(120);
+  for (int i = 0; i < 20; ++i) t.step();
+  GaussianModel& m = t.mutable_model();
+  m.mean[3 * 3 + 1] = std::numeric_limits<float>::quiet_NaN();
+  m.log_scale[3 * 5] = std::numeric_limits<float>::infinity();
+  m.sh[kShFloats * 5 + 4] = std::numeric_limits<float>::quiet_NaN();  // same Gaussian twice: counted once
+  m.opacity[8] = -std::numeric_limits<float>::infinity();
+  for (int i = 20; i < 120; ++i) t.step();  // a densification round at 100
+  EXPECT_EQ(t.nonfinite_removed(), 3u);
+  EXPECT_EQ(first_nonfinite(t.model()), "");
+  EXPECT_TRUE(t.optimizer().consistent_with(t.model()));
+  EXPECT_EQ(t.stats().size(), t.model().size());
+  // A NaN after the last round is removed by save().
+  t.mutable_model().quat[0] = std::numeric_limits<float>::quiet_NaN();
+  const fs::path out = test_root() / "guarded.ply";
+  t.save(out.string());
+  EXPECT_EQ(t.nonfinite_removed(), 4u);
+  EXPECT_EQ(load_gaussian_ply(out.string()).size(), t.model().size());
 }
 
 TEST(TrainTrainer, SameSeedSameModel) {

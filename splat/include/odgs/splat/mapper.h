@@ -58,7 +58,7 @@ struct MapperOptions {
   // height above it are moved onto the floor along the ray from that view's centre (their
   // size scaled with the range, so that view sees the same footprint). Checked at every
   // keyframe and after every densification round.
-  double floor_tolerance = 0.05;
+  double floor_tolerance = 0.25;
   std::size_t max_insert_per_keyframe = 60000;
   // Optimisation.
   int recent_views = 4;               // "newest" views

@@ -11,13 +11,18 @@
 
 namespace odgs::splat {
 
+// "" when every parameter of `model` is finite, else which Gaussian and parameter is not.
+std::string first_nonfinite(const GaussianModel& model);
 // Serialises `model` with max_sh_degree's f_rest count (45 for degree 3). Bit-exact:
-// load_gaussian_ply(save) reproduces every float.
+// load_gaussian_ply(save) reproduces every float. Throws std::invalid_argument for a model
+// with a non-finite parameter (a map is never written with NaN or Inf in it).
 std::string encode_gaussian_ply(const GaussianModel& model);
 // Atomic write (temp file + fsync + rename).
 void save_gaussian_ply(const std::string& path, const GaussianModel& model);
-// Throws InputError naming the file and the problem (missing property, truncated ...).
-// max_sh_degree (and active_sh_degree) come from the file's f_rest count.
+// Throws InputError naming the file and the problem (missing property, truncated, a
+// non-finite value, sizes the file cannot hold). Elements before 'vertex' (also with list
+// properties, e.g. 'face') are skipped. max_sh_degree (and active_sh_degree) come from the
+// file's f_rest count.
 GaussianModel load_gaussian_ply(const std::string& path);
 // True when the file's header has the INRIA Gaussian properties (f_dc_0, opacity, ...).
 bool is_gaussian_ply(const std::string& path);

@@ -161,7 +161,14 @@ class Trainer {
   Rasterizer& rasterizer() { return *raster_; }
   GaussianModel& mutable_model() { return model_; }
 
+  // Removes first every Gaussian with a non-finite parameter (remove_nonfinite).
   DensifyResult densify_and_prune(bool prune_big);
+  // Finiteness guard: removes the Gaussians with a NaN / Inf parameter (an overflow in a
+  // gradient poisons Adam's moments and then the parameter; the rasterizer culls such a
+  // Gaussian, so it would sit in the map unseen until saved). Run at every densification
+  // round and before save(); returns how many were removed now (total: nonfinite_removed()).
+  std::size_t remove_nonfinite();
+  std::size_t nonfinite_removed() const { return nonfinite_removed_; }
   // Blending-weight sweep (see TrainerOptions); returns the number pruned.
   std::size_t prune_by_blend_weight();
 
@@ -171,7 +178,8 @@ class Trainer {
   std::vector<float> render_view(const View& view, CameraMode mode, int face_size);
   EvalResult evaluate(const std::vector<View>& views, CameraMode mode, int face_size, const EvalSink& sink = {});
 
-  void save(const std::string& path) const;
+  // Writes the model (after remove_nonfinite(): a saved map is always finite).
+  void save(const std::string& path);
   const TrainerTimings& timings() const { return timings_; }
   const TrainerOptions& options() const { return options_; }
 
@@ -196,6 +204,7 @@ class Trainer {
   long long iteration_ = 0;
   long long schedule_length_ = 30000;
   float extent_override_ = -1.0f;
+  std::size_t nonfinite_removed_ = 0;
   TrainerTimings timings_;
 };
 
