@@ -158,7 +158,18 @@ int run_main(int argc, char** argv) {
     Args args(argc - 1, argv + 1);
     return it->second.run(args);
   } catch (const InputError& e) {
-    std::cerr << "odgs " << it->first << ": error: " << e.what() << "\n";
+    // Errors raised by the command's own flag checks already carry "odgs <command>[ <sub>]: ":
+    // print that prefix once.
+    std::string prefix = "odgs " + it->first + ": ";
+    std::string what = e.what();
+    if (what.rfind("odgs " + it->first, 0) == 0) {
+      const std::size_t colon = what.find(": ");
+      if (colon != std::string::npos) {
+        prefix = what.substr(0, colon + 2);
+        what.erase(0, colon + 2);
+      }
+    }
+    std::cerr << prefix << "error: " << what << "\n";
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "odgs " << it->first << ": internal error: " << e.what() << "\n";

@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 
 #include "odgs/capture/error.h"
 
@@ -80,6 +81,34 @@ void ConfigSection::check_keys(const std::set<std::string>& allowed) const {
   }
 }
 
+const std::set<std::string>& config_sections() {
+  static const std::set<std::string> s = {"log", "train", "slam", "capture", "mapper", "node"};
+  return s;
+}
+
+namespace {
+
+// yaml-cpp keeps both entries of a key given twice (lookups see the first): refuse them.
+void check_no_duplicate_keys(const YAML::Node& n, const std::string& file, const std::string& path) {
+  if (n.IsSequence()) {
+    for (const auto& item : n) check_no_duplicate_keys(item, file, path);
+    return;
+  }
+  if (!n.IsMap()) return;
+  std::map<std::string, int> first_line;
+  for (const auto& kv : n) {
+    const std::string k = kv.first.Scalar();
+    const int line = kv.first.Mark().line + 1;
+    const std::string where = path.empty() ? k : path + "." + k;
+    const auto [it, fresh] = first_line.emplace(k, line);
+    if (!fresh)
+      throw InputError(file, line, "duplicate key '" + where + "' (first given at line " + std::to_string(it->second) + ")");
+    check_no_duplicate_keys(kv.second, file, where);
+  }
+}
+
+}  // namespace
+
 ConfigSection load_config(const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, 0, "configuration file is missing");
   YAML::Node root;
@@ -89,7 +118,10 @@ ConfigSection load_config(const std::string& path) {
     throw InputError(path, e.mark.line + 1, std::string("YAML syntax error: ") + e.msg);
   }
   if (!root.IsMap() && !root.IsNull()) throw InputError(path, root.Mark().line + 1, "the configuration must be a mapping of sections");
-  return ConfigSection(root, path, "");
+  check_no_duplicate_keys(root, path, "");
+  ConfigSection c(root, path, "");
+  c.check_keys(config_sections());
+  return c;
 }
 
 std::string default_config_path() {

@@ -45,8 +45,12 @@ class ConfigSection {
   std::string path_;
 };
 
+// The top-level sections a configuration may have (config/default.yaml).
+const std::set<std::string>& config_sections();
+
 // Loads a YAML file (InputError with the parser's line on syntax errors). The top level
-// must be a mapping of sections (or empty); sections nobody binds are left alone.
+// must be a mapping of the known sections (or empty); an unknown section, or a key given
+// twice in any mapping, is an InputError naming the file and line.
 ConfigSection load_config(const std::string& path);
 // config/default.yaml of the source tree (compiled-in path), overridable with $ODGS_CONFIG.
 std::string default_config_path();

@@ -125,6 +125,8 @@ void check_in_file(const std::string& file, const Options& options) {
     options.check();
   } catch (const odgs::InputError& e) {
     throw odgs::InputError(file, 0, e.what());
+  } catch (const std::invalid_argument& e) {  // library option checks that predate InputError
+    throw odgs::InputError(file, 0, e.what());
   }
 }
 

@@ -25,7 +25,9 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 }  // namespace
 
 void InitOptions::check() const {
-  if (knn < 1) throw InputError("init: knn must be >= 1");
+  // The k-d tree query is O(n k log n) and every query keeps k neighbours: beyond a few
+  // dozen the mean distance says nothing more about the local spacing.
+  if (knn < 1 || knn > 64) throw InputError("init: knn must be in 1..64, got " + std::to_string(knn));
   if (!(initial_opacity > 0.0f && initial_opacity < 1.0f)) throw InputError("init: initial_opacity must be in (0, 1)");
   if (!(min_scale > 0.0f)) throw InputError("init: min_scale must be > 0");
   if (max_scale < 0.0f) throw InputError("init: max_scale must be >= 0");

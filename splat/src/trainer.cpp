@@ -21,6 +21,11 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 }  // namespace
 
 void TrainerOptions::check() const {
+  try {
+    render.check();
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("train: render: ") + e.what());
+  }
   lr.check();
   adam.check();
   loss.check();

@@ -65,6 +65,27 @@ TEST(Config, UnknownKeysAndSyntaxErrorsAreReported) {
   EXPECT_THAT(error_of([&] { load_config("/nonexistent/x.yaml"); }), HasSubstr("configuration file is missing"));
 }
 
+// Issue 11: a typo'd section, a key given twice and a NaN option used to be accepted or
+// to end in "internal error" with no file named.
+TEST(Config, UnknownSectionsDuplicateKeysAndBadValuesNameFileAndLine) {
+  const auto sec = write_yaml("d.yaml", "train:\n  iterations: 1\ntrian:\n  iterations: 2\n");
+  const std::string unknown = error_of([&] { load_config(sec); });
+  EXPECT_THAT(unknown, HasSubstr("unknown key 'trian'"));
+  EXPECT_THAT(unknown, HasSubstr(":3:"));
+  const auto dup = write_yaml("e.yaml", "train:\n  render:\n    near: 0.2\n    near: 0.3\n");
+  const std::string twice = error_of([&] { load_config(dup); });
+  EXPECT_THAT(twice, HasSubstr("duplicate key 'train.render.near' (first given at line 3)"));
+  EXPECT_THAT(twice, HasSubstr(":4:"));
+  const auto dup_top = write_yaml("f.yaml", "slam:\n  ransac_px: 2\nslam:\n  ransac_px: 3\n");
+  EXPECT_THAT(error_of([&] { load_config(dup_top); }), HasSubstr("duplicate key 'slam'"));
+  const auto nan = write_yaml("g.yaml", "train:\n  render:\n    near: .nan\n");
+  const std::string bad = error_of([&] { bind_train(load_config(nan)); });
+  EXPECT_THAT(bad, HasSubstr(nan));
+  EXPECT_THAT(bad, HasSubstr("near must be finite"));
+  const auto knn = write_yaml("h.yaml", "train:\n  init:\n    knn: 100000000\n");
+  EXPECT_THAT(error_of([&] { bind_train(load_config(knn)); }), HasSubstr("knn must be in 1..64"));
+}
+
 TEST(Config, BundledDefaultLoads) {
   const ConfigSection root = load_config(default_config_path());
   EXPECT_TRUE(root.has("log"));
@@ -128,11 +149,14 @@ TEST(ConfigBind, DefaultYamlEqualsStructDefaults) {
   }
 }
 
-TEST(ConfigBind, AbsentOrEmptySectionsAndForeignSectionsKeepDefaults) {
-  const auto path = write_yaml("foreign.yaml", "train:\nother_tool:\n  anything: 1\nplugin: {x: 2}\n");
+TEST(ConfigBind, AbsentOrEmptySectionsKeepDefaultsForeignSectionsAreRefused) {
+  const auto path = write_yaml("absent.yaml", "train:\nslam:\n");
   const ConfigSection root = load_config(path);
   const ConfigSection empty = load_config(write_yaml("empty2.yaml", "# nothing\n"));
   EXPECT_EQ(all_values(root), all_values(empty));
+  // A section no odgs command reads is a typo as far as the file can tell (issue 11).
+  const auto foreign = write_yaml("foreign.yaml", "train:\nother_tool:\n  anything: 1\n");
+  EXPECT_THAT(error_of([&] { load_config(foreign); }), HasSubstr("unknown key 'other_tool'"));
   EXPECT_THAT(error_of([] { load_config(write_yaml("list.yaml", "- 1\n- 2\n")); }), HasSubstr("mapping of sections"));
 }
 
