@@ -41,12 +41,12 @@ int run_eval_depth(odgs::runtime::Args& a) {
   const std::string log_dir = a.require("log");
   const std::string json_path = a.get("json", "");
   odgs::runtime::MapDepthEvalOptions o;
-  o.every = static_cast<int>(a.get_int("every", o.every));
+  o.every = static_cast<int>(a.get_int("every", o.every, 0, 1000000));
   o.poses_tum = a.get("poses", "");
   o.max_dt = a.get_double("max-dt", o.max_dt);
   o.scale = a.get_double("scale", o.scale);
   o.min_alpha = static_cast<float>(a.get_double("min-alpha", o.min_alpha));
-  o.threads = static_cast<int>(a.get_int("threads", o.threads));
+  o.threads = static_cast<int>(a.get_int("threads", o.threads, 0, 1024));
   o.progress = !a.flag("quiet");
   a.finish();
   const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
@@ -88,7 +88,7 @@ int run_eval(odgs::runtime::Args& a) {
   odgs::slam::EvalOptions o;
   o.max_time_diff_s = a.get_double("max-dt", o.max_time_diff_s);
   o.with_scale = !a.flag("se3");
-  o.rpe_delta = static_cast<int>(a.get_int("rpe-delta", o.rpe_delta));
+  o.rpe_delta = static_cast<int>(a.get_int("rpe-delta", o.rpe_delta, 1, 1000000));
   a.finish();
   const auto est = odgs::slam::read_trajectory_any(est_path);
   const auto gt = odgs::slam::read_trajectory_any(gt_path);

@@ -49,11 +49,11 @@ int run_map(odgs::runtime::Args& a) {
   const bool quiet = a.flag("quiet");
   const bool no_images = a.flag("no-images");
   const double refine_seconds = a.get_double("refine-seconds", -1);
-  const long long refine_iterations = a.get_int("refine-iterations", -1);
+  const long long refine_iterations = a.get_int("refine-iterations", -1, -1, 100000000);
   const double camera_height = a.get_double("camera-height", -1);
-  const long long max_frames = a.get_int("max-frames", 0);
-  const long long seed = a.get_int("seed", -1);
-  const long long threads = a.get_int("threads", -1);
+  const long long max_frames = a.get_int("max-frames", 0, 0, 1000000000);
+  const long long seed = a.get_int("seed", -1, -1, 1LL << 62);
+  const long long threads = a.get_int("threads", -1, -1, 1024);
   const std::string backend = a.get("backend", "auto");
   const std::string resume = a.get("resume", "");
   a.finish();

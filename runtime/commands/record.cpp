@@ -24,11 +24,11 @@ int run_record(odgs::runtime::Args& a) {
   const std::string config_path = a.get("config", odgs::runtime::default_config_path());
   const std::string device = a.get("device", "");
   const std::string format = a.get("format", "");
-  const long long width = a.get_int("width", 0);
-  const long long height = a.get_int("height", 0);
+  const long long width = a.get_int("width", 0, 0, 16384);
+  const long long height = a.get_int("height", 0, 0, 16384);
   const double fps = a.get_double("fps", -1);
   odgs::RecordLimits limits;
-  limits.max_frames = a.get_int("frames", 0);
+  limits.max_frames = a.get_int("frames", 0, 0, 1000000000);
   limits.max_seconds = a.get_double("seconds", 0);
   a.finish();
 

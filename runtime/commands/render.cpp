@@ -1,4 +1,5 @@
 // odgs render: renders one view of a Gaussian map (.ply, INRIA layout) to a PNG.
+#include <cmath>
 #include <opencv2/imgcodecs.hpp>
 
 #include <iostream>
@@ -21,10 +22,10 @@ int run_render(odgs::runtime::Args& a) {
   if (pose.empty()) throw odgs::InputError("odgs render: --pose tx ty tz qx qy qz qw is required");
   const std::vector<double> pin = a.get_doubles("pinhole", 6);
   const bool has_erp = a.has("erp");
-  const long long erp_w = a.get_int("erp", 0);
+  const long long erp_w = a.get_int("erp", 0, 0, 16384);
   const std::vector<double> bg = a.get_doubles("background", 3);
-  const int threads = static_cast<int>(a.get_int("threads", 0));
-  const int sh = static_cast<int>(a.get_int("sh-degree", -1));
+  const int threads = static_cast<int>(a.get_int("threads", 0, 0, 1024));
+  const int sh = static_cast<int>(a.get_int("sh-degree", -1, -1, 3));
   const std::string backend = a.get("backend", "auto");
   a.finish();
   std::unique_ptr<Rasterizer> rasterizer = make_rasterizer(backend);  // checks the name before any work
@@ -34,8 +35,9 @@ int run_render(odgs::runtime::Args& a) {
     if (erp_w < 2 || erp_w % 2) throw odgs::InputError("odgs render: --erp width must be even and >= 2");
     camera = std::make_unique<odgs::Equirectangular>(static_cast<int>(erp_w), static_cast<int>(erp_w / 2));
   } else {
-    if (pin[4] < 1 || pin[5] < 1 || pin[0] <= 0 || pin[1] <= 0)
-      throw odgs::InputError("odgs render: --pinhole needs fx, fy > 0 and w, h >= 1");
+    if (pin[4] < 1 || pin[5] < 1 || pin[4] > 16384 || pin[5] > 16384 || pin[4] != std::floor(pin[4]) ||
+        pin[5] != std::floor(pin[5]) || !(pin[0] > 0) || !(pin[1] > 0) || !std::isfinite(pin[0] + pin[1] + pin[2] + pin[3]))
+      throw odgs::InputError("odgs render: --pinhole needs finite fx, fy > 0, cx, cy and whole w, h in [1, 16384]");
     camera = std::make_unique<odgs::Pinhole>(pin[0], pin[1], pin[2], pin[3], static_cast<int>(pin[4]), static_cast<int>(pin[5]));
   }
   const double qv[4] = {pose[3], pose[4], pose[5], pose[6]};

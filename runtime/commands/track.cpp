@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "command.h"
+#include "output_dir.h"
 #include "odgs/capture/replay_source.h"
 #include "config.h"
 #include "config_bind.h"
@@ -156,14 +157,14 @@ int run_track(odgs::runtime::Args& a) {
   const std::string log_dir = a.require("log");
   const std::string out_dir = a.require("out");
   const std::string config_path = a.get("config", odgs::runtime::default_config_path());
-  const long long max_frames = a.get_int("max-frames", 0);
+  const long long max_frames = a.get_int("max-frames", 0, 0, 1000000000);
   const bool quiet = a.flag("quiet");
   // Overrides for quick trade-off studies (tools/bench_track.sh).
-  const long long features = a.get_int("features", 0);
-  const long long window = a.get_int("ba-window", 0);
+  const long long features = a.get_int("features", 0, 0, 1000000);
+  const long long window = a.get_int("ba-window", 0, 0, 1000);
   const std::string detector = a.get("detector", "");
   const bool no_ba = a.flag("no-ba");
-  const long long threads = a.get_int("threads", 1);
+  const long long threads = a.get_int("threads", 1, 0, 1024);
   a.finish();
   // Tracking is single-threaded by design (the other core is for mapping / training):
   // OpenCV's pool is off unless asked, so timings are per-core figures.
@@ -181,7 +182,7 @@ int run_track(odgs::runtime::Args& a) {
   odgs::ReplayOptions replay;
   replay.verbose = !quiet;
   const std::unique_ptr<odgs::FrameSource> source = odgs::open_replay(log_dir, replay, lo);
-  std::filesystem::create_directories(out_dir);
+  odgs::runtime::prepare_output_dir(out_dir);
   odgs::slam::Tracker tracker(options);
   const auto t_start = std::chrono::steady_clock::now();
   std::size_t i = 0;

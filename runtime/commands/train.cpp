@@ -11,6 +11,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "output_dir.h"
 #include "config.h"
 #include "config_bind.h"
 #include "odgs/capture/error.h"
@@ -53,22 +54,22 @@ TrainJob parse_train_args(Args& a) {
   if (has_budget && has_iters) throw odgs::InputError("odgs train: give --budget-seconds or --iterations, not both");
   job.run.budget_seconds = a.get_double("budget-seconds", 0.0);
   if (has_budget && !(job.run.budget_seconds > 0)) throw odgs::InputError("odgs train: --budget-seconds must be > 0");
-  job.run.iterations = a.get_int("iterations", cfg.iterations);
+  job.run.iterations = a.get_int("iterations", cfg.iterations, 1, 100000000);
   if (job.run.iterations < 1) throw odgs::InputError("odgs train: --iterations must be >= 1");
   // --schedule-iterations 30000 with --iterations 2000 stops a standard 3DGS run early
   // (OpenSplat's -n instead scales only its split stop and position LR decay, see
   // tools/bench_peer.sh).
-  job.run.schedule_iterations = a.get_int("schedule-iterations", 0);
+  job.run.schedule_iterations = a.get_int("schedule-iterations", 0, 0, 100000000);
   if (job.run.schedule_iterations < 0)
     throw odgs::InputError("odgs train: --schedule-iterations must be >= 1 (or 0 for the default)");
   if (a.has("camera-model")) cfg.dataset.camera_mode = parse_camera_mode(a.get("camera-model", "erp"));
   cfg.dataset.trajectory = a.get("trajectory", "");
-  cfg.dataset.hold_out_every = static_cast<int>(a.get_int("hold-out-every", cfg.dataset.hold_out_every));
-  cfg.dataset.downscale = static_cast<int>(a.get_int("downscale", cfg.dataset.downscale));
-  cfg.trainer.seed = static_cast<std::uint64_t>(a.get_int("seed", static_cast<long long>(cfg.trainer.seed)));
-  cfg.trainer.render.threads = static_cast<int>(a.get_int("threads", cfg.trainer.render.threads));
+  cfg.dataset.hold_out_every = static_cast<int>(a.get_int("hold-out-every", cfg.dataset.hold_out_every, 0, 1000000));
+  cfg.dataset.downscale = static_cast<int>(a.get_int("downscale", cfg.dataset.downscale, 1, 64));
+  cfg.trainer.seed = static_cast<std::uint64_t>(a.get_int("seed", static_cast<long long>(cfg.trainer.seed), 0, 1LL << 62));
+  cfg.trainer.render.threads = static_cast<int>(a.get_int("threads", cfg.trainer.render.threads, 0, 1024));
   cfg.trainer.densify.max_gaussians =
-      static_cast<std::size_t>(a.get_int("max-gaussians", static_cast<long long>(cfg.trainer.densify.max_gaussians)));
+      static_cast<std::size_t>(a.get_int("max-gaussians", static_cast<long long>(cfg.trainer.densify.max_gaussians), 0, 1000000000));
   cfg.render_backend = a.get("backend", cfg.render_backend);
   job.images = !a.flag("no-images");
   job.run.quiet = a.flag("quiet");
@@ -149,6 +150,9 @@ int run_train(Args& a) {
   // Ctrl-C (or SIGTERM) during loading or training ends the run with a checkpoint.
   const SignalStopGuard stop_guard;
   TrainJob job = parse_train_args(a);
+  // Before any work: a folder the map cannot be written to fails now, not after the budget.
+  prepare_output_dir(job.out_dir);
+  remove_stale_outputs(job.out_dir, {"checkpoint.json", "metrics.json"});
   const auto t_load = std::chrono::steady_clock::now();
   Dataset ds = load_dataset(job.log_dir, job.cfg.dataset);
   std::cout << "odgs train: " << ds.kind << " " << ds.source << ": " << ds.num_frames << " frames " << ds.width << "x"
@@ -163,7 +167,6 @@ int run_train(Args& a) {
   std::cout << "odgs train: init " << init_desc << "; extent " << trainer.extent() << " m; loaded in "
             << format_duration(seconds_since(t_load)) << std::endl;
 
-  fs::create_directories(job.out_dir);
   std::ofstream csv(fs::path(job.out_dir) / "train_log.csv");
   write_training_csv_header(csv);
   TrainingRunResult run;

@@ -1,5 +1,7 @@
 #include "command.h"
 
+#include <cerrno>
+
 #include <cmath>
 #include <cstdlib>
 #include <iostream>
@@ -83,8 +85,18 @@ long long Args::get_int(const std::string& name, long long fallback) {
   const std::string s = get(name, "");
   if (s.empty()) return fallback;
   char* end = nullptr;
+  errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
   if (end == s.c_str() || *end != '\0') throw InputError("--" + name + " value '" + s + "' is not an integer");
+  if (errno == ERANGE) throw InputError("--" + name + " value '" + s + "' is out of range");
+  return v;
+}
+
+long long Args::get_int(const std::string& name, long long fallback, long long lo, long long hi) {
+  const long long v = get_int(name, fallback);
+  if (v < lo || v > hi)
+    throw InputError("--" + name + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                     std::to_string(v));
   return v;
 }
 

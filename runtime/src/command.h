@@ -22,6 +22,9 @@ class Args {
   std::string require(const std::string& name);  // throws InputError when absent
   double get_double(const std::string& name, double fallback);
   long long get_int(const std::string& name, long long fallback);
+  // The same, refused (InputError naming the flag) outside [lo, hi]: every integer flag a
+  // command casts to a narrower type or uses as a size goes through this.
+  long long get_int(const std::string& name, long long fallback, long long lo, long long hi);
   // Values of an option that takes several numbers ("--pinhole fx fy cx cy w h").
   std::vector<double> get_doubles(const std::string& name, std::size_t count);
   const std::vector<std::string>& positional() const { return positional_; }

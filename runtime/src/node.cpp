@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "node_impl.h"
+#include "output_dir.h"
 #include "odgs/capture/error.h"
 
 namespace odgs::runtime {
@@ -81,7 +82,7 @@ void print_progress(const MappingNode::Impl& n, const FrameSource& source, doubl
 
 NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
   Impl& n = *impl_;
-  std::filesystem::create_directories(n.opt.out_dir);
+  prepare_output_dir(n.opt.out_dir);
   n.source_description = source.describe();
   if (!n.opt.quiet)
     std::fprintf(stderr, "[node] %s; poses: %s; %s; rasterizer %s\n", source.describe().c_str(), n.opt.poses.c_str(),

@@ -65,3 +65,14 @@ TEST(Args, RejectsUnknownOptionsAndBadNumbers) {
   Args f = make({"render", "stray"});
   EXPECT_THAT(error_of([&] { f.finish(); }), HasSubstr("unexpected argument 'stray'"));
 }
+
+// Issue 11: integer flags used as sizes were cast unchecked (--erp 20000000000 printed a
+// negative size, --max-gaussians -1 meant unlimited).
+TEST(Args, IntegerRangesAndOverflowAreRefused) {
+  Args a = make({"render", "--erp", "20000000000", "--sh", "-5", "--big", "99999999999999999999", "--ok", "7"});
+  EXPECT_THAT(error_of([&] { a.get_int("erp", 0, 0, 16384); }), HasSubstr("--erp must be in [0, 16384], got 20000000000"));
+  EXPECT_THAT(error_of([&] { a.get_int("sh", -1, -1, 3); }), HasSubstr("--sh must be in [-1, 3], got -5"));
+  EXPECT_THAT(error_of([&] { a.get_int("big", 0); }), HasSubstr("is out of range"));
+  EXPECT_EQ(a.get_int("ok", 0, 0, 7), 7);
+  EXPECT_EQ(a.get_int("absent", 3, 0, 7), 3);
+}
