@@ -130,6 +130,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   map["gaussians"] = m.model().size();
   map["views"] = m.num_views();
   map["views_removed"] = m.views_removed();
+  map["nonfinite_gaussians_removed"] = m.trainer().nonfinite_removed();
   map["views_resumed"] = n.resumed_views;
   map["mapper_iterations"] = m.iterations();
   std::vector<double> ipk(n.iterations_per_keyframe.begin(), n.iterations_per_keyframe.end());

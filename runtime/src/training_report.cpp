@@ -68,6 +68,7 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   j["seconds_per_iteration"] = number_or_null(info.train_seconds / it);
   j["eval_seconds"] = number_or_null(info.eval_seconds);
   j["num_gaussians"] = trainer.model().size();
+  j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["num_train_views"] = trainer.views().size();
   j["num_test_views"] = info.num_test_views;
   j["psnr"] = number_or_null(test.psnr);

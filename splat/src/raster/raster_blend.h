@@ -15,9 +15,12 @@ namespace odgs::splat::raster {
 constexpr double kAlphaMax = 0.99;
 constexpr double kAlphaMin = 1.0 / 255.0;
 constexpr double kTransmittanceMin = 1e-4;
-// power below this gives alpha = o e^power < 1/255 for any opacity o <= 1: skipped before
-// the exp (exact, and it avoids denormal arithmetic).
-constexpr double kPowerMin = -5.55;
+// Footprint of a Gaussian: the ellipse of Mahalanobis radius 3 (power >= -4.5), whose
+// bounding box is exactly the 3-sigma tile box, so what a pixel blends never depends on
+// where tile edges fall (with only the 1/255 alpha cut, opaque Gaussians reach 3.33 sigma
+// and the 3-sigma tile box cut that ring at tile edges: the render jumped there). Entries
+// with power below it are skipped before the exp (and its denormals).
+constexpr double kPowerMin = -4.5;
 
 // Scratch ints per list entry the SIMD forward kernels need (one list per row block).
 constexpr int kBlendScratchPerEntry = 32;
@@ -29,7 +32,7 @@ enum GradSlot : int { kGu = 0, kGv, kGa, kGb, kGc, kGop, kGr, kGg, kGbl, kGdepth
 // Entries are records of kEntryStride scalars (one 64-byte line for float): field f of
 // entry j is L.f[kEntryStride * j], the pointers being the field offsets in the first record.
 // ex, ey: conservative half-extents (pixels) of the region where power >= kPowerMin,
-// i.e. where the entry can reach alpha >= 1/255; the SIMD kernels skip row blocks
+// i.e. the footprint ellipse; the SIMD kernels skip row blocks
 // outside it (exact: such entries are skipped by the alpha test anyway).
 constexpr int kEntryStride = 16;
 template <typename T>

@@ -104,6 +104,8 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
   const bool wrapping = a->wrap_w > 0.0f;
   const float W = a->wrap_w;
   const vf zero = splat(0.0f), one = splat(1.0f), amax = splat(float(kAlphaMax)), amin = splat(float(kAlphaMin));
+  const vf pmin = splat(float(kPowerMin));
+  (void)pmin;  // the AVX-512 path compares with its own register copy
   // (No "all lanes below kPowerMin" early-out here: that branch is unpredictable and costs
   // more than the exp it saves.)
   const vf tmin = splat(float(kTransmittanceMin));
@@ -148,6 +150,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         __m512i last5 = (__m512i)last, cnt5 = (__m512i)cnt;
         const __m512i one_i = _mm512_set1_epi32(1);
         const __m512 amax5 = (__m512)amax, amin5 = (__m512)amin, tmin5 = (__m512)tmin, one5 = (__m512)one;
+        const __m512 pmin5 = _mm512_set1_ps(float(kPowerMin));
         const __m512 W5 = _mm512_set1_ps(W), half5 = _mm512_set1_ps(0.5f * W), nhalf5 = _mm512_set1_ps(-0.5f * W);
         __mmask16 act = static_cast<__mmask16>((1u << nvalid) - 1u);
         for (; t < m; ++t) {
@@ -162,7 +165,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
           const __m512 araw = _mm512_mul_ps(_mm512_set1_ps(L.op[kEntryStride * j]), (__m512)vexp((vf)power));
           const __m512 al = _mm512_mask_mov_ps(amax5, _mm512_cmp_ps_mask(araw, amax5, _CMP_LT_OQ), araw);
           __mmask16 ok = act & _mm512_cmp_ps_mask(power, _mm512_setzero_ps(), _CMP_LE_OQ) &
-                         _mm512_cmp_ps_mask(al, amin5, _CMP_GE_OQ);
+                         _mm512_cmp_ps_mask(power, pmin5, _CMP_GE_OQ) & _mm512_cmp_ps_mask(al, amin5, _CMP_GE_OQ);
           const __m512 test = _mm512_mul_ps(Tr5, _mm512_sub_ps(one5, al));
           const __mmask16 stop = ok & _mm512_cmp_ps_mask(test, tmin5, _CMP_LT_OQ);
           act &= static_cast<__mmask16>(~stop);
@@ -192,7 +195,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         const vf power = eval_power(dx, dy, L.ca[kEntryStride * j], L.cb[kEntryStride * j], L.cc[kEntryStride * j]);
         const vf araw = splat(L.op[kEntryStride * j]) * vexp(power);
         const vf al = araw < amax ? araw : amax;
-        vi ok = active & (power <= zero) & (al >= amin);
+        vi ok = active & (power <= zero) & (power >= pmin) & (al >= amin);
         const vf test = Tr * (one - al);
         const vi stop = ok & (test < tmin);
         active &= ~stop;
@@ -241,6 +244,7 @@ void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
   const bool wrapping = a->wrap_w > 0.0f;
   const float W = a->wrap_w;
   const vf zero = splat(0.0f), one = splat(1.0f), amax = splat(float(kAlphaMax)), amin = splat(float(kAlphaMin));
+  const vf pmin = splat(float(kPowerMin));
   PixelBlock blk[kMaxBlocks];
   int bmax[kMaxBlocks];
   int nb = 0, jmax = 0;
@@ -303,7 +307,7 @@ void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
       const vf G = vexp(power);
       const vf araw = op * G;
       const vf al = araw < amax ? araw : amax;
-      const vi ok = (jv < b.last) & (power <= zero) & (al >= amin);
+      const vi ok = (jv < b.last) & (power <= zero) & (power >= pmin) & (al >= amin);
       // (no "if (!any(ok)) continue": unpredictable, costs more than it saves)
       const vf om = one - al, inv = one / om;
       const vf Tj = b.Tr * inv;

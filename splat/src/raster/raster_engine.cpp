@@ -394,14 +394,15 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
       q[9] = p.r;
       // Where power >= kPowerMin: |d| <= sqrt(-2 kPowerMin Sigma_axis) (plus rounding margin).
       const T sd_u = std::sqrt(p.cov2d[0]), sd_v = std::sqrt(p.cov2d[2]);  // per-axis sigma (pixels)
-      const T k_pmin = T(3.3316662 * 1.001);  // sqrt(-2 kPowerMin) with a rounding margin
+      const T k_pmin = T(3.0 * 1.001);  // sqrt(-2 kPowerMin) with a rounding margin
       q[10] = k_pmin * sd_u + T(0.01);
       q[11] = k_pmin * sd_v + T(0.01);
       T dir[3];
       for (int k = 0; k < 3; ++k) dir[k] = (g.mean[3 * i + k] - cam.centre[k]) / p.r;
       raster::sh_to_color<T>(sh_degree, shi, dir, q + 6, &clamp_mask[i]);
-      double ext_u = raster::kExtentSigma * double(sd_u);
-      double ext_v = raster::kExtentSigma * double(sd_v);
+      // Tiles: the bounding box of the footprint ellipse (raster::kPowerMin), plus rounding.
+      double ext_u = raster::kExtentSigma * double(sd_u) + 0.01;
+      double ext_v = raster::kExtentSigma * double(sd_v) + 0.01;
       TileRect r;
       if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, W, H, cam.erp, &r)) continue;
       if (r.count() > tile_cap) {

@@ -264,7 +264,28 @@ inline void erp_cov_jacobian(const T* t, int width, int height, T* J, bool* clam
 // derivatives of method notes 2.4. Clamped (near the poles): the chain through
 // k = a / (r cmin), cos(lon), sin(lon) and s = -b y / r^2, which stays finite as rho -> 0.
 template <typename T>
+inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt);
+
+// Every derivative of J is homogeneous of degree -2 in t: evaluated on the unit vector
+// t / r and divided by r^2, the powers r^4 rho^3 of the closed forms cannot overflow (they
+// did for r >~ 1e8 in float: NaN mean gradients).
+template <typename T>
 inline void erp_cov_jacobian_vjp(const T* t, int width, int height, const T* gJ, T* dL_dt) {
+  const T m = std::max(std::abs(t[0]), std::max(std::abs(t[1]), std::abs(t[2])));
+  if (!(m > T(0)) || !std::isfinite(m)) {
+    dL_dt[0] = dL_dt[1] = dL_dt[2] = T(0);
+    return;
+  }
+  const T s[3] = {t[0] / m, t[1] / m, t[2] / m};
+  const T rs = std::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+  const T u[3] = {s[0] / rs, s[1] / rs, s[2] / rs};
+  erp_cov_jacobian_vjp_unit(u, width, height, gJ, dL_dt);
+  const T r = m * rs, inv_r2 = T(1) / r / r;
+  for (int k = 0; k < 3; ++k) dL_dt[k] *= inv_r2;
+}
+
+template <typename T>
+inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt) {
   const ErpGeom<T> g = erp_geom(t);
   const T a = T(width) / (T(2) * kPiT<T>), b = T(height) / kPiT<T>;
   const T x = g.x, y = g.y, z = g.z, rho = g.rho, r2 = g.r2;
@@ -444,15 +465,20 @@ inline T compute_conic(const T* cov2d, T* conic) {
   return det;
 }
 
+// dL/dSigma2D from dL/dconic: with Q = Sigma^-1 = [[A, B], [B, C]] and G = [[gA, gB/2],
+// [gB/2, gC]] (B appears twice in Q), dQ = -Q dSigma Q gives dL/dSigma = -Q G Q, so
+// dL/da = -(QGQ)00, dL/db = -2 (QGQ)01, dL/dc = -(QGQ)11. Written from the conic itself:
+// the cofactor form (entries / det^2) overflows for large footprints (det^2 > FLT_MAX from
+// det ~ 2e19, i.e. sigma ~ 7e4 px) and silently gave zero or NaN gradients.
 template <typename T>
-inline void compute_conic_vjp(const T* cov2d, const T* dL_dconic, T* dL_dcov2d) {
-  const T a = cov2d[0], b = cov2d[1], c = cov2d[2];
-  const T det = a * c - b * b;
-  const T i2 = T(1) / (det * det);
-  const T gA = dL_dconic[0], gB = dL_dconic[1], gC = dL_dconic[2];
-  dL_dcov2d[0] = (-c * c * gA + b * c * gB - b * b * gC) * i2;
-  dL_dcov2d[1] = (2 * b * c * gA - (a * c + b * b) * gB + 2 * a * b * gC) * i2;
-  dL_dcov2d[2] = (-b * b * gA + a * b * gB - a * a * gC) * i2;
+inline void compute_conic_vjp(const T* conic, const T* dL_dconic, T* dL_dcov2d) {
+  const T A = conic[0], B = conic[1], C = conic[2];
+  const T gA = dL_dconic[0], hB = T(0.5) * dL_dconic[1], gC = dL_dconic[2];
+  const T qg00 = A * gA + B * hB, qg01 = A * hB + B * gC;  // (Q G) row 0
+  const T qg10 = B * gA + C * hB, qg11 = B * hB + C * gC;  // (Q G) row 1
+  dL_dcov2d[0] = -(qg00 * A + qg01 * B);
+  dL_dcov2d[1] = -2 * (qg00 * B + qg01 * C);
+  dL_dcov2d[2] = -(qg10 * B + qg11 * C);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -641,7 +667,9 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
     compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, cam.dilation);
   }
   p->det = compute_conic(p->cov2d, p->conic);
-  if (!(p->det > T(0)) || !all_finite(p->cov2d, 3) || !all_finite(p->conic, 3) || !std::isfinite(p->u) ||
+  // det = +inf passes "> 0" and gives a zero conic: a flat box of alpha = opacity. Cull it.
+  if (!(p->det > T(0)) || !std::isfinite(p->det) || !all_finite(p->cov2d, 3) || !all_finite(p->conic, 3) ||
+      !std::isfinite(p->u) ||
       !std::isfinite(p->v))
     return ProjectStatus::kDegenerate;
   return ProjectStatus::kOk;
@@ -679,7 +707,7 @@ inline void project_gaussian_vjp(const CameraParams<T>& cam, const Projected<T>&
   if (p.r > T(0))
     for (int i = 0; i < 3; ++i) dL_dt[i] += dL_dr * p.t[i] / p.r;
   T dL_dcov2d[3], dL_dcov3d[9], dL_dJ[6], dJ_dt[3];
-  compute_conic_vjp(p.cov2d, dL_dconic, dL_dcov2d);
+  compute_conic_vjp(p.conic, dL_dconic, dL_dcov2d);
   compute_cov2d_vjp(p.M, cam.R, p.c3.cov, dL_dcov2d, dL_dcov3d, dL_dJ);
   if (cam.erp)
     erp_cov_jacobian_vjp(p.t, cam.width, cam.height, dL_dJ, dJ_dt);
