@@ -1,6 +1,7 @@
 #include "odgs/capture/trajectory_io.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 #include "odgs/capture/error.h"
@@ -9,15 +10,24 @@
 
 namespace odgs {
 
-std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order) {
+namespace {
+
+// Rows of a TUM file (with_frame_id = false) or a gt.txt (true: the frame id after the stamp).
+std::vector<StampedPose> parse_pose_rows(const std::string& path, const std::vector<TextRow>& rows, bool with_frame_id,
+                                         QuatOrder order) {
   std::vector<StampedPose> out;
-  for (const TextRow& row : read_text_rows(path)) {
-    expect_columns(path, row, 8, "timestamp tx ty tz qx qy qz qw");
+  const std::size_t o = with_frame_id ? 1 : 0;
+  for (const TextRow& row : rows) {
+    if (with_frame_id)
+      expect_columns(path, row, 9, "timestamp frame_id tx ty tz qx qy qz qw (360VO gt.txt)");
+    else
+      expect_columns(path, row, 8, "timestamp tx ty tz qx qy qz qw");
     StampedPose p;
     p.timestamp = parse_finite(path, row, 0, "timestamp");
-    for (int k = 0; k < 3; ++k) p.T_wc.t[k] = parse_finite(path, row, 1 + k, "translation");
+    if (with_frame_id) parse_integer(path, row, 1, "frame_id");
+    for (int k = 0; k < 3; ++k) p.T_wc.t[k] = parse_finite(path, row, o + 1 + k, "translation");
     double q[4];
-    for (int k = 0; k < 4; ++k) q[k] = parse_finite(path, row, 4 + k, "quaternion");
+    for (int k = 0; k < 4; ++k) q[k] = parse_finite(path, row, o + 4 + k, "quaternion");
     p.T_wc.q = quaternion_from_file_values(q, order, InputError::format(path, row.line, "pose"));
     if (!out.empty() && !(p.timestamp > out.back().timestamp)) {
       throw InputError(path, row.line, "timestamp " + row.fields[0] + " does not increase (previous " +
@@ -26,6 +36,24 @@ std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order) {
     out.push_back(p);
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order) {
+  return parse_pose_rows(path, read_text_rows(path), false, order);
+}
+
+std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder order) {
+  const std::vector<TextRow> rows = read_text_rows(path);
+  if (rows.empty()) return {};
+  const bool named_gt = std::filesystem::path(path).filename() == "gt.txt";
+  const bool gt = named_gt || rows.front().fields.size() == 9;
+  if (!gt && rows.front().fields.size() != 8)
+    throw InputError(path, rows.front().line,
+                     "expected 8 columns (TUM: timestamp tx ty tz qx qy qz qw) or 9 (gt.txt: timestamp frame_id tx ty tz "
+                     "qx qy qz qw), got " + std::to_string(rows.front().fields.size()));
+  return parse_pose_rows(path, rows, gt, order);
 }
 
 void write_tum(const std::string& path, const std::vector<StampedPose>& poses) {

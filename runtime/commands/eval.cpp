@@ -98,8 +98,11 @@ int run_eval(odgs::runtime::Args& a) {
   std::printf("  RMSE   %.4f m  = %.3f %% of the %.2f m path\n", e.ate_rmse_m, e.ate_rmse_percent, e.path_length_m);
   std::printf("  mean   %.4f m, median %.4f m, max %.4f m; scale %.5f\n", e.ate_mean_m, e.ate_median_m, e.ate_max_m,
               e.alignment.scale);
-  std::printf("RPE (delta %d): translation RMSE %.4f m, rotation RMSE %.3f deg\n", o.rpe_delta, e.rpe_trans_rmse_m,
-              e.rpe_rot_rmse_deg);
+  if (e.rpe_pairs > 0)
+    std::printf("RPE (delta %d, %d pairs): translation RMSE %.4f m, rotation RMSE %.3f deg\n", o.rpe_delta, e.rpe_pairs,
+                e.rpe_trans_rmse_m, e.rpe_rot_rmse_deg);
+  else
+    std::printf("RPE (delta %d): not measured, no two associated poses %d apart\n", o.rpe_delta, o.rpe_delta);
   if (!json_path.empty()) {
     odgs::runtime::write_json_atomic(json_path, errors_json(e));
     std::printf("wrote %s\n", json_path.c_str());

@@ -109,6 +109,7 @@ TrajectoryErrors evaluate_trajectory(const std::vector<StampedPose>& est, const 
     sr += r * r;
     ++nr;
   }
+  e.rpe_pairs = nr;
   if (nr > 0) {
     e.rpe_trans_rmse_m = std::sqrt(st / nr);
     e.rpe_rot_rmse_deg = std::sqrt(sr / nr);
@@ -116,77 +117,7 @@ TrajectoryErrors evaluate_trajectory(const std::vector<StampedPose>& est, const 
   return e;
 }
 
-std::vector<StampedPose> read_trajectory_any(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path, 0, "cannot open trajectory file");
-  std::string line;
-  int columns = 0, line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream s(line);
-    std::string first;
-    if (!(s >> first) || first[0] == '#') continue;
-    columns = 1;
-    std::string tok;
-    while (s >> tok) ++columns;
-    break;
-  }
-  if (columns == 0) return {};  // no rows (e.g. a run that never initialised)
-  if (columns == 8) return read_tum(path);
-  if (columns != 9)
-    throw InputError(path, line_no, "expected 8 columns (TUM) or 9 (gt.txt: timestamp frame_id tx ty tz qx qy qz qw), got " +
-                                        std::to_string(columns));
-  // gt.txt: drop the frame_id column and read it as TUM.
-  in.clear();
-  in.seekg(0);
-  std::ostringstream tum;
-  while (std::getline(in, line)) {
-    std::istringstream s(line);
-    std::string tok;
-    std::vector<std::string> f;
-    while (s >> tok) f.push_back(tok);
-    if (f.empty() || f[0][0] == '#') {
-      tum << "#\n";  // keep line numbers aligned for error messages
-      continue;
-    }
-    if (f.size() != 9) {
-      tum << line << "\n";  // read_tum reports the column error
-      continue;
-    }
-    tum << f[0];
-    for (int k = 2; k < 9; ++k) tum << ' ' << f[k];
-    tum << '\n';
-  }
-  char tmpl[] = "/tmp/odgs_gt_XXXXXX";
-  const int fd = mkstemp(tmpl);
-  if (fd < 0) throw InputError(path, 0, "cannot create a temporary file to convert gt.txt");
-  close(fd);
-  { std::ofstream o(tmpl); o << tum.str(); }
-  try {
-    auto poses = read_tum(tmpl);
-    std::remove(tmpl);
-    return poses;
-  } catch (const InputError& err) {
-    std::remove(tmpl);
-    std::string msg = err.what();
-    const auto pos = msg.find(tmpl);
-    if (pos != std::string::npos) msg.replace(pos, std::string(tmpl).size(), path);
-    throw InputError(msg);
-  }
-}
+std::vector<StampedPose> read_trajectory_any(const std::string& path) { return read_trajectory(path); }
 
-std::string to_json(const TrajectoryErrors& e) {
-  char buf[2048];
-  std::snprintf(buf, sizeof buf,
-                "{\n  \"num_estimated\": %d,\n  \"num_ground_truth\": %d,\n  \"num_associated\": %d,\n"
-                "  \"fraction_with_pose\": %.6f,\n  \"path_length_m\": %.6f,\n  \"ate_rmse_m\": %.6f,\n"
-                "  \"ate_rmse_percent_of_path\": %.6f,\n  \"ate_mean_m\": %.6f,\n  \"ate_median_m\": %.6f,\n"
-                "  \"ate_max_m\": %.6f,\n  \"rpe_trans_rmse_m\": %.6f,\n  \"rpe_rot_rmse_deg\": %.6f,\n"
-                "  \"alignment_scale\": %.9f\n}\n",
-                e.num_estimated, e.num_ground_truth, e.num_associated, e.fraction_with_pose, e.path_length_m,
-                e.ate_rmse_m, e.ate_rmse_percent, e.ate_mean_m, e.ate_median_m, e.ate_max_m, e.rpe_trans_rmse_m,
-                e.rpe_rot_rmse_deg, e.alignment.scale);
-  return buf;
-}
 
 }  // namespace odgs::slam

@@ -228,5 +228,30 @@ TEST_F(BadTum, Rows) {
   EXPECT_EQ(read_tum((write_text(path(), ok + "0.1 0 0 0 0 0 0 1.0005\n"), path())).size(), 2u);
 }
 
+// Issue 11 consistency: byte-order marks, CR-only line ends, directories, trailing comments,
+// and a gt.txt row that lost its frame id.
+TEST_F(BadTum, TextQuirksAndGtFiles) {
+  const std::string r0 = std::string("0.0 ") + kIdentity, r1 = std::string("0.1 ") + kIdentity;
+  write_text(path(), "\xEF\xBB\xBF" + r0 + "\n" + r1 + "\n");
+  EXPECT_EQ(read_tum(path()).size(), 2u) << "UTF-8 BOM";
+  write_text(path(), "# header\r" + r0 + "\r" + r1 + "\r");
+  EXPECT_EQ(read_tum(path()).size(), 2u) << "CR-only line ends";
+  write_text(path(), r0 + "\r\n" + r1 + "  # a trailing comment\r\n");
+  EXPECT_EQ(read_trajectory(path()).size(), 2u) << "CRLF and a trailing comment";
+  EXPECT_THAT(input_error_message([&] { read_tum(tmp_.str("")); }), HasSubstr("is a directory"));
+  // gt.txt: 9 columns; one that lost its frame id is an error naming the layout, not a TUM row.
+  const std::string gt = tmp_.str("gt.txt");
+  write_text(gt, std::string("0.0 0 ") + kIdentity + "\n" + "0.1 1 " + kIdentity + "\n");
+  const auto poses = read_trajectory(gt);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_DOUBLE_EQ(poses[1].timestamp, 0.1);
+  write_text(gt, std::string("0.0 ") + kIdentity + "\n");
+  EXPECT_THAT(input_error_message([&] { read_trajectory(gt); }), HasSubstr(gt + ":1: expected 9 columns"));
+  write_text(gt, std::string("0.0 0 ") + kIdentity + "\n0.1 1 0 0 0 0 0 0\n");  // qw missing
+  EXPECT_THAT(input_error_message([&] { read_trajectory(gt); }), HasSubstr(gt + ":2: expected 9 columns"));
+  write_text(gt, std::string("0.0 x ") + kIdentity + "\n");
+  EXPECT_THAT(input_error_message([&] { read_trajectory(gt); }), HasSubstr("frame_id"));
+}
+
 }  // namespace
 }  // namespace odgs

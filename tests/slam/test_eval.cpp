@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -40,6 +41,19 @@ TEST(Eval, Sim3AlignedCopyHasZeroError) {
   EvalOptions se3;
   se3.with_scale = false;
   EXPECT_GT(evaluate_trajectory(est, gt, se3).ate_rmse_m, 0.1);
+}
+
+// Issue 11: an RPE delta longer than the log printed an RPE of 0 (a perfect score).
+TEST(Eval, RpeWithoutPairsIsNotMeasuredNotZero) {
+  const auto gt = square_path(10);
+  EvalOptions o;
+  o.rpe_delta = 10;
+  const TrajectoryErrors e = evaluate_trajectory(gt, gt, o);
+  EXPECT_EQ(e.rpe_pairs, 0);
+  EXPECT_TRUE(std::isnan(e.rpe_trans_rmse_m));
+  EXPECT_TRUE(std::isnan(e.rpe_rot_rmse_deg));
+  o.rpe_delta = 9;
+  EXPECT_EQ(evaluate_trajectory(gt, gt, o).rpe_pairs, 1);
 }
 
 TEST(Eval, KnownErrorAndMissingFrames) {

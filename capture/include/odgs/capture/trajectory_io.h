@@ -16,6 +16,11 @@ struct StampedPose {
 // non-numeric or NaN values, non-unit quaternion (|q| off by > 1e-3), timestamps that do
 // not strictly increase.
 std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order = QuatOrder::kXYZW);
+// A TUM file (8 columns) or a 360VO gt.txt (9: timestamp frame_id tx ty tz qx qy qz qw),
+// told apart by the first row's column count; a file named gt.txt must have 9 (a row that
+// lost its frame id is not silently read as TUM). The same checks as read_tum. An empty
+// file (only comments) gives no poses.
+std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder order = QuatOrder::kXYZW);
 // Writes atomically (temp file + fsync + rename).
 void write_tum(const std::string& path, const std::vector<StampedPose>& poses);
 

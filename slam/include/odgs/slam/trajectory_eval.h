@@ -1,5 +1,6 @@
 #pragma once
 // Trajectory accuracy: Sim(3) Umeyama alignment (monocular scale), ATE and RPE.
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -34,17 +35,19 @@ struct TrajectoryErrors {
   double path_length_m = 0;       // of the ground truth (all poses)
   double ate_rmse_m = 0, ate_mean_m = 0, ate_median_m = 0, ate_max_m = 0;
   double ate_rmse_percent = 0;    // of path_length_m
-  double rpe_trans_rmse_m = 0;    // after scale alignment
-  double rpe_rot_rmse_deg = 0;
+  // After scale alignment; NaN when no associated pair is rpe_delta apart (a log shorter
+  // than the delta): "not measured", never a perfect 0.
+  double rpe_trans_rmse_m = std::numeric_limits<double>::quiet_NaN();
+  double rpe_rot_rmse_deg = std::numeric_limits<double>::quiet_NaN();
+  int rpe_pairs = 0;
   Sim3 alignment;                 // estimate -> ground truth
 };
 
 TrajectoryErrors evaluate_trajectory(const std::vector<StampedPose>& estimate,
                                      const std::vector<StampedPose>& ground_truth, const EvalOptions& options);
 
-// Reads TUM (8 columns) or a 360VO gt.txt (9 columns: timestamp frame_id tx ty tz qx qy qz qw).
+// Reads TUM (8 columns) or a 360VO gt.txt (9 columns: timestamp frame_id tx ty tz qx qy qz qw):
+// odgs::read_trajectory (capture/trajectory_io.h).
 std::vector<StampedPose> read_trajectory_any(const std::string& path);
-
-std::string to_json(const TrajectoryErrors& e);
 
 }  // namespace odgs::slam
