@@ -96,7 +96,7 @@ TEST(RasterOverflow, FarGaussiansGetFiniteMeanGradients) {
 // The footprint is the 3-sigma ellipse whatever the tiling: every pixel inside it with alpha
 // above 1/255 is drawn, none outside (opaque Gaussians reach 1/255 at 3.33 sigma, and a
 // 3-sigma tile box used to cut that ring wherever a tile edge fell inside it).
-void check_footprint(float kernel_threads, BlendKernel kernel) {
+void check_footprint(int threads, BlendKernel kernel) {
   const Pinhole cam(200, 200, 128.3, 127.6, 256, 256);
   Params<double> p = one_gaussian(0, 0, 4.0, std::log(0.1), 6.0);  // sigma ~ 5 px, opacity 0.9975
   p.log_scale = {std::log(0.1), std::log(0.1), std::log(0.1)};
@@ -105,7 +105,7 @@ void check_footprint(float kernel_threads, BlendKernel kernel) {
   RasterEngine<float> e;
   RasterOutputT<float> out;
   RenderOptions o;
-  o.threads = static_cast<int>(kernel_threads);
+  o.threads = threads;
   o.kernel = kernel;
   e.forward(q.view(), make_camera_params<float>(cam, Pose()), o, &out);
   // Sigma2D of a Gaussian at the optical axis (the projection is locally isotropic there).
