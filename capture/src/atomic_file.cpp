@@ -1,19 +1,50 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <signal.h>
+
 #include <atomic>
+#include <climits>
+#include <cstdlib>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 
 namespace odgs {
 
+// Temp files are named ".<name>.tmp.<pid>.<counter>" next to the target; a write killed
+// mid-way (kill -9, power cut) leaves one behind. Those whose writer is gone are removed; a
+// live pid may be writing right now, so its files stay (as do this process's own: another
+// thread may be writing).
+void remove_stale_temp_files(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  const std::string prefix = "." + target.filename().string() + ".tmp.";
+  std::vector<fs::path> stale;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const char* p = name.c_str() + prefix.size();
+    char* after = nullptr;
+    errno = 0;
+    const long pid = std::strtol(p, &after, 10);
+    if (errno != 0 || after == p || *after != '.' || pid <= 0 || pid > INT_MAX || pid == ::getpid()) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
+    stale.push_back(it->path());
+  }
+  for (const auto& f : stale) fs::remove(f, ec);  // best effort: a leftover only costs disk space
+}
+
 void write_file_atomic(const std::string& path, const std::string& data) {
   namespace fs = std::filesystem;
+  remove_stale_temp_files(path);
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   // pid + a process-wide counter: two threads saving the same path must not share a
@@ -23,7 +54,7 @@ void write_file_atomic(const std::string& path, const std::string& data) {
                                   std::to_string(counter.fetch_add(1))))
                               .string();
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError(tmp, 0, std::string("cannot create: ") + std::strerror(errno));
+  if (fd < 0) throw InputError(path, 0, "cannot write (temp file " + tmp + "): " + std::strerror(errno));
   std::size_t done = 0;
   while (done < data.size()) {
     const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
@@ -32,14 +63,14 @@ void write_file_atomic(const std::string& path, const std::string& data) {
       const int e = errno;
       ::close(fd);
       ::unlink(tmp.c_str());
-      throw InputError(tmp, 0, std::string("write failed: ") + std::strerror(e));
+      throw InputError(path, 0, "write failed (temp file " + tmp + "): " + std::strerror(e));
     }
     done += static_cast<std::size_t>(n);
   }
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
     const int e = errno;
     ::unlink(tmp.c_str());
-    throw InputError(tmp, 0, std::string("fsync/close failed: ") + std::strerror(e));
+    throw InputError(path, 0, "fsync/close failed (temp file " + tmp + "): " + std::strerror(e));
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int e = errno;

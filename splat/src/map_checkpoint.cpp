@@ -568,39 +568,12 @@ std::string read_file_bytes(const std::string& path) {
   return data;
 }
 
-// write_file_atomic names its temp files ".<name>.tmp.<pid>.<counter>" next to the target;
-// a save killed mid-write leaves one behind, and checkpoints are large. Those whose writer
-// is gone are removed; a live pid may be saving right now, so its files stay (as do this
-// process's own: another thread may be saving).
-void remove_stale_temp_files(const std::string& path) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const std::string prefix = "." + target.filename().string() + ".tmp.";
-  std::vector<fs::path> stale;
-  std::error_code ec;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
-    const char* p = name.c_str() + prefix.size();
-    char* after = nullptr;
-    errno = 0;
-    const long pid = std::strtol(p, &after, 10);
-    if (errno != 0 || after == p || *after != '.' || pid <= 0 || pid > INT_MAX || pid == ::getpid()) continue;
-    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // alive (or not ours to judge)
-    stale.push_back(it->path());
-  }
-  for (const auto& f : stale) fs::remove(f, ec);  // best effort: a leftover only costs disk space
-}
-
 }  // namespace
 
 void save_checkpoint(const std::string& path, const MapCheckpoint& ckpt) {
   if (const std::string e = check_checkpoint(ckpt); !e.empty())
     throw std::invalid_argument("save_checkpoint " + path + ": " + e);
-  const std::string data = encode_checkpoint(ckpt);
-  remove_stale_temp_files(path);
-  write_file_atomic(path, data);
+  write_file_atomic(path, encode_checkpoint(ckpt));  // also removes temp files of killed saves
 }
 
 MapCheckpoint load_checkpoint(const std::string& path) {

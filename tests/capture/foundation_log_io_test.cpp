@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cmath>
@@ -346,6 +348,31 @@ TEST(FoundationAtomicFile, FailedTempWriteKeepsOldFile) {
     EXPECT_EQ(e.path().filename(), "state.json");  // the temp file was removed
   }
   EXPECT_EQ(entries, 1);
+}
+
+// Issue 11: a kill during a save left ".map.ply.tmp.PID.N" forever, and write errors named
+// the temp file instead of the file being written.
+TEST(FoundationAtomicFile, TempFilesOfKilledWritersAreRemovedAndErrorsNameTheTarget) {
+  TempDir tmp;
+  const std::string path = tmp.str("map.ply");
+  // A pid that is certainly gone: a child that has exited and been reaped.
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  ASSERT_GT(child, 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  const std::string stale = tmp.str(".map.ply.tmp." + std::to_string(child) + ".0");
+  const std::string live = tmp.str(".map.ply.tmp." + std::to_string(getppid()) + ".0");  // our parent: alive
+  const std::string other = tmp.str(".other.ply.tmp." + std::to_string(child) + ".0");   // another target
+  for (const auto& f : {stale, live, other}) write_text(f, "partial");
+  write_file_atomic(path, "new map\n");
+  EXPECT_EQ(read_text(path), "new map\n");
+  EXPECT_FALSE(fs::exists(stale)) << "the dead writer's temp file stays";
+  EXPECT_TRUE(fs::exists(live)) << "a live writer's temp file was removed";
+  EXPECT_TRUE(fs::exists(other)) << "another file's temp file was removed";
+  // An unwritable target (its folder is a file) is named in the error.
+  const std::string bad = tmp.str("map.ply/inner.txt");
+  EXPECT_THAT(input_error_message([&] { write_file_atomic(bad, "x"); }), HasSubstr(bad + ": cannot write"));
 }
 
 TEST(FoundationAtomicFile, ConcurrentWritersOfOnePathNeverMix) {

@@ -89,6 +89,10 @@ class LogWriter {
 };
 
 // Writes `data` to `path` atomically: temp file in the same directory, fsync, rename.
+// A kill at any moment leaves the previous file intact; temp files of earlier writes of
+// `path` whose process is gone are removed first. Errors name `path` (and the temp file).
 void write_file_atomic(const std::string& path, const std::string& data);
+// Removes the temp files that killed writes of `path` left behind (their pid is gone).
+void remove_stale_temp_files(const std::string& path);
 
 }  // namespace odgs
