@@ -12,7 +12,20 @@ std::atomic<bool> g_signalled{false};
 int g_depth = 0;
 struct sigaction g_old_int, g_old_term;
 
-extern "C" void on_stop_signal(int) { g_signalled.store(true); }
+// The first signal asks the loops to wind down (save, report); a second one while that
+// runs (a save or an evaluation taking long, a user pressing Ctrl-C again, a supervisor's
+// repeated SIGTERM) ends the process at once with the signal's default action. Every map,
+// checkpoint and report is written atomically, so the previous files stay intact.
+// sigaction and raise are async-signal-safe.
+extern "C" void on_stop_signal(int sig) {
+  if (g_signalled.exchange(true)) {
+    struct sigaction dfl {};
+    dfl.sa_handler = SIG_DFL;
+    sigemptyset(&dfl.sa_mask);
+    sigaction(sig, &dfl, nullptr);
+    raise(sig);
+  }
+}
 
 }  // namespace
 

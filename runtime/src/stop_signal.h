@@ -29,7 +29,9 @@ class StopSource {
 };
 
 // While a guard lives, SIGINT and SIGTERM only set a process-wide flag (the handler does
-// nothing else, so it is async-signal-safe), which token() reports. Guards nest: the
+// nothing else, so it is async-signal-safe), which token() reports; a second signal before
+// the guard goes ends the process with that signal's default action (the atomic writes
+// leave the previous outputs intact). Guards nest: the
 // outermost installs the handlers and clears the flag, and restores the previous handlers
 // when it goes; an inner guard keeps a request already made. Create and destroy guards on
 // one thread (the main thread).

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -179,6 +180,25 @@ TEST(TrainingRun, BadOptionsAreRejected) {
   o.budget_slowdown = 0.5;
   EXPECT_THROW(run_training(*trainer, o, StopToken(), nullptr), odgs::InputError);
   EXPECT_EQ(trainer->iteration(), 0);
+}
+
+// Issue 11: a second SIGINT during a save or an evaluation used to be ignored.
+TEST(StopSignal, ASecondSignalEndsTheProcess) {
+  for (const int second : {SIGINT, SIGTERM}) {
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      const SignalStopGuard guard;
+      std::raise(SIGINT);
+      if (!guard.token().stop_requested()) _exit(2);
+      std::raise(second);  // must not return
+      _exit(3);
+    }
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    EXPECT_TRUE(WIFSIGNALED(status)) << "exit code " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+    if (WIFSIGNALED(status)) EXPECT_EQ(WTERMSIG(status), second);
+  }
 }
 
 TEST(StopSignal, SigintAndSigtermRequestAStopWhileGuarded) {
