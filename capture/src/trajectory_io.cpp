@@ -1,5 +1,7 @@
 #include "odgs/capture/trajectory_io.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -54,6 +56,15 @@ std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder orde
                      "expected 8 columns (TUM: timestamp tx ty tz qx qy qz qw) or 9 (gt.txt: timestamp frame_id tx ty tz "
                      "qx qy qz qw), got " + std::to_string(rows.front().fields.size()));
   return parse_pose_rows(path, rows, gt, order);
+}
+
+const StampedPose* nearest_pose(const std::vector<StampedPose>& trajectory, double t, double max_dt) {
+  const auto it = std::lower_bound(trajectory.begin(), trajectory.end(), t,
+                                   [](const StampedPose& p, double v) { return p.timestamp < v; });
+  const StampedPose* best = it != trajectory.end() ? &*it : nullptr;
+  if (it != trajectory.begin() && (!best || std::abs((it - 1)->timestamp - t) < std::abs(best->timestamp - t)))
+    best = &*(it - 1);
+  return best && std::abs(best->timestamp - t) <= max_dt ? best : nullptr;
 }
 
 void write_tum(const std::string& path, const std::vector<StampedPose>& poses) {

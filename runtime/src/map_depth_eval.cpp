@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <map>
 
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
@@ -19,31 +18,12 @@ void MapDepthEvalOptions::check() const {
   if (!(min_alpha > 0 && min_alpha <= 1)) throw InputError("odgs eval depth", 0, "--min-alpha must be in (0, 1]");
 }
 
-namespace {
-
-// The pose of a frame from a TUM trajectory: the nearest stamp within max_dt.
-const Pose* nearest_pose(const std::map<double, Pose>& traj, double t, double max_dt) {
-  const auto hi = traj.lower_bound(t);
-  const Pose* best = nullptr;
-  double best_dt = max_dt;
-  if (hi != traj.end() && std::abs(hi->first - t) <= best_dt) best = &hi->second, best_dt = std::abs(hi->first - t);
-  if (hi != traj.begin()) {
-    const auto lo = std::prev(hi);
-    if (std::abs(lo->first - t) <= best_dt) best = &lo->second;
-  }
-  return best;
-}
-
-}  // namespace
-
 splat::DepthErrorReport evaluate_map_depth(const splat::GaussianModel& model, const std::string& log_dir,
                                            const MapDepthEvalOptions& o) {
   o.check();
   if (model.empty()) throw InputError("odgs eval depth", 0, "the map has no Gaussians");
   const Log360 log = read_log(log_dir);
-  std::map<double, Pose> traj;
-  if (!o.poses_tum.empty())
-    for (const auto& p : read_tum(o.poses_tum)) traj[p.timestamp] = p.T_wc;
+  const std::vector<StampedPose> traj = o.poses_tum.empty() ? std::vector<StampedPose>() : read_tum(o.poses_tum);
   auto raster = splat::make_rasterizer("auto");
   splat::RenderOptions ro;
   ro.threads = o.threads;
@@ -59,11 +39,11 @@ splat::DepthErrorReport evaluate_map_depth(const splat::GaussianModel& model, co
       if (!lf.T_wc) throw InputError(log_dir + "/gt.txt", 0, "no ground-truth pose for frame " + lf.name);
       T_wc = *lf.T_wc;
     } else {
-      const Pose* p = nearest_pose(traj, lf.timestamp, o.max_dt);
+      const StampedPose* p = nearest_pose(traj, lf.timestamp, o.max_dt);
       if (!p)
         throw InputError(o.poses_tum, 0, "no pose within " + std::to_string(o.max_dt) + " s of frame " + lf.name +
                                              " (t = " + std::to_string(lf.timestamp) + ")");
-      T_wc = *p;
+      T_wc = p->T_wc;
     }
     const Frame f = log.load_frame(i, true);
     splat::RenderOutput out;

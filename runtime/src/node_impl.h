@@ -61,6 +61,7 @@ struct MappingNode::Impl {
   void send_pose_updates();
   void maybe_fix_scale(bool end_of_stream = false);
   void update_floor();
+  void frontend_points_and_keyframes(slam::Points3d* X, std::vector<Pose>* poses) const;
   splat::MapperFrame mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const;
   // mapping helpers (node_mapping.cpp)
   void handle(MapperMsg& msg, bool fixed_schedule);

@@ -73,6 +73,13 @@ void MappingNode::Impl::send_pose_updates() {
   if (!m.poses.empty()) send(std::move(m));
 }
 
+// The front end's map points and keyframe poses (what the floor and scale fits read).
+void MappingNode::Impl::frontend_points_and_keyframes(slam::Points3d* X, std::vector<Pose>* poses) const {
+  std::vector<Eigen::Vector3f> rgb;
+  tracker->map_points(X, &rgb);
+  for (const auto& kf : tracker->map().keyframes()) poses->push_back(kf.T_wc);
+}
+
 // Once the tracker has enough keyframes: scale the front end (and the mapper, through the
 // queue, in order) to metres from the camera height above the floor.
 void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
@@ -85,10 +92,8 @@ void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
   if (scale.applied && !end_of_stream && kfs - scale.at_keyframes < opt.scale_after_keyframes) return;
   scale.at_keyframes = kfs;
   slam::Points3d X;
-  std::vector<Eigen::Vector3f> rgb;
-  tracker->map_points(&X, &rgb);
   std::vector<Pose> poses;
-  for (const auto& kf : tracker->map().keyframes()) poses.push_back(kf.T_wc);
+  frontend_points_and_keyframes(&X, &poses);
   const slam::MetricScaleEstimate e = slam::estimate_metric_scale(X, poses, opt.camera_height);
   if (!e.ok) {
     if (!scale.applied) scale.reason = e.reason;  // retried at the next keyframe
@@ -117,10 +122,8 @@ void MappingNode::Impl::update_floor() {
   if (!tracker || !tracker->initialised() || !mapper_opt.floor_bound) return;
   const auto t0 = std::chrono::steady_clock::now();
   slam::Points3d X;
-  std::vector<Eigen::Vector3f> rgb;
-  tracker->map_points(&X, &rgb);
   std::vector<Pose> poses;
-  for (const auto& kf : tracker->map().keyframes()) poses.push_back(kf.T_wc);
+  frontend_points_and_keyframes(&X, &poses);
   const slam::GroundPlaneEstimate g = slam::estimate_ground_plane(X, poses, slam::GroundPlaneOptions());
   if (g.ok) {
     floor_w = Eigen::Vector4d(g.plane.normal.x(), g.plane.normal.y(), g.plane.normal.z(), g.plane.offset);

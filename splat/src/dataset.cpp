@@ -154,13 +154,8 @@ Dataset load_log(const std::string& dir, const DatasetOptions& options) {
     if (tum.empty()) throw InputError(options.trajectory, 0, "trajectory has no poses");
     for (std::size_t i = 0; i < log.frames.size(); ++i) {
       const double t = log.frames[i].timestamp;
-      const auto it = std::lower_bound(tum.begin(), tum.end(), t,
-                                       [](const StampedPose& p, double v) { return p.timestamp < v; });
-      const StampedPose* best = nullptr;
-      if (it != tum.end()) best = &*it;
-      if (it != tum.begin() && (!best || std::abs((it - 1)->timestamp - t) < std::abs(best->timestamp - t)))
-        best = &*(it - 1);
-      if (!best || std::abs(best->timestamp - t) > options.trajectory_max_dt)
+      const StampedPose* best = nearest_pose(tum, t, options.trajectory_max_dt);
+      if (!best)
         throw InputError(options.trajectory, 0,
                          "no pose within " + std::to_string(options.trajectory_max_dt) + " s of frame " +
                              log.frames[i].name + " (timestamp " + std::to_string(t) + ")");

@@ -9,6 +9,7 @@
 #include <string>
 #include <utility>
 
+#include "input_error_message.h"
 #include "odgs/capture/error.h"
 
 namespace odgs::foundation_test {
@@ -45,20 +46,6 @@ inline std::string read_text(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-// Runs f, which must throw odgs::InputError; returns its message ("" plus a test
-// failure when it throws nothing or something else).
-template <typename F>
-std::string input_error_message(F&& f) {
-  try {
-    std::forward<F>(f)();
-  } catch (const InputError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "expected odgs::InputError, got another exception: " << e.what();
-    return "";
-  }
-  ADD_FAILURE() << "expected odgs::InputError, nothing was thrown";
-  return "";
-}
+using odgs::test::input_error_message;
 
 }  // namespace odgs::foundation_test

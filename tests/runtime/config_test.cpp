@@ -6,12 +6,14 @@
 #include <functional>
 #include <set>
 
+#include "input_error_message.h"
 #include "config.h"
 #include "config_bind.h"
 #include "config_bind_node.h"
 #include "json.h"
 #include "odgs/capture/error.h"
 
+using odgs::test::input_error_message;
 using odgs::InputError;
 using namespace odgs::runtime;
 using ::testing::HasSubstr;
@@ -26,15 +28,6 @@ std::string write_yaml(const std::string& name, const std::string& text) {
   return p;
 }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 }  // namespace
 
 TEST(Config, TypedLookupsAndErrorsNameFileAndKey) {
@@ -45,10 +38,10 @@ TEST(Config, TypedLookupsAndErrorsNameFileAndKey) {
   EXPECT_DOUBLE_EQ(train.get_double("lr"), 0.5);
   EXPECT_TRUE(train.get_bool("flag"));
   EXPECT_EQ(train.get_int("absent", 7), 7);
-  const std::string missing = error_of([&] { train.get_double("absent"); });
+  const std::string missing = input_error_message([&] { train.get_double("absent"); });
   EXPECT_THAT(missing, HasSubstr(path));
   EXPECT_THAT(missing, HasSubstr("'train.absent' is missing"));
-  const std::string wrong = error_of([&] { train.get_int("name"); });
+  const std::string wrong = input_error_message([&] { train.get_int("name"); });
   EXPECT_THAT(wrong, HasSubstr("'train.name' must be an integer"));
   EXPECT_THAT(wrong, HasSubstr(":4:"));
 }
@@ -56,34 +49,34 @@ TEST(Config, TypedLookupsAndErrorsNameFileAndKey) {
 TEST(Config, UnknownKeysAndSyntaxErrorsAreReported) {
   const auto path = write_yaml("b.yaml", "train:\n  iterations: 1\n  typo_key: 2\n");
   const ConfigSection train = load_config(path).section("train");
-  const std::string unknown = error_of([&] { train.check_keys({"iterations"}); });
+  const std::string unknown = input_error_message([&] { train.check_keys({"iterations"}); });
   EXPECT_THAT(unknown, HasSubstr("unknown key 'train.typo_key'"));
   EXPECT_THAT(unknown, HasSubstr(":3:"));
 
   const auto bad = write_yaml("c.yaml", "train: [1, 2\n");
-  EXPECT_THAT(error_of([&] { load_config(bad); }), HasSubstr("YAML syntax error"));
-  EXPECT_THAT(error_of([&] { load_config("/nonexistent/x.yaml"); }), HasSubstr("configuration file is missing"));
+  EXPECT_THAT(input_error_message([&] { load_config(bad); }), HasSubstr("YAML syntax error"));
+  EXPECT_THAT(input_error_message([&] { load_config("/nonexistent/x.yaml"); }), HasSubstr("configuration file is missing"));
 }
 
 // Issue 11: a typo'd section, a key given twice and a NaN option used to be accepted or
 // to end in "internal error" with no file named.
 TEST(Config, UnknownSectionsDuplicateKeysAndBadValuesNameFileAndLine) {
   const auto sec = write_yaml("d.yaml", "train:\n  iterations: 1\ntrian:\n  iterations: 2\n");
-  const std::string unknown = error_of([&] { load_config(sec); });
+  const std::string unknown = input_error_message([&] { load_config(sec); });
   EXPECT_THAT(unknown, HasSubstr("unknown key 'trian'"));
   EXPECT_THAT(unknown, HasSubstr(":3:"));
   const auto dup = write_yaml("e.yaml", "train:\n  render:\n    near: 0.2\n    near: 0.3\n");
-  const std::string twice = error_of([&] { load_config(dup); });
+  const std::string twice = input_error_message([&] { load_config(dup); });
   EXPECT_THAT(twice, HasSubstr("duplicate key 'train.render.near' (first given at line 3)"));
   EXPECT_THAT(twice, HasSubstr(":4:"));
   const auto dup_top = write_yaml("f.yaml", "slam:\n  ransac_px: 2\nslam:\n  ransac_px: 3\n");
-  EXPECT_THAT(error_of([&] { load_config(dup_top); }), HasSubstr("duplicate key 'slam'"));
+  EXPECT_THAT(input_error_message([&] { load_config(dup_top); }), HasSubstr("duplicate key 'slam'"));
   const auto nan = write_yaml("g.yaml", "train:\n  render:\n    near: .nan\n");
-  const std::string bad = error_of([&] { bind_train(load_config(nan)); });
+  const std::string bad = input_error_message([&] { bind_train(load_config(nan)); });
   EXPECT_THAT(bad, HasSubstr(nan));
   EXPECT_THAT(bad, HasSubstr("near must be finite"));
   const auto knn = write_yaml("h.yaml", "train:\n  init:\n    knn: 100000000\n");
-  EXPECT_THAT(error_of([&] { bind_train(load_config(knn)); }), HasSubstr("knn must be in 1..64"));
+  EXPECT_THAT(input_error_message([&] { bind_train(load_config(knn)); }), HasSubstr("knn must be in 1..64"));
 }
 
 TEST(Config, BundledDefaultLoads) {
@@ -156,27 +149,27 @@ TEST(ConfigBind, AbsentOrEmptySectionsKeepDefaultsForeignSectionsAreRefused) {
   EXPECT_EQ(all_values(root), all_values(empty));
   // A section no odgs command reads is a typo as far as the file can tell (issue 11).
   const auto foreign = write_yaml("foreign.yaml", "train:\nother_tool:\n  anything: 1\n");
-  EXPECT_THAT(error_of([&] { load_config(foreign); }), HasSubstr("unknown key 'other_tool'"));
-  EXPECT_THAT(error_of([] { load_config(write_yaml("list.yaml", "- 1\n- 2\n")); }), HasSubstr("mapping of sections"));
+  EXPECT_THAT(input_error_message([&] { load_config(foreign); }), HasSubstr("unknown key 'other_tool'"));
+  EXPECT_THAT(input_error_message([] { load_config(write_yaml("list.yaml", "- 1\n- 2\n")); }), HasSubstr("mapping of sections"));
 }
 
 TEST(ConfigBind, UnknownKeyNamesFileLineAndAllowedKeys) {
   const auto path = write_yaml("unknown.yaml", "train:\n  lr:\n    mean: 1.0e-4\n    meen_final: 2\n");
-  const std::string e = error_of([&] { bind_train(load_config(path)); });
+  const std::string e = input_error_message([&] { bind_train(load_config(path)); });
   EXPECT_THAT(e, HasSubstr(path + ":4:"));
   EXPECT_THAT(e, HasSubstr("unknown key 'train.lr.meen_final'"));
   EXPECT_THAT(e, HasSubstr("allowed: adam_beta1, adam_beta2, adam_eps, log_scale, mean, mean_delay_mult"));
   const auto capture = write_yaml("unknown_capture.yaml", "capture:\n  devise: /dev/video2\n");
-  EXPECT_THAT(error_of([&] { bind_capture(load_config(capture)); }), HasSubstr("unknown key 'capture.devise'"));
+  EXPECT_THAT(input_error_message([&] { bind_capture(load_config(capture)); }), HasSubstr("unknown key 'capture.devise'"));
   const auto slam = write_yaml("unknown_slam.yaml", "slam:\n  features:\n    max_feature: 10\n");
-  EXPECT_THAT(error_of([&] { bind_tracker(load_config(slam)); }), HasSubstr("unknown key 'slam.features.max_feature'"));
+  EXPECT_THAT(input_error_message([&] { bind_tracker(load_config(slam)); }), HasSubstr("unknown key 'slam.features.max_feature'"));
 }
 
 TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
   auto expect = [](const std::string& name, const std::string& text, const std::function<void(const ConfigSection&)>& bind,
                    const std::string& where, const std::string& what) {
     const auto path = write_yaml(name, text);
-    const std::string e = error_of([&] { bind(load_config(path)); });
+    const std::string e = input_error_message([&] { bind(load_config(path)); });
     EXPECT_THAT(e, HasSubstr(path + where)) << text;
     EXPECT_THAT(e, HasSubstr(what)) << text;
   };

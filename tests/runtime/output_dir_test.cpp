@@ -8,22 +8,13 @@
 #include <filesystem>
 #include <fstream>
 
+#include "input_error_message.h"
 #include "odgs/capture/error.h"
 #include "output_dir.h"
 
+using odgs::test::input_error_message;
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
-
-namespace {
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const odgs::InputError& e) {
-    return e.what();
-  }
-  return "";
-}
-}  // namespace
 
 TEST(OutputDir, CreatesProvesAndRefuses) {
   const fs::path root = fs::temp_directory_path() / ("odgs_outdir_" + std::to_string(::getpid()));
@@ -34,9 +25,9 @@ TEST(OutputDir, CreatesProvesAndRefuses) {
   EXPECT_TRUE(fs::is_empty(nested)) << "the probe file must not stay";
   // A file where the folder should be, and a folder under a file.
   std::ofstream(root / "file") << "x";
-  EXPECT_THAT(error_of([&] { odgs::runtime::prepare_output_dir((root / "file").string()); }),
+  EXPECT_THAT(input_error_message([&] { odgs::runtime::prepare_output_dir((root / "file").string()); }),
               HasSubstr("not a folder"));
-  EXPECT_THAT(error_of([&] { odgs::runtime::prepare_output_dir((root / "file" / "sub").string()); }),
+  EXPECT_THAT(input_error_message([&] { odgs::runtime::prepare_output_dir((root / "file" / "sub").string()); }),
               HasSubstr("cannot create the output folder"));
   // Stale outputs of an earlier run go; others stay.
   std::ofstream(nested / "metrics.json") << "{}";

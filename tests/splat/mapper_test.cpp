@@ -122,22 +122,29 @@ struct FloorInsert {
   double highest_below_horizon = -1e9;  // of the means of rays >= 10 deg below the horizon
   std::size_t on_floor = 0;             // means within 1 cm of the floor
 };
+// A grey 64x32 keyframe at the origin (world = camera axes) seeing 400 points 10 m away at
+// latitudes lat0_deg, lat0_deg + 10, ... (`bands` of them) around the whole circle.
+MapperFrame keyframe_with_far_points(const std::string& name, double lat0_deg, int bands) {
+  MapperFrame f;
+  f.name = name;
+  f.camera = std::make_shared<Equirectangular>(64, 32);
+  f.rgb.assign(64 * 32 * 3, 0.5f);
+  f.keyframe = true;
+  for (int k = 0; k < 400; ++k) {
+    const double lon = 2 * M_PI * k / 400.0, lat = (lat0_deg + (k % bands) * 10) * M_PI / 180.0;
+    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
+    f.points_rgb.emplace_back(0.5f, 0.5f, 0.5f);
+    f.points_new.push_back(0);
+  }
+  return f;
+}
+
 FloorInsert insert_over_floor(bool floor_bound, bool hand_floor, double floor_angle_deg = 0) {
   MapperOptions mo;
   mo.floor_bound = floor_bound;
   mo.coarse_depth_max_angle_deg = 60.0;  // reaches down from the upper hemisphere's points
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
-  MapperFrame f;
-  f.name = "floor.png";
-  f.camera = std::make_shared<Equirectangular>(64, 32);
-  f.rgb.assign(64 * 32 * 3, 0.5f);
-  f.keyframe = true;
-  for (int k = 0; k < 400; ++k) {
-    const double lon = 2 * M_PI * k / 400.0, lat = (5 + (k % 7) * 10) * M_PI / 180.0;  // 5..65 deg up
-    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
-    f.points_rgb.emplace_back(0.5f, 0.5f, 0.5f);
-    f.points_new.push_back(0);
-  }
+  MapperFrame f = keyframe_with_far_points("floor.png", 5, 7);  // 5..65 deg up
   // The floor, optionally tilted about x (a bad fit must still bound: the plane is the plane).
   const double a = floor_angle_deg * M_PI / 180.0;
   const Eigen::Vector3d n(0, -std::cos(a), std::sin(a));
@@ -179,15 +186,8 @@ TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {
   MapperOptions mo;
   mo.coarse_depth_max_angle_deg = 60.0;
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
-  MapperFrame f;
-  f.name = "a.png";
-  f.camera = std::make_shared<Equirectangular>(64, 32);
-  f.rgb.assign(64 * 32 * 3, 0.5f);
-  f.keyframe = true;
-  for (int k = 0; k < 400; ++k) {  // 10 m away in every direction: most downward rays end under the floor
-    const double lon = 2 * M_PI * k / 400.0, lat = (-65 + (k % 14) * 10) * M_PI / 180.0;
-    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
-  }
+  // 10 m away in every direction (-65..65 deg): most downward rays end under the floor.
+  MapperFrame f = keyframe_with_far_points("a.png", -65, 14);
   m.add_frame(f);  // no floor yet
   const Eigen::Vector3d n(0, -1, 0);  // 1 m under the camera (y down)
   auto lowest = [&] {

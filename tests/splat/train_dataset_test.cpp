@@ -7,12 +7,14 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "input_error_message.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/trajectory_io.h"
 #include "odgs/splat/dataset.h"
 #include "odgs/synth/synth.h"
 
+using odgs::test::input_error_message;
 using namespace odgs::splat;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
@@ -41,15 +43,6 @@ std::string make_log(const std::string& name, int unposed = -1) {
   w.add_view("v0.png", cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)), 0, odgs::Pinhole(4, 4, 4, 4, 8, 8), pose_at(0));
   w.finish();
   return d.string();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const odgs::InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace
@@ -90,7 +83,7 @@ TEST(TrainDataset, CubemapModeMakesSixFacesPerTrainingFrame) {
 
 TEST(TrainDataset, MissingPosesAreAnErrorUnlessATrajectoryGivesThem) {
   const std::string dir = make_log("unposed", 3);
-  EXPECT_THAT(error_of([&] { load_dataset(dir, DatasetOptions{}); }), HasSubstr("have no pose"));
+  EXPECT_THAT(input_error_message([&] { load_dataset(dir, DatasetOptions{}); }), HasSubstr("have no pose"));
   std::vector<odgs::StampedPose> tum;
   for (int i = 0; i < 10; ++i) tum.push_back({0.1 * i, odgs::Pose(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, i, 0))});
   const std::string tum_path = (fs::path(dir) / "traj.tum").string();
@@ -101,7 +94,7 @@ TEST(TrainDataset, MissingPosesAreAnErrorUnlessATrajectoryGivesThem) {
   EXPECT_NEAR(ds.train[2].T_wc.t.y(), 3.0, 1e-9);  // frame 3 (index 2 after holding out frame 0)
   tum.pop_back();
   odgs::write_tum(tum_path, tum);
-  EXPECT_THAT(error_of([&] { load_dataset(dir, o); }), HasSubstr("no pose within"));
+  EXPECT_THAT(input_error_message([&] { load_dataset(dir, o); }), HasSubstr("no pose within"));
 }
 
 TEST(TrainDataset, TransformsJsonConvertsOpenGLAxes) {
@@ -132,10 +125,10 @@ TEST(TrainDataset, TransformsJsonConvertsOpenGLAxes) {
 
   std::ofstream(d / "bad.json") << R"({"camera_model": "OPENCV_FISHEYE", "fl_x": 8, "cx": 5, "cy": 3,
     "frames": [{"file_path": "images/f0.png", "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}]})";
-  EXPECT_THAT(error_of([&] { load_dataset((d / "bad.json").string(), o); }), HasSubstr("OPENCV_FISHEYE' is not supported"));
+  EXPECT_THAT(input_error_message([&] { load_dataset((d / "bad.json").string(), o); }), HasSubstr("OPENCV_FISHEYE' is not supported"));
   std::ofstream(d / "dist.json") << R"({"camera_model": "OPENCV", "fl_x": 8, "cx": 5, "cy": 3, "k1": 0.1,
     "frames": [{"file_path": "images/f0.png", "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}]})";
-  EXPECT_THAT(error_of([&] { load_dataset((d / "dist.json").string(), o); }), HasSubstr("distortion 'k1'"));
+  EXPECT_THAT(input_error_message([&] { load_dataset((d / "dist.json").string(), o); }), HasSubstr("distortion 'k1'"));
 }
 
 TEST(TrainDataset, EquirectangularTransformsAndBadPaths) {
@@ -151,8 +144,8 @@ TEST(TrainDataset, EquirectangularTransformsAndBadPaths) {
   const Dataset ds = load_dataset((d / "transforms.json").string(), o);
   EXPECT_TRUE(ds.erp);
   EXPECT_EQ(ds.train.size(), 12u);
-  EXPECT_THAT(error_of([&] { load_dataset((d / "nope").string(), o); }), HasSubstr("does not exist"));
-  EXPECT_THAT(error_of([] { parse_camera_mode("fisheye"); }), HasSubstr("not one of: erp, cubemap"));
+  EXPECT_THAT(input_error_message([&] { load_dataset((d / "nope").string(), o); }), HasSubstr("does not exist"));
+  EXPECT_THAT(input_error_message([] { parse_camera_mode("fisheye"); }), HasSubstr("not one of: erp, cubemap"));
 }
 
 // The pinhole ring of the peer comparison loads back with its poses, and --downscale
@@ -190,7 +183,7 @@ TEST(TrainDataset, RingTransformsJsonLoadsAndDownscales) {
     for (int x = 20; x < 24; ++x) mean += a.rgb[(static_cast<std::size_t>(y) * 64 + x) * 3 + 1];
   EXPECT_NEAR(b.rgb[(7 * 16 + 5) * 3 + 1], mean / 16.0, 1.0 / 255.0 + 1e-6);
   o.downscale = 5;
-  EXPECT_THAT(error_of([&] { load_dataset(d.string(), o); }), HasSubstr("not divisible by --downscale 5"));
+  EXPECT_THAT(input_error_message([&] { load_dataset(d.string(), o); }), HasSubstr("not divisible by --downscale 5"));
   o.downscale = 0;
-  EXPECT_THAT(error_of([&] { load_dataset(d.string(), o); }), HasSubstr("downscale must be in [1, 64]"));
+  EXPECT_THAT(input_error_message([&] { load_dataset(d.string(), o); }), HasSubstr("downscale must be in [1, 64]"));
 }

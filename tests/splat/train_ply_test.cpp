@@ -8,10 +8,12 @@
 #include <limits>
 #include <random>
 
+#include "input_error_message.h"
 #include "odgs/capture/error.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
 
+using odgs::test::input_error_message;
 using namespace odgs::splat;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
@@ -44,15 +46,6 @@ GaussianModel random_model(std::size_t n, int degree, unsigned seed) {
 
 bool bit_equal(const std::vector<float>& a, const std::vector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const odgs::InputError& e) {
-    return e.what();
-  }
-  return "";
 }
 
 }  // namespace
@@ -125,10 +118,10 @@ TEST(TrainPly, ReadsAsciiAndBinaryPointClouds) {
 
 TEST(TrainPly, BadFilesGiveClearErrors) {
   const fs::path d = temp_dir();
-  EXPECT_THAT(error_of([&] { read_point_cloud((d / "missing.ply").string()); }), HasSubstr("cannot open PLY file"));
-  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "missing.ply").string()); }), HasSubstr("missing.ply"));
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "missing.ply").string()); }), HasSubstr("cannot open PLY file"));
+  EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "missing.ply").string()); }), HasSubstr("missing.ply"));
   std::ofstream(d / "junk.ply") << "hello world\n";
-  EXPECT_THAT(error_of([&] { read_point_cloud((d / "junk.ply").string()); }), HasSubstr("not a PLY file"));
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "junk.ply").string()); }), HasSubstr("not a PLY file"));
   {
     std::ofstream f(d / "trunc.ply", std::ios::binary);
     f << "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nproperty float y\n"
@@ -136,16 +129,16 @@ TEST(TrainPly, BadFilesGiveClearErrors) {
     const float v[3] = {1, 2, 3};
     f.write(reinterpret_cast<const char*>(v), sizeof(v));
   }
-  EXPECT_THAT(error_of([&] { read_point_cloud((d / "trunc.ply").string()); }), HasSubstr("truncated"));
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "trunc.ply").string()); }), HasSubstr("truncated"));
   std::ofstream(d / "nox.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float y\nproperty float z\nend_header\n1 2\n";
-  EXPECT_THAT(error_of([&] { read_point_cloud((d / "nox.ply").string()); }), HasSubstr("lacks x, y or z"));
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "nox.ply").string()); }), HasSubstr("lacks x, y or z"));
   // A plain point cloud is not a Gaussian map.
   EXPECT_FALSE(is_gaussian_ply((d / "nox.ply").string()));
-  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "nox.ply").string()); }), HasSubstr("Gaussian PLY must be binary"));
+  EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "nox.ply").string()); }), HasSubstr("Gaussian PLY must be binary"));
   // Empty point cloud: initialisation names the problem.
   std::ofstream(d / "empty.ply") << "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   const PointCloud e = read_point_cloud((d / "empty.ply").string());
-  EXPECT_THAT(error_of([&] { init_from_points(e, InitOptions{}, "empty.ply"); }), HasSubstr("empty.ply: empty point cloud"));
+  EXPECT_THAT(input_error_message([&] { init_from_points(e, InitOptions{}, "empty.ply"); }), HasSubstr("empty.ply: empty point cloud"));
 }
 
 namespace {
@@ -184,10 +177,10 @@ TEST(TrainPly, ListElementsBeforeVertexAreSkippedExactly) {
     EXPECT_TRUE(bit_equal(back.buffer(static_cast<Param>(p)), m.buffer(static_cast<Param>(p)))) << "family " << p;
   // A list element that claims more rows than the file holds is refused, not read past the end.
   write_file(d / "faces_huge.ply", with_face_element_first(encode_gaussian_ply(m), 5, 1000));
-  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "faces_huge.ply").string()); }), HasSubstr("truncated"));
+  EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "faces_huge.ply").string()); }), HasSubstr("truncated"));
   // ... and one that claims more rows than the file has bytes is refused at its header line.
   write_file(d / "faces_huger.ply", with_face_element_first(encode_gaussian_ply(m), 5, 100000));
-  EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "faces_huger.ply").string()); }),
+  EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "faces_huger.ply").string()); }),
               HasSubstr("element 'face' declares 100000 rows"));
   // A point cloud behind a list element reads too.
   std::string pc = "ply\nformat binary_little_endian 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
@@ -206,13 +199,13 @@ TEST(TrainPly, SizesTheFileCannotHoldAreRefusedBeforeAllocating) {
   for (const char* count : {"9223372036854775807", "4000000000"}) {
     write_file(d / "huge.ply", std::string("ply\nformat binary_little_endian 1.0\nelement vertex ") + count +
                                    "\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234");
-    EXPECT_THAT(error_of([&] { read_point_cloud((d / "huge.ply").string()); }), HasSubstr("rows, more than the file"))
+    EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "huge.ply").string()); }), HasSubstr("rows, more than the file"))
         << count;
   }
   // Within the file size but more ASCII values than it can hold.
   write_file(d / "ascii.ply", "ply\nformat ascii 1.0\nelement vertex 40\nproperty float x\nproperty float y\n"
                               "property float z\nend_header\n" + std::string(100, ' '));
-  EXPECT_THAT(error_of([&] { read_point_cloud((d / "ascii.ply").string()); }), HasSubstr("truncated"));
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "ascii.ply").string()); }), HasSubstr("truncated"));
 }
 
 TEST(TrainPly, NonFiniteValuesAreRefusedOnReadAndWrite) {
@@ -238,7 +231,7 @@ TEST(TrainPly, NonFiniteValuesAreRefusedOnReadAndWrite) {
       ASSERT_NE(at, std::string::npos);
       std::memcpy(&bytes[at], &b, 4);
       write_file(d / "nan.ply", bytes);
-      EXPECT_THAT(error_of([&] { load_gaussian_ply((d / "nan.ply").string()); }),
+      EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "nan.ply").string()); }),
                   AllOf(HasSubstr("Gaussian 7"), HasSubstr("non-finite")))
           << "family " << p;
     }

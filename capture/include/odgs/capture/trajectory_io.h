@@ -21,6 +21,9 @@ std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order = Qua
 // lost its frame id is not silently read as TUM). The same checks as read_tum. An empty
 // file (only comments) gives no poses.
 std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder order = QuatOrder::kXYZW);
+// The pose of `trajectory` (sorted by timestamp, as the readers return it) nearest in time
+// to t, or nullptr when none is within max_dt seconds.
+const StampedPose* nearest_pose(const std::vector<StampedPose>& trajectory, double t, double max_dt);
 // Writes atomically (temp file + fsync + rename).
 void write_tum(const std::string& path, const std::vector<StampedPose>& poses);
 
