@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -559,6 +560,51 @@ TEST(SynthLog, SparsePointCloudLiesOnTheSurfaces) {
     near_surface += c < 0.011;
   }
   EXPECT_GE(near_surface, 295);  // clearance is approximate at box edges
+
+  // Every point comes from a training frame (not each 8th, the trainer's hold-out): it lies
+  // within the noise (+-1 cm per axis) of the ray through a pixel centre of that frame, at
+  // that pixel's range, with that pixel's colour. By chance a point fits a frame it did not
+  // come from about 1 time in 10^3 (range and colour must both agree).
+  const Log360 log = read_log(dir.str());
+  ASSERT_EQ(log.frames.size(), 5u);
+  std::vector<Frame> frames;
+  for (std::size_t k = 0; k < log.frames.size(); ++k) frames.push_back(log.load_frame(k, true));
+  const Equirectangular erp(o.width, o.width / 2);
+  const double noise = 0.01 * std::sqrt(3.0) + 0.001;  // + depth PNG millimetres
+  auto fits = [&](const Eigen::Vector3d& X, const unsigned char rgb[3], const Frame& f) {
+    const Eigen::Vector3d Xc = f.ground_truth->inverse() * X;
+    Eigen::Vector2d px;
+    if (!erp.project(Xc, &px)) return false;
+    // The noise can move the point into a neighbouring pixel: try the 3 x 3 around it.
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int di = -1; di <= 1; ++di) {
+        const int i = ((static_cast<int>(std::floor(px.x())) + di) % o.width + o.width) % o.width;
+        const int j = std::clamp(static_cast<int>(std::floor(px.y())) + dj, 0, o.width / 2 - 1);
+        const Eigen::Vector3d b = erp.unproject({i + 0.5, j + 0.5});
+        const double range = f.depth.at<float>(j, i);
+        const cv::Vec3b c = f.image.at<cv::Vec3b>(j, i);
+        if ((Xc - b * Xc.dot(b)).norm() <= noise && std::abs(Xc.dot(b) - range) <= noise && c[2] == rgb[0] &&
+            c[1] == rgb[1] && c[0] == rgb[2])
+          return true;
+      }
+    return false;
+  };
+  int from_training = 0, fits_held_out_only = 0;
+  p = ply.data() + header_end + end.size();
+  for (int i = 0; i < 300; ++i, p += record) {
+    float xyz[3];
+    unsigned char rgb[3];
+    std::memcpy(xyz, p, sizeof xyz);
+    std::memcpy(rgb, p + sizeof xyz, 3);
+    const Eigen::Vector3d X(xyz[0], xyz[1], xyz[2]);
+    bool training = false;
+    for (std::size_t k = 0; k < frames.size(); ++k)
+      if (k % 8 != 0) training |= fits(X, rgb, frames[k]);
+    from_training += training;
+    fits_held_out_only += !training && fits(X, rgb, frames[0]);
+  }
+  EXPECT_GE(from_training, 297);
+  EXPECT_EQ(fits_held_out_only, 0);
   o.sparse_points = 0;
   TempDir none;
   write_synth_log(none.str(), o);
