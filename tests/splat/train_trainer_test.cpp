@@ -5,8 +5,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -97,6 +99,22 @@ TrainerOptions fast_options(long long iterations) {
   return o;
 }
 
+// WS-PSNR written out from its definition (weights cos(latitude) of each row), colours
+// clamped to [0, 1] as the metric does.
+double reference_ws_psnr(const std::vector<float>& a, const std::vector<float>& b, int width, int height) {
+  double se = 0, wsum = 0;
+  for (int y = 0; y < height; ++y) {
+    const double lat = (0.5 - (y + 0.5) / height) * M_PI;
+    for (int x = 0; x < 3 * width; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * 3 * width + x;
+      const double d = std::clamp(a[k], 0.0f, 1.0f) - std::clamp(b[k], 0.0f, 1.0f);
+      se += std::cos(lat) * d * d;
+      wsum += std::cos(lat);
+    }
+  }
+  return 10.0 * std::log10(wsum / se);
+}
+
 std::string odgs_binary() {
   // Test executables live in <build>/tests/, the odgs executable in <build>/.
   return (fs::canonical("/proc/self/exe").parent_path().parent_path() / "odgs").string();
@@ -139,30 +157,42 @@ TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
   trainer.set_model(init_from_points(tiny_cloud(), InitOptions{}));
   trainer.set_schedule_length(iterations);
   const EvalResult before = trainer.evaluate(ds.test, ds.mode, ds.face_size);
-  bool densified = false;
+  std::size_t cloned = 0, split = 0, pruned = 0;
   for (long long i = 0; i < iterations; ++i) {
     const StepResult r = trainer.step();
-    densified |= r.densified;
+    cloned += r.densify.cloned, split += r.densify.split, pruned += r.densify.pruned;
     ASSERT_TRUE(std::isfinite(r.loss));
   }
-  // The reported held-out loss is the training loss formula on uniform pixels.
-  std::vector<double> expected_loss;
+  // The reported held-out loss is the training loss formula on uniform pixels, the WS-PSNR
+  // the cos(latitude)-weighted PSNR (computed here independently).
+  std::vector<double> expected_loss, expected_ws;
   const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size, [&](const View& v, const std::vector<float>& rgb) {
     LossOptions plain;
     expected_loss.push_back(photometric_loss(rgb.data(), v.rgb.data(), v.width(), v.height(), nullptr, plain, nullptr).loss);
+    expected_ws.push_back(reference_ws_psnr(rgb, v.rgb, v.width(), v.height()));
   });
   ASSERT_EQ(after.views.size(), expected_loss.size());
-  for (std::size_t k = 0; k < expected_loss.size(); ++k) EXPECT_DOUBLE_EQ(after.views[k].loss, expected_loss[k]);
-  EXPECT_LT(after.loss, 0.8 * before.loss) << "before " << before.loss << " after " << after.loss;
+  double ws_sum = 0;
+  for (std::size_t k = 0; k < expected_loss.size(); ++k) {
+    EXPECT_DOUBLE_EQ(after.views[k].loss, expected_loss[k]);
+    EXPECT_NEAR(after.views[k].ws_psnr, expected_ws[k], 1e-6);
+    ws_sum += expected_ws[k];
+  }
+  EXPECT_NEAR(after.ws_psnr, ws_sum / expected_ws.size(), 1e-6);
+  // Measured: loss 0.358 -> 0.132, PSNR 11.1 -> 19.4 dB with 3250 splits. Without the
+  // screen-space gradient (no densification) it reaches 0.182 / 17.6 dB: the bars sit
+  // between, about 1 dB below what the code achieves.
+  EXPECT_LT(after.loss, 0.45 * before.loss) << "before " << before.loss << " after " << after.loss;
+  EXPECT_GT(cloned + split, 500u) << "cloned " << cloned << " split " << split;
+  EXPECT_GT(pruned, 0u);
   EXPECT_EQ(trainer.iteration(), iterations);
-  EXPECT_TRUE(densified);
   EXPECT_EQ(trainer.model().active_sh_degree, 3);  // raised every 10 iterations at this schedule length
   EXPECT_TRUE(trainer.model().consistent());
   EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
   EXPECT_EQ(trainer.stats().size(), trainer.model().size());
-  EXPECT_GT(after.psnr, before.psnr + 3.0) << "before " << before.psnr << " after " << after.psnr;
-  EXPECT_GT(after.ssim, before.ssim);
-  EXPECT_TRUE(std::isfinite(after.ws_psnr));
+  EXPECT_GT(after.psnr, 18.4) << "before " << before.psnr << " after " << after.psnr;
+  EXPECT_GT(after.ssim, 0.6) << "before " << before.ssim << " after " << after.ssim;
+  EXPECT_GT(after.ws_psnr, after.psnr);  // the errors concentrate near the poles
   // The trained map survives a save / load bit-exactly.
   const std::string path = (test_root() / "trained.ply").string();
   trainer.save(path);
@@ -212,10 +242,14 @@ TEST(TrainTrainer, CubemapBaselineTrainsOnFacesAndEvaluatesOnErp) {
   trainer.set_schedule_length(120);
   const EvalResult before = trainer.evaluate(ds.test, ds.mode, ds.face_size);
   for (int i = 0; i < 120; ++i) trainer.step();
-  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+  std::vector<double> expected_ws;
+  const EvalResult after = trainer.evaluate(ds.test, ds.mode, ds.face_size, [&](const View& v, const std::vector<float>& rgb) {
+    ASSERT_EQ(rgb.size(), v.rgb.size());  // stitched back to the ERP size
+    expected_ws.push_back(reference_ws_psnr(rgb, v.rgb, v.width(), v.height()));
+  });
   EXPECT_GT(after.psnr, before.psnr + 1.0) << "before " << before.psnr << " after " << after.psnr;
   ASSERT_EQ(after.views.size(), 3u);
-  EXPECT_TRUE(std::isfinite(after.views[0].ws_psnr));  // stitched back to ERP
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_NEAR(after.views[k].ws_psnr, expected_ws[k], 1e-6);
 }
 
 TEST(TrainTrainer, GrowsAndPrunesConsistently) {
@@ -233,8 +267,34 @@ TEST(TrainTrainer, GrowsAndPrunesConsistently) {
   EXPECT_EQ(trainer.stats().size(), trainer.model().size());
   trainer.add_view(ds.train[1]);
   trainer.step();
+  // 25 faint specks (5 mm, opacity 0.02) blend next to nothing and must go; 25 opaque
+  // 10 cm blobs in the open under the ceiling (cameras at about 1 m) blend a lot and stay.
+  GaussianModel extra;
+  extra.resize(50);
+  for (std::size_t i = 0; i < extra.size(); ++i) {
+    const bool faint = i < 25;
+    extra.mean[3 * i] = 3.0f + 0.08f * (i % 25), extra.mean[3 * i + 1] = faint ? 2.5f : 3.5f, extra.mean[3 * i + 2] = 2.5f;
+    for (int k = 0; k < 3; ++k) extra.log_scale[3 * i + k] = std::log(faint ? 0.005f : 0.1f);
+    extra.quat[4 * i] = 1.0f;
+    extra.opacity[i] = inverse_sigmoid(faint ? 0.02f : 0.95f);
+    extra.set_rgb(i, 0.8f, 0.2f, 0.2f);
+  }
+  const std::size_t first_extra = trainer.model().size();
+  trainer.add_gaussians(extra);
+  const std::size_t before_prune = trainer.model().size();
+  const std::vector<float> means_before = trainer.model().mean;
   const std::size_t pruned = trainer.prune_by_blend_weight();
-  EXPECT_LT(pruned, trainer.model().size() + pruned);
+  auto kept = [&](std::size_t i) {  // is Gaussian i of before the prune still there?
+    for (std::size_t j = 0; j < trainer.model().size(); ++j)
+      if (std::equal(&means_before[3 * i], &means_before[3 * i + 3], &trainer.model().mean[3 * j])) return true;
+    return false;
+  };
+  int faint_kept = 0, opaque_kept = 0;
+  for (std::size_t i = 0; i < 50; ++i) (i < 25 ? faint_kept : opaque_kept) += kept(first_extra + i);
+  EXPECT_EQ(faint_kept, 0);
+  EXPECT_EQ(opaque_kept, 25);
+  EXPECT_GE(pruned, 25u);
+  EXPECT_EQ(trainer.model().size(), before_prune - pruned);
   EXPECT_TRUE(trainer.optimizer().consistent_with(trainer.model()));
   EXPECT_EQ(trainer.stats().size(), trainer.model().size());
 }
