@@ -1,6 +1,7 @@
 // Tracker hard cases on tiny synthetic logs (256 x 128, odgs_synth), rendered once per run.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -48,6 +49,10 @@ const Log360& log_for(const std::string& name, const std::vector<Pose>& poses) {
   return cache.emplace(name, read_log(dir.string())).first->second;
 }
 
+// Accuracy limits sit about 1.7x above what the tracker measures on these logs (256 x 128,
+// 30 frames), so a real accuracy loss fails while rounding across CPUs does not.
+constexpr double kRoamAtePercent = 1.2;  // measured 0.70 % (roam), 0.55 % (one alien frame)
+
 TrackerOptions test_options() {
   TrackerOptions o;
   o.features.max_features = 800;
@@ -88,7 +93,7 @@ TEST(Tracker, RoamTracksEveryFrameAccurately) {
   for (const auto& x : r.live) tracked += x.status == TrackStatus::kTracking;
   EXPECT_GE(tracked, 28);
   EXPECT_EQ(r.trajectory.size(), r.live.size());
-  EXPECT_LT(ate_percent(r), 3.0);
+  EXPECT_LT(ate_percent(r), kRoamAtePercent);
 }
 
 TEST(Tracker, PureRotationAtStartDoesNotInitialise) {
@@ -105,12 +110,12 @@ TEST(Tracker, PureRotationAtStartDoesNotInitialise) {
     ASSERT_TRUE(r.live[i].T_wc.has_value()) << "frame " << i;
     const Eigen::Quaterniond q_rel_est = r.live[0].T_wc->q.conjugate() * r.live[i].T_wc->q;
     const Eigen::Quaterniond q_rel_gt = poses[0].q.conjugate() * poses[i].q;
-    EXPECT_LT(rotation_angle(q_rel_est, q_rel_gt) / kDeg, 1.0) << "frame " << i;
+    EXPECT_LT(rotation_angle(q_rel_est, q_rel_gt) / kDeg, 0.4) << "frame " << i;  // measured <= 0.22 deg
   }
   int tracked_late = 0;
   for (std::size_t i = 14; i < r.live.size(); ++i) tracked_late += r.live[i].status == TrackStatus::kTracking;
   EXPECT_GE(tracked_late, static_cast<int>(r.live.size()) - 15);
-  EXPECT_LT(ate_percent(r), 5.0);
+  EXPECT_LT(ate_percent(r), 1.4);  // measured 0.79 %
 }
 
 TEST(Tracker, FastYawAcrossTheSeam) {
@@ -122,9 +127,9 @@ TEST(Tracker, FastYawAcrossTheSeam) {
   for (const auto& x : r.live) tracked += x.status == TrackStatus::kTracking;
   EXPECT_GE(tracked, 27);
   ASSERT_GE(r.trajectory.size(), 27u);
-  EXPECT_LT(ate_percent(r), 5.0);
+  EXPECT_LT(ate_percent(r), 0.9);  // measured 0.50 %
   const TrajectoryErrors e = evaluate_trajectory(r.trajectory, r.gt, {});
-  EXPECT_LT(e.rpe_rot_rmse_deg, 1.0);
+  EXPECT_LT(e.rpe_rot_rmse_deg, 0.85);  // measured 0.50 deg
   // Map points observed on both sides of the seam (u < W/8 in one keyframe, > 7W/8 in another).
   int across = 0;
   for (const auto& p : r.tracker->map().points()) {
@@ -154,7 +159,7 @@ TEST(Tracker, TexturelessStretchIsLostThenRelocalised) {
   for (std::size_t i = 17; i < r.live.size(); ++i) tracked += r.live[i].status == TrackStatus::kTracking;
   EXPECT_EQ(tracked, static_cast<int>(r.live.size()) - 17);
   EXPECT_EQ(r.trajectory.size(), r.live.size() - 4);
-  EXPECT_LT(ate_percent(r), 3.0);
+  EXPECT_LT(ate_percent(r), 2.8);  // measured 1.77 % (the relocalised stretch)
 }
 
 TEST(Tracker, AllBlackFrameGetsNoPoseAndTrackingResumes) {
@@ -201,6 +206,96 @@ TEST(Tracker, MapExposesKeyframesPointsAndCovisibility) {
     if (p.bad) continue;
     for (const auto& [kf, kp] : p.observations) EXPECT_EQ(map.keyframe(kf).point_ids[kp], p.id);
   }
+}
+
+
+void seam_stats(const char* name, const Log360& log) {
+  Tracker tracker(test_options());
+  // point-id threshold per keyframe
+  std::map<int, std::size_t> existing;
+  for (std::size_t i = 0; i < log.frames.size(); ++i) {
+    const std::size_t np = tracker.map().points().size();
+    const TrackResult res = tracker.track(log.load_frame(i));
+    if (res.keyframe) existing[tracker.map().num_keyframes() - 1] = np;
+  }
+  const Map& map = tracker.map();
+  for (double z : {2.0, 4.0, 8.0, 16.0}) {
+    int seam_n = 0, seam_t = 0, mid_n = 0, mid_t = 0;
+    for (const auto& [kf, np] : existing) {
+      const auto& K = map.keyframe(kf);
+      for (std::size_t kp = 0; kp < K.features.pixels.size(); ++kp) {
+        const double u = K.features.pixels[kp].x;
+        const bool tracked = K.point_ids[kp] >= 0 && static_cast<std::size_t>(K.point_ids[kp]) < np;
+        if (u < z || u > kWidth - z) seam_n++, seam_t += tracked;
+        if (std::abs(u - kWidth / 2.0) < z) mid_n++, mid_t += tracked;
+      }
+    }
+    std::fprintf(stderr, "EXP %s z %.0f seam %d/%d = %.3f mid %d/%d = %.3f\n", name, z, seam_t, seam_n, double(seam_t) / seam_n, mid_t, mid_n, double(mid_t) / mid_n);
+  }
+}
+// A frame from a different scene (a corridor of another seed: textured, 800 features,
+// nothing of this map in it) gets no pose, and the next real frame is relocalised.
+TEST(Tracker, FrameOfAnotherSceneIsLostNotPosed) {
+  const Log360& log = log_for("roam", roam_poses(30));
+  synth::SynthOptions other = synth_options(30);
+  other.seed = 11;
+  other.scene = "corridor";
+  const auto scene = synth::make_scene(other);
+  cv::Mat alien;
+  synth::render_erp(*scene, synth::make_trajectory(other, *scene)[5], kWidth, 1, 2, &alien, nullptr);
+  const TrackRun r = run(log, test_options(), [&](std::size_t i, Frame* f) {
+    if (i == 10) alien.copyTo(f->image);
+  });
+  EXPECT_GE(r.live[10].num_features, 400);
+  EXPECT_EQ(r.live[10].status, TrackStatus::kLost);
+  EXPECT_FALSE(r.live[10].T_wc.has_value());
+  EXPECT_EQ(r.live[11].status, TrackStatus::kRelocalised);
+  for (std::size_t i = 12; i < r.live.size(); ++i) EXPECT_EQ(r.live[i].status, TrackStatus::kTracking) << "frame " << i;
+  EXPECT_EQ(r.trajectory.size(), r.live.size() - 1);
+  EXPECT_LT(ate_percent(r), kRoamAtePercent);
+}
+
+// Kidnapped: after 32 frames the camera is carried 2 m back along its path, to a place
+// the map has keyframes of. It must relocalise within two frames and track on accurately.
+// (A 2 m jump forward into unmapped space stays lost: relocalisation is P3P against the
+// keyframes' points, and 2 m ahead of the last keyframe too few of them match.)
+TEST(Tracker, RelocalisesAfterATwoMetreJumpBack) {
+  const std::vector<Pose> roam = roam_poses(32);
+  std::vector<Pose> poses = roam;
+  poses.insert(poses.end(), roam.begin() + 10, roam.begin() + 20);
+  ASSERT_GT((roam[31].t - roam[10].t).norm(), 2.0);
+  const TrackRun r = run(log_for("jump_back", poses), test_options());
+  for (int i = 0; i < 32; ++i) EXPECT_TRUE(r.live[i].T_wc.has_value()) << "frame " << i;
+  int first_posed = -1;
+  for (int i = 32; i < 34 && first_posed < 0; ++i)
+    if (r.live[i].T_wc) first_posed = i;
+  ASSERT_GE(first_posed, 32) << "not relocalised within two frames of the jump";
+  EXPECT_EQ(r.live[first_posed].status, TrackStatus::kRelocalised);
+  for (std::size_t i = first_posed + 1; i < r.live.size(); ++i)
+    EXPECT_EQ(r.live[i].status, TrackStatus::kTracking) << "frame " << i;
+  EXPECT_GE(r.trajectory.size(), r.live.size() - 2);
+  EXPECT_LT(ate_percent(r), 0.7);  // measured 0.36 %
+}
+
+// The header promises: same frames + options => same output.
+TEST(Tracker, SameFramesGiveTheSameTrajectoryBytes) {
+  const Log360& log = log_for("roam", roam_poses(30));
+  const TrackRun a = run(log, test_options());
+  const TrackRun b = run(log, test_options());
+  ASSERT_EQ(a.trajectory.size(), b.trajectory.size());
+  for (std::size_t i = 0; i < a.trajectory.size(); ++i) {
+    EXPECT_EQ(a.trajectory[i].timestamp, b.trajectory[i].timestamp);
+    EXPECT_EQ(0, std::memcmp(a.trajectory[i].T_wc.t.data(), b.trajectory[i].T_wc.t.data(), 3 * sizeof(double))) << i;
+    EXPECT_EQ(0, std::memcmp(a.trajectory[i].T_wc.q.coeffs().data(), b.trajectory[i].T_wc.q.coeffs().data(),
+                             4 * sizeof(double))) << i;
+  }
+  ASSERT_EQ(a.live.size(), b.live.size());
+  for (std::size_t i = 0; i < a.live.size(); ++i) {
+    EXPECT_EQ(a.live[i].status, b.live[i].status) << i;
+    EXPECT_EQ(a.live[i].num_tracked, b.live[i].num_tracked) << i;
+    EXPECT_EQ(a.live[i].keyframe, b.live[i].keyframe) << i;
+  }
+  EXPECT_EQ(a.tracker->map().num_keyframes(), b.tracker->map().num_keyframes());
 }
 
 }  // namespace
