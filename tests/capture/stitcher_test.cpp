@@ -97,6 +97,47 @@ TEST(Fisheye, DoubleSphereRoundTripsBeyond90Degrees) {
   }
 }
 
+// Reference values: pixels of both lens models written out from their published formulas
+// (Kannala & Brandt 2006: r = f theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8);
+// Usenko et al. 2018, double sphere: u = f x / (alpha d2 + (1 - alpha)(xi d1 + z)) + c),
+// evaluated independently (Python, double precision) for directions at (theta, phi):
+// the round-trip and stitcher tests below use the same model both ways, so only these
+// catch a formula that is wrong consistently.
+Eigen::Vector3d direction(double theta_deg, double phi_deg, double length = 1.0) {
+  const double t = theta_deg * kDeg, p = phi_deg * kDeg;
+  return length * Eigen::Vector3d(std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t));
+}
+
+TEST(Fisheye, KannalaBrandtMatchesPublishedFormulaValues) {
+  const KannalaBrandt kb(310, 305, 640, 360, Eigen::Vector4d(0.08, -0.012, 0.0025, -0.0003), 110 * kDeg);
+  const struct { double theta, phi, u, v; } ref[] = {
+      {30, 20, 795.7421070946959, 415.7712090881689},
+      {90, 135, 243.7628730290986, 749.8462055681449},
+      {100, -60, 958.4572539392926, -182.68762541233616},
+  };
+  for (const auto& r : ref) {
+    Eigen::Vector2d px;
+    ASSERT_TRUE(kb.project(direction(r.theta, r.phi), &px)) << r.theta;
+    EXPECT_NEAR(px.x(), r.u, 1e-9) << r.theta;
+    EXPECT_NEAR(px.y(), r.v, 1e-9) << r.theta;
+  }
+}
+
+TEST(Fisheye, DoubleSphereMatchesPublishedFormulaValues) {
+  const DoubleSphere ds(250, 252, 256, 255, -0.15, 0.58, 110 * kDeg);
+  const struct { double theta, phi, u, v; } ref[] = {
+      {30, 20, 401.50690018107025, 308.3838619906231},
+      {90, 135, -81.68960805215448, 595.3911249165718},
+      {100, -60, 520.5562576521695, -206.8906787515507},
+  };
+  for (const auto& r : ref) {
+    Eigen::Vector2d px;
+    ASSERT_TRUE(ds.project(direction(r.theta, r.phi, 2.0), &px)) << r.theta;  // not unit: scale-free
+    EXPECT_NEAR(px.x(), r.u, 1e-9) << r.theta;
+    EXPECT_NEAR(px.y(), r.v, 1e-9) << r.theta;
+  }
+}
+
 TEST(Fisheye, RejectsANonMonotonicPolynomial) {
   EXPECT_THROW(KannalaBrandt(100, 100, 0, 0, Eigen::Vector4d(-0.5, 0, 0, 0), 100 * kDeg), InputError);
 }
@@ -132,8 +173,9 @@ TEST(Stitcher, PresetLoadsAndRejectsBrokenFiles) {
 }
 
 // The stated accuracy: a dual-fisheye pair rendered from a known ERP by the inverse model,
-// stitched back, reproduces the ERP with PSNR >= 35 dB away from the seam band (measured:
-// see the test output) and >= 30 dB inside it.
+// stitched back, reproduces the ERP with PSNR >= 55 dB away from the seam band and >= 53 dB
+// inside it (measured 59.8 / 57.6 dB for the Theta preset, 58.3 / 56.8 for the stacked
+// double sphere pair; printed below).
 void check_round_trip(const DualFisheyeRig& rig, int W) {
   const cv::Mat scene = sphere_scene(W);
   const cv::Mat dual = render_dual_fisheye(rig, scene);
@@ -145,8 +187,8 @@ void check_round_trip(const DualFisheyeRig& rig, int W) {
   const double band = psnr_masked(erp, scene, away_from_seam(rig, W, 0.5 * rig.blend_band_deg, true));
   std::printf("[stitcher] %s -> %dx%d ERP: PSNR %.2f dB away from the seam band, %.2f dB inside it\n",
               rig.name.c_str(), W, W / 2, away, band);
-  EXPECT_GE(away, 35.0);
-  EXPECT_GE(band, 30.0);
+  EXPECT_GE(away, 55.0);
+  EXPECT_GE(band, 53.0);
   // Every ERP pixel is seen by at least one lens (200 + 200 degrees cover the sphere).
   cv::Mat wsum = stitcher.lens0_weight().clone();
   EXPECT_GT(cv::countNonZero(wsum > 0.999f), 0);
