@@ -48,3 +48,6 @@ endif()
 # The main job end to end on a tiny synthetic log.
 add_test(NAME odgs_map_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/map_smoke.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_map_smoke PROPERTIES LABELS runtime TIMEOUT 120)
+# Every command's --help, exit code 1 with a one-line error for bad input, odgs map --poses track.
+add_test(NAME odgs_cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/cli_contract.sh $<TARGET_FILE:odgs>)
+set_tests_properties(odgs_cli_contract PROPERTIES LABELS runtime TIMEOUT 120)

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "odgs/capture/log_io.h"
@@ -71,7 +72,7 @@ TEST(TrackCommand, WritesTrajectoryPointsAndReport) {
   const std::string ate = slurp((dir / "ate.json").string());
   EXPECT_NE(ate.find("\"ate_rmse_percent_of_path\""), std::string::npos);
   // A bad option is an error, not ignored.
-  EXPECT_NE(std::system((odgs + " eval ate --est x --gt y --bogus 1 > /dev/null 2>&1").c_str()), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system((odgs + " eval ate --est x --gt y --bogus 1 > /dev/null 2>&1").c_str())), 1);
   fs::remove_all(dir);
 }
 

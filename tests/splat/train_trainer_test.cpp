@@ -376,7 +376,7 @@ TEST(TrainCommand, WritesTheContractedOutputs) {
                           (out / "pin.png").string());
   EXPECT_EQ(p.rc, 0) << p.output;
   const RunResult both = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --erp 32 --pinhole 10 10 8 6 16 12 --out x.png");
-  EXPECT_NE(both.rc, 0);
+  EXPECT_EQ(both.rc, 1);
   EXPECT_THAT(both.output, HasSubstr("exactly one of --erp"));
 }
 
@@ -412,7 +412,7 @@ TEST(TrainCommand, DownscaleAndScheduleIterations) {
   EXPECT_NE(nb.back(), nb.front()) << "the compressed schedule should have densified or pruned";
   const RunResult bad = run("train --log " + tiny_log() + " --out " + (test_root() / "cli_ds_bad").string() +
                             " --iterations 5 --downscale 3");
-  EXPECT_NE(bad.rc, 0);
+  EXPECT_EQ(bad.rc, 1);
   EXPECT_THAT(bad.output, HasSubstr("not divisible by --downscale 3"));
 }
 
@@ -437,7 +437,7 @@ TEST(TrainCommand, BadInputsGiveClearErrors) {
   const fs::path dir = test_root();
   const std::string log = tiny_log();
   auto expect_error = [](const RunResult& r, const std::string& text) {
-    EXPECT_NE(r.rc, 0) << r.output;
+    EXPECT_EQ(r.rc, 1) << r.output;  // input errors exit 1 (internal errors 3)
     EXPECT_THAT(r.output, HasSubstr(text));
   };
   expect_error(run("train --log " + log + " --out " + (dir / "e1").string() + " --iterations 5 --budget-seconds 3"),
@@ -476,14 +476,47 @@ TEST(TrainCommand, SigintSavesACheckpoint) {
   const fs::path out = test_root() / "cli_sigint";
   const std::string cmd = odgs_binary() + " train --log " + tiny_log() + " --out " + out.string() + " --init " +
                           tiny_cloud_ply() + " --iterations 100000 --threads 2 --quiet > " +
-                          (test_root() / "sigint.txt").string() + " 2>&1 & pid=$!; sleep 2; kill -INT $pid; wait $pid; echo $?";
+                          (test_root() / "sigint.txt").string() + " 2>&1 & pid=$!; sleep 2; kill -INT $pid; "
+                          // A run that ignores the signal is killed after 10 s (exit 137), not waited for.
+                          "for i in $(seq 100); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done; "
+                          "kill -KILL $pid 2>/dev/null; wait $pid; echo $?";
   FILE* p = popen(cmd.c_str(), "r");
   ASSERT_NE(p, nullptr);
   char buf[64] = {0};
   const std::size_t n = fread(buf, 1, sizeof(buf) - 1, p);
   pclose(p);
+  // 130 alone is what an unhandled SIGINT gives too: the checkpoint must hold the run.
   EXPECT_EQ(std::string(buf, n), "130\n") << slurp(test_root() / "sigint.txt");
-  EXPECT_TRUE(fs::exists(out / "map.ply"));
-  EXPECT_THAT(slurp(test_root() / "sigint.txt"), HasSubstr("checkpoint saved"));
-  EXPECT_GT(load_gaussian_ply((out / "map.ply").string()).size(), 0u);
+  const std::string said = slurp(test_root() / "sigint.txt");
+  EXPECT_THAT(said, HasSubstr("checkpoint saved"));
+  ASSERT_TRUE(fs::exists(out / "checkpoint.json")) << said;
+  EXPECT_FALSE(fs::exists(out / "metrics.json"));
+  const std::string cp = slurp(out / "checkpoint.json");
+  EXPECT_THAT(cp, HasSubstr("\"interrupted\": true"));
+  auto number = [&](const std::string& key) {
+    const auto at = cp.find("\"" + key + "\": ");
+    return at == std::string::npos ? -1.0 : std::stod(cp.substr(at + key.size() + 4));
+  };
+  const GaussianModel saved = load_gaussian_ply((out / "map.ply").string());
+  EXPECT_EQ(number("num_gaussians"), static_cast<double>(saved.size()));
+  const double iterations = number("iterations");
+  EXPECT_GE(iterations, 50) << "2 s of training on a 64-px log";
+  EXPECT_THAT(said, HasSubstr("interrupted at iteration " + std::to_string(static_cast<long long>(iterations))));
+  // The checkpoint is the trained map, not the initial cloud: resumed with --init it
+  // evaluates far above the cloud it started from, and training continues from it.
+  const fs::path from_cloud = test_root() / "cli_sigint_cloud", from_checkpoint = test_root() / "cli_sigint_resumed";
+  const RunResult a = run("train --log " + tiny_log() + " --init " + tiny_cloud_ply() + " --eval-only --no-images --quiet --out " +
+                          from_cloud.string());
+  ASSERT_EQ(a.rc, 0) << a.output;
+  const RunResult b = run("train --log " + tiny_log() + " --init " + (out / "map.ply").string() +
+                          " --iterations 20 --threads 2 --no-images --quiet --out " + from_checkpoint.string());
+  ASSERT_EQ(b.rc, 0) << b.output;
+  auto psnr_of = [](const fs::path& metrics) {
+    const std::string m = slurp(metrics);
+    const auto at = m.find("\"psnr\": ");
+    return at == std::string::npos ? -1.0 : std::stod(m.substr(at + 8));
+  };
+  EXPECT_GT(psnr_of(from_checkpoint / "metrics.json"), psnr_of(from_cloud / "metrics.json") + 3.0);
+  EXPECT_EQ(csv_counts(from_checkpoint / "train_log.csv").front(), static_cast<long long>(saved.size()))
+      << "the resumed run does not start from the checkpoint's Gaussians";
 }

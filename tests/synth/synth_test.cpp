@@ -2,6 +2,7 @@
 // writes, depth vs geometry, ERP conventions, trajectories, options.
 #include <gtest/gtest.h>
 #include <stdlib.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -526,10 +527,10 @@ TEST(SynthCommand, WritesALogAndRejectsBadValues) {
   EXPECT_EQ(read_log(out).frames.size(), 3u);
   EXPECT_NE(read_bytes(err).find("synth: frame 3/3"), std::string::npos);
   const std::string bad_cmd = odgs + " synth --out " + dir.str("bad") + " --scene cave 2>" + err + " >/dev/null";
-  EXPECT_NE(std::system(bad_cmd.c_str()), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system(bad_cmd.c_str())), 1);  // an input error, not an internal one (3)
   EXPECT_NE(read_bytes(err).find("scene"), std::string::npos);
   const std::string bad_width = odgs + " synth --out " + dir.str("bad") + " --width 33 2>" + err + " >/dev/null";
-  EXPECT_NE(std::system(bad_width.c_str()), 0);
+  EXPECT_EQ(WEXITSTATUS(std::system(bad_width.c_str())), 1);
   EXPECT_NE(read_bytes(err).find("width"), std::string::npos);
 }
 
