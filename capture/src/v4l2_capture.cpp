@@ -426,10 +426,14 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
   }
 
   if (is_jpeg_fourcc(format_.pixel_format)) {
-    // Drop zero padding after EOI (UVC cameras and v4l2loopback's full-size first buffer
-    // report bytesused = buffer length): the stored JPEG is then exactly the camera's.
-    std::size_t end = out->data.size();
-    while (end > 2 && out->data[end - 1] == 0x00) --end;
+    // Keep the JPEG up to its EOI: what follows is zero padding (UVC cameras, v4l2loopback's
+    // full-size first buffer) or the stale tail of an earlier, longer frame in a re-used
+    // buffer (v4l2loopback reports the larger bytesused). The stored JPEG is then exactly
+    // the camera's.
+    const std::size_t end = jpeg_end_of_image(out->data.data(), out->data.size());
+    if (std::any_of(out->data.begin() + static_cast<std::ptrdiff_t>(end), out->data.end(),
+                    [](std::uint8_t b) { return b != 0; }))
+      ++counters_.stale_tail;
     out->data.resize(end);
   }
   out->pixel_format = format_.pixel_format;

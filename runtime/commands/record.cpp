@@ -72,6 +72,7 @@ int run_record(odgs::runtime::Args& a) {
      << ",\n  \"truncated\": " << c.truncated_jpeg << ",\n  \"stale\": " << c.stale
      << ",\n  \"poll_timeouts\": " << c.poll_timeouts << ",\n  \"stream_restarts\": " << c.stream_restarts
      << ",\n  \"reconnects\": " << c.reconnects << ",\n  \"timestamp_fallbacks\": " << c.timestamp_fallbacks
+     << ",\n  \"stale_tails_trimmed\": " << c.stale_tail
      << ",\n  \"end_reason\": \"" << r.end_reason << "\"\n}\n";
   odgs::write_file_atomic(out + "/record_summary.json", js.str());
   std::printf("recorded %lld frames over %.3f s (%s): %lld driver drops, %lld rejected buffers, %lld reconnects, "

@@ -512,6 +512,85 @@ TEST(V4l2Fake, ZeroPaddingAfterEoiIsTrimmed) {
   EXPECT_EQ(frames[0].data, jpeg(5));
 }
 
+// A noisy frame: a much longer JPEG than the smooth test images.
+std::vector<std::uint8_t> long_jpeg() {
+  cv::Mat noise(kH, kW, CV_8UC3);
+  cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(255));
+  return test::jpeg_bytes(noise, 98);
+}
+
+TEST(V4l2Fake, StaleTailOfAnEarlierFrameIsTrimmedAndCounted) {
+  // v4l2loopback re-uses a buffer that held a longer frame and reports the longer
+  // bytesused: the new JPEG, then the old frame's remaining bytes, ending in its own EOI.
+  const std::vector<std::uint8_t> old_frame = long_jpeg(), fresh = jpeg(5);
+  ASSERT_GT(old_frame.size(), fresh.size() + 100);
+  std::vector<std::uint8_t> torn = fresh;
+  torn.insert(torn.end(), old_frame.begin() + static_cast<std::ptrdiff_t>(fresh.size()), old_frame.end());
+  ASSERT_EQ(torn.size(), old_frame.size());
+  EXPECT_EQ(jpeg_end_of_image(torn.data(), torn.size()), fresh.size());
+  EXPECT_EQ(jpeg_end_of_image(old_frame.data(), old_frame.size()), old_frame.size());
+  auto dev = make_device();
+  V4l2Capture cap(*dev, options_for(*dev));
+  cap.open();
+  dev->script = {FakeV4l2Device::frame(old_frame), FakeV4l2Device::frame(torn)};
+  const auto frames = grab_frames(cap, 2);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].data, old_frame);
+  EXPECT_EQ(frames[1].data, fresh);  // byte for byte what the camera sent
+  EXPECT_EQ(cap.counters().stale_tail, 1);
+  EXPECT_EQ(cap.counters().rejected(), 0);
+}
+
+// The threaded live source (not only V4l2Capture) flags the frame after a loss: driver
+// sequence gaps, rejected (truncated) buffers and mailbox overwrites, with the counters.
+TEST(V4l2Fake, LiveSourceFlagsGapsAfterDriverDropsAndRejectedBuffers) {
+  for (const bool threaded : {false, true}) {
+    SCOPED_TRACE(threaded ? "threaded" : "consumer thread");
+    auto dev = make_device();
+    std::vector<std::uint8_t> truncated = jpeg(3);
+    truncated.resize(truncated.size() / 2);
+    const long long seqs[] = {0, 1, 4, 5, 6, 7};
+    for (int k = 0; k < 6; ++k) {
+      Ev e = FakeV4l2Device::frame(k == 4 ? truncated : jpeg(k));
+      e.sequence = seqs[k];
+      dev->script.push_back(e);
+    }
+    LiveOptions live;
+    live.threaded = threaded;
+    V4l2Source src(dev, options_for(*dev), live);
+    std::vector<Frame> got;
+    while (got.empty() || got.back().sequence < 7) {
+      std::optional<Frame> f = src.next();
+      ASSERT_TRUE(f.has_value());
+      got.push_back(std::move(*f));
+    }
+    const SourceStats s = src.stats();
+    EXPECT_EQ(s.driver_drops, 2);
+    EXPECT_EQ(s.rejected, 1);
+    std::int64_t previous = -1, flagged = 0;
+    for (const Frame& f : got) {
+      // Anything missing before a frame (the first included, when it is not sequence 0)
+      // must be flagged; nothing else may be.
+      const bool lost = f.sequence != previous + 1;
+      EXPECT_EQ(f.gap_before, lost) << "sequence " << f.sequence << " after " << previous;
+      flagged += f.gap_before;
+      previous = f.sequence;
+    }
+    EXPECT_EQ(s.gaps, flagged);
+    if (!threaded) {
+      ASSERT_EQ(got.size(), 5u);  // 0, 1, 4, 5, 7 (2 and 3 dropped by the driver, 6 truncated)
+      EXPECT_EQ(got[2].sequence, 4);
+      EXPECT_EQ(got[4].sequence, 7);
+      EXPECT_EQ(s.gaps, 2);
+      EXPECT_EQ(s.mailbox_overwrites, 0);
+    } else {
+      EXPECT_GE(s.gaps, 1);
+      EXPECT_EQ(s.frames + s.mailbox_overwrites, 5);
+    }
+    src.stop();
+  }
+}
+
 TEST(V4l2Fake, JpegCompletenessCheck) {
   std::vector<std::uint8_t> j = jpeg(0);
   EXPECT_TRUE(jpeg_looks_complete(j.data(), j.size()));

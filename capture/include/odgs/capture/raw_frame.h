@@ -3,6 +3,7 @@
 // (YUYV) bytes copied out of the driver's buffer. The capture thread only copies and
 // requeues; decoding happens on the consumer side (capture.md §5). No OpenCV here, so the
 // V4L2 backend also builds into the static in-VM test program.
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -44,8 +45,17 @@ struct RawFrame {
   bool gap_before() const { return lost_before > 0 || reconnected_before; }
 };
 
-// JPEG sanity check used on every MJPEG buffer: starts with SOI (FF D8) and ends with EOI
-// (FF D9), ignoring zero padding after EOI. A truncated transfer (missing EOI) fails.
+// Length of the JPEG at the start of `data`: the offset just past its EOI (FF D9), found by
+// walking the marker segments and the entropy-coded data (byte stuffing, RST markers,
+// several scans), or 0 when the data does not start with SOI, a segment runs past the
+// end, or no EOI follows the scans (a truncated transfer). Bytes after the EOI are not
+// the camera's: zero padding (UVC payloads, v4l2loopback's full-size first buffer) or the
+// stale tail of an earlier, longer frame left in a re-used buffer (v4l2loopback reports
+// the larger bytesused), which itself ends in that frame's EOI, so "ends in FF D9" is no
+// test of where this frame ends.
+std::size_t jpeg_end_of_image(const std::uint8_t* data, std::size_t size);
+
+// JPEG sanity check used on every MJPEG buffer: jpeg_end_of_image(data, size) > 0.
 bool jpeg_looks_complete(const std::uint8_t* data, std::size_t size);
 
 }  // namespace odgs

@@ -58,6 +58,7 @@ struct V4l2Counters {
   std::int64_t stream_restarts = 0;
   std::int64_t reconnects = 0;          // successful reopen after loss
   std::int64_t timestamp_fallbacks = 0; // frames stamped at dequeue (driver type UNKNOWN/COPY)
+  std::int64_t stale_tail = 0;          // MJPEG delivered with non-zero bytes after its EOI (trimmed)
   std::int64_t rejected() const { return error_flagged + empty + truncated_jpeg + stale; }
 };
 
