@@ -2,13 +2,13 @@
 #include <atomic>
 #include <csignal>
 #include <cstdio>
-#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "command.h"
 #include "config.h"
 #include "config_bind.h"
+#include "record_summary.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/stream_recorder.h"
@@ -62,24 +62,9 @@ int run_record(odgs::runtime::Args& a) {
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
 
-  const odgs::V4l2Counters& c = r.counters;
-  const double duration = r.frames > 1 ? r.last_timestamp - r.first_timestamp : 0.0;
-  std::ostringstream js;
-  js << "{\n  \"device\": \"" << o.device << "\",\n  \"frames\": " << r.frames << ",\n  \"duration_s\": " << duration
-     << ",\n  \"mean_fps\": " << (duration > 0 ? (r.frames - 1) / duration : 0.0) << ",\n  \"gaps\": " << r.gaps
-     << ",\n  \"driver_drops\": " << c.driver_drops << ",\n  \"rejected\": " << c.rejected()
-     << ",\n  \"error_flagged\": " << c.error_flagged << ",\n  \"empty\": " << c.empty
-     << ",\n  \"truncated\": " << c.truncated_jpeg << ",\n  \"stale\": " << c.stale
-     << ",\n  \"poll_timeouts\": " << c.poll_timeouts << ",\n  \"stream_restarts\": " << c.stream_restarts
-     << ",\n  \"reconnects\": " << c.reconnects << ",\n  \"timestamp_fallbacks\": " << c.timestamp_fallbacks
-     << ",\n  \"stale_tails_trimmed\": " << c.stale_tail
-     << ",\n  \"end_reason\": \"" << r.end_reason << "\"\n}\n";
-  odgs::write_file_atomic(out + "/record_summary.json", js.str());
-  std::printf("recorded %lld frames over %.3f s (%s): %lld driver drops, %lld rejected buffers, %lld reconnects, "
-              "%lld gaps\nsummary: %s/record_summary.json; replay with the EuRoC reader (folder %s)\n",
-              static_cast<long long>(r.frames), duration, r.end_reason.c_str(), static_cast<long long>(c.driver_drops),
-              static_cast<long long>(c.rejected()), static_cast<long long>(c.reconnects),
-              static_cast<long long>(r.gaps), out.c_str(), out.c_str());
+  odgs::runtime::write_json_atomic(out + "/record_summary.json", odgs::runtime::record_summary_json(o.device, r));
+  std::printf("%s\nsummary: %s/record_summary.json; replay with the EuRoC reader (folder %s)\n",
+              odgs::runtime::record_summary_line(r).c_str(), out.c_str(), out.c_str());
   return r.frames > 0 ? 0 : 1;
 }
 
