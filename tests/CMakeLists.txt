@@ -17,6 +17,9 @@ odgs_add_test_suite(slam odgs_slam odgs_synth)
 odgs_add_test_suite(splat odgs_splat odgs_synth)
 odgs_add_test_suite(runtime odgs_runtime)
 
+# Parser fuzz targets; their seed corpora run in the default suite (label fuzz).
+add_subdirectory(fuzz)
+
 # The CLI lists its subcommands.
 add_test(NAME odgs_help COMMAND odgs --help)
 set_tests_properties(odgs_help PROPERTIES PASS_REGULAR_EXPRESSION "commands:" LABELS runtime)

@@ -1,0 +1,202 @@
+# odgs default configuration. Every key is documented; unknown keys are errors.
+# Sections are read by the subsystem named in their comment. Units: metres, seconds, pixels.
+
+# --- log: reading 360VO-style logs (capture/) -----------------------------------------
+log:
+  quat_order: xyzw        # order of the 4 quaternion numbers in gt.txt / views.txt rows: xyzw | wxyz
+  fps_without_gt: 10.0    # timestamps = index / fps for logs without gt.txt
+
+# --- train: Gaussian-splatting trainer (splat/trainer.h, `odgs train`) ------------------
+# Iteration numbers are written for a run of `reference_iterations` (3DGS's 30k) and are
+# scaled linearly to the actual run length (--iterations N, or the estimate of how many
+# iterations --budget-seconds allows). Learning rates are 3DGS's defaults.
+train:
+  iterations: 30000             # run length when neither --iterations nor --budget-seconds is given
+  reference_iterations: 30000   # run length the iteration numbers in this section are written for
+  budget_slowdown: 1.5          # budget runs: expected mean s/it over the run / s/it of the first iterations
+  hold_out_every: 8             # frames 0, 8, 16 ... are held out for evaluation (0 = none)
+  downscale: 1                  # reduce the frames by this integer factor (area averaging, intrinsics scaled); 1 = full size
+  camera_model: erp             # erp (ODGS) | cubemap (3DGS on the 6 cube faces of each frame, the P6 baseline)
+  cubemap_face_size: 0          # cube-face size in pixels; 0 = ERP width / 4 (same resolution at face centres)
+  trajectory_max_dt: 0.005      # --trajectory: max |t_frame - t_pose| in seconds when matching TUM poses
+  seed: 0                       # view order, splitting and random init; same seed => same result
+  sh_degree: 3                  # maximum spherical-harmonics degree
+  sh_increase_interval: 1000    # raise the active SH degree by one every N iterations
+  extent_floor: 1.0             # scene extent = max(1.1 x camera spread, this), metres (egocentric logs have a tiny spread)
+  extent_from_points: true      # also raise the extent to the median distance of the initial points from the cameras' centre
+  progress_every: 100           # print a progress line every N iterations
+  csv_every: 10                 # append a row to OUT/train_log.csv every N iterations
+  lr:
+    mean: 1.6e-4                # position, initial (times the scene extent)
+    mean_final: 1.6e-6          # position, final (times the scene extent), exponential decay
+    mean_delay_mult: 0.01       # 3DGS position_lr_delay_mult (only used with mean_delay_steps > 0)
+    mean_delay_steps: 0         # warm-up steps of the position rate
+    mean_max_steps: 30000       # length of the position decay
+    sh_dc: 2.5e-3               # SH DC (base colour)
+    sh_rest: 1.25e-4            # higher SH coefficients (DC / 20)
+    opacity: 0.05               # opacity logit
+    log_scale: 5.0e-3           # log scale
+    quat: 1.0e-3                # rotation quaternion
+    adam_beta1: 0.9             # Adam first-moment decay
+    adam_beta2: 0.999           # Adam second-moment decay
+    adam_eps: 1.0e-15           # Adam epsilon (3DGS)
+  loss:
+    ssim_lambda: 0.2            # loss = (1 - l) L1 + l (1 - SSIM), 11x11 Gaussian window, sigma 1.5
+    cos_latitude_weighting: false  # weight pixels by cos(latitude) (neither ODGS nor OmniGS train with it)
+    mask_top_fraction: 0.0      # ignore rays in the top fraction of the sphere (ERP rows from the top)
+    mask_bottom_fraction: 0.0   # ignore the bottom fraction (a robot's own body; 360Roam uses 0.063)
+    depth_weight: 0.0           # sparse range term on views that carry range samples (the mapping node's
+                                # keyframes: the front end's points): weight x mean |D/A - r| / r; 0 = off
+    depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
+  render:
+    backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
+    near: 0.2                   # cull Gaussians closer than this radial distance, metres
+    background: [0.0, 0.0, 0.0] # RGB in [0, 1]
+    threads: 0                  # rasterizer threads; 0 = all cores
+    eval_dilation: centre       # evaluation / perspective renders: low-pass filter matched to the training pixels.
+                                # plain = 0.3 px^2 of the render camera; centre = one scale factor matched at the
+                                # image centres (splat matched_dilation); per_gaussian = for pinhole renders of an
+                                # ERP-trained model, the ERP pixel filter at each Gaussian's direction and latitude
+                                # mapped into the view (other camera pairs: centre). Measured on the 10-min ODGS maps:
+                                # per_gaussian vs centre +0.23 / +0.02 dB perspective PSNR but -0.015 / -0.026 SSIM
+                                # (oa-ego-A / oa-roam-A), so centre stays the default
+  init:
+    knn: 3                      # initial scale = RMS distance to the k nearest points
+    opacity: 0.1                # initial alpha
+    min_scale: 1.0e-7           # floor of the initial scale, metres
+    max_scale: 0.0              # cap of the initial scale, metres (0 = none)
+    random_points: 20000        # without --init: random points in the cameras' box padded by random_padding
+    random_padding: 2.0         # metres added on every side of the camera bounding box
+  densify:
+    start_iteration: 500        # first clone/split
+    stop_iteration: 15000       # last clone/split (statistics stop accumulating)
+    interval: 100               # iterations between clone/split/prune rounds
+    min_interval: 50            # the scaled interval never drops below this (new Gaussians need time to settle)
+    opacity_reset_interval: 3000  # reset alpha to min(alpha, reset_opacity) every N iterations (0 = never)
+    min_opacity_reset_interval: 500  # the scaled reset interval never drops below this (opacity needs time to recover)
+    reset_opacity: 0.01         # alpha after a reset
+    grad_threshold_min: 1.0e-4  # tau_min: ODGS latitude-aware threshold at the equator (NDC-scaled mean2D gradient)
+    grad_threshold_max: 2.0e-4  # tau_max: threshold at the poles, tau = tau_min + (1 - cos lat)(tau_max - tau_min)
+    grad_threshold_pinhole: 2.0e-4  # 3DGS's constant threshold for pinhole / cube-face training views
+    percent_dense: 0.01         # clone if max scale <= percent_dense x extent, else split
+    split_count: 2              # children per split
+    prune_min_opacity: 0.005    # prune below this alpha
+    big_prune_after: 3000       # screen/world size pruning only after this iteration
+    prune_max_screen_radius: 20.0  # prune when the max screen radius exceeds this (pixels; 0 = off)
+    prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
+    max_gaussians: 0            # Gaussian budget (0 = unlimited); strongest gradients densify first
+    explained_l1: 0.0           # no densification of Gaussians whose views' mean L1 is below this (0 = off)
+    weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
+    weight_prune_views: 16      # training views rendered per sweep
+    min_blend_weight: 0.5       # prune when the total blending weight over all training views is below this (pixels)
+
+# --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
+# Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);
+# search_radius_px and grid_cell_px are pixels of a 512-wide ERP and scale with the width.
+slam:
+  features:
+    detector: erp               # erp: ORB on the seam-padded ERP image | cube: ORB on the 6 cube faces
+    max_features: 1500          # keypoints per frame after grid bucketing
+    fast_threshold: 12          # FAST corner threshold (grey levels)
+    pyramid_levels: 4           # ORB pyramid levels
+    scale_factor: 1.2           # ORB pyramid scale step
+    grid_cell_px: 16            # bucketing cell side (px at 512 wide) so features cover the sphere
+    max_abs_lat_deg: 70         # no features beyond this latitude (ERP stretch > 2.9x near the poles)
+    mask_top_fraction: 0.0      # mask rows [0, f*H) (robot body / mount above the camera)
+    mask_bottom_fraction: 0.0   # mask rows [(1-f)*H, H) (robot body below the camera)
+  camera_height: 0.0            # camera height above the floor in metres (fixed mount); odgs map scales the map to
+                                # metres with it (floor plane fitted to the points below the cameras); 0 = unknown:
+                                # the scale stays arbitrary and the report says so
+  min_features: 60              # a frame with fewer features gets no pose (lost / still initialising)
+  ransac_px: 1.0                # RANSAC inlier angle for the 5-point / rotation-only models (P3P uses 2x)
+  search_radius_px: 12          # projection-matching window around the predicted position (wraps in u)
+  max_descriptor_distance: 64   # ORB Hamming distance cap (of 256 bits)
+  match_ratio: 0.85             # Lowe ratio: best < ratio x second best
+  init_min_matches: 80          # fewer matches to the initial reference: restart from this frame
+  init_min_points: 60           # initialise only with this many triangulated points ...
+  init_min_parallax_deg: 1.5    # ... whose median parallax exceeds this (no init on pure rotation)
+  init_rotation_inlier_ratio: 0.9  # wait while a rotation-only model explains this share of the 5-point inliers
+  min_tracked_points: 30        # fewer inliers after pose refinement: tracking failed
+  local_keyframes: 10           # covisible keyframes whose points form the local map
+  keyframe_max_interval: 8      # new keyframe at least every N frames
+  keyframe_track_ratio: 0.5     # ... or when tracked points drop below this share of the reference keyframe's
+  keyframe_min_parallax_deg: 6.0  # ... or when baseline / median point distance to the last keyframe exceeds this
+  triangulation_min_parallax_deg: 1.0  # new points need this parallax between the two rays
+  triangulation_neighbours: 5   # covisible keyframes matched against a new keyframe
+  ba_window: 6                  # free keyframes in the local bundle adjustment
+  ba_iterations: 6              # Levenberg-Marquardt iterations per pass (two passes)
+  ba_max_time_s: 0.0            # time cap per local BA pass, 0 = none (a cap trades determinism for latency)
+  local_ba: true                # run the local bundle adjustment at each keyframe
+  reloc_min_inliers: 30         # P3P inliers needed to relocalise a lost frame
+  reloc_max_keyframes: 40       # keyframes tried when relocalising (most recent first)
+
+# --- capture: live V4L2 cameras (capture/v4l2_capture.h, `odgs record`) ---------------------
+capture:
+  device: /dev/video0         # V4L2 node; prefer /dev/v4l/by-id/...-video-index0 (survives re-enumeration)
+  pixel_format: MJPG          # fourcc asked for: MJPG (recorded byte for byte) | YUYV (recorded as PNG)
+  width: 1280                 # requested frame size; the driver may adjust it (read back and reported)
+  height: 720
+  fps: 30.0                   # requested frame rate (0 = keep the driver's); confirmed with G_PARM
+  buffers: 4                  # mmap buffers asked for; fewer granted is accepted
+  poll_timeout_s: 1.0         # poll() waits max(this, 3 frame periods) before counting a timeout
+  timeouts_before_restart: 3  # consecutive poll timeouts before STREAMOFF/STREAMON
+  restarts_before_reopen: 2   # stream restarts without a frame before closing and reopening the device
+  eio_before_restart: 5       # consecutive EIO from VIDIOC_DQBUF before a stream restart
+  backoff_initial_s: 0.5      # reopen back-off after an unplug (ENODEV), doubling ...
+  backoff_max_s: 5.0          # ... up to this
+  reconnect_timeout_s: 0.0    # give up after this long without the device (0 = keep trying until stopped)
+  reject_stale: true          # drop buffers stamped before STREAMON (drivers with monotonic stamps only)
+
+# --- mapper: the incremental ODGS mapper (splat/mapper.h, `odgs map`) -------------------
+# Insertion on keyframes adds Gaussians only where the map does not explain the image;
+# optimisation replays older views by loss and staleness; view poses are refined through
+# the rasterizer's pose gradient. The trainer's options (train:) apply to every step.
+mapper:
+  insert_stride_px: 3           # sample spacing at the equator (ERP px); columns widen by 1/cos(lat): uniform on the sphere
+  insert_max_alpha: 0.7         # a sample the map covers with less accumulated alpha is unexplained ...
+  insert_min_error: 0.2         # ... or one whose mean absolute colour error exceeds this
+  insert_opacity: 0.5           # alpha of inserted Gaussians
+  insert_size_factor: 1.0       # sigma = factor x half the angular sample spacing x depth
+  confident_alpha: 0.95         # where the map reaches this alpha its rendered depth places new Gaussians
+  point_depth_max_angle_deg: 6.0  # elsewhere the front end's points within this angle give the depth ...
+  point_depth_neighbours: 5     # ... the median range of the nearest N of them
+  coarse_depth_max_angle_deg: 20.0  # textureless areas without a point that close: the points within this angle (0 = off)
+  floor_bound: true             # with the front end's floor plane (fitted to its points under the cameras): no Gaussian
+                                # is inserted beyond where its ray meets the floor; rays without other depth get that range
+  floor_min_depression_deg: 5.0  # ... for rays at least this far below the floor's horizon
+  floor_tolerance: 0.25         # Gaussians under the floor by more than this share of the nearest view's height are moved
+                                # onto it along that view's ray (at every keyframe and after every densification round)
+  max_insert_per_keyframe: 60000  # insertion cap per keyframe
+  recent_views: 4               # the newest views ...
+  recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)
+  staleness_iterations: 200     # older views are replayed with weight loss x (1 + iterations since fitted / this)
+  mean_lr_factor: 1.0           # position learning rate while mapping = train.lr.mean x extent x this (decays in refinement)
+  densify_interval: 100         # mapper iterations between clone / split / prune rounds (train.densify thresholds)
+  densify_start: 200            # first round after this many mapper iterations
+  sh_increase_interval: 400     # raise the active SH degree every N mapper iterations
+  optimise_poses: true          # refine every training view's pose (but the first, the gauge) with the map
+  pose_lr_rotation: 2.0e-4      # Adam rate of the pose correction, radians
+  pose_lr_translation: 2.0e-4   # Adam rate of the pose correction, times the scene extent
+  pose_warmup_iterations: 100   # pose corrections start after this many mapper iterations
+  max_views: 400                # memory bound: beyond this many views the oldest non-keyframe view is dropped (0 = none)
+  max_gaussians: 150000         # Gaussian budget of the node's map (0 = train.densify.max_gaussians)
+  seed: 0                       # replay order and splits; same input and seed => same map
+
+# --- node: the mapping node's threads and schedule (runtime/node.h, `odgs map`) ---------
+node:                           # (the hold-out split is train.hold_out_every: tracked, never trained on, evaluated)
+  iterations_per_frame: 2       # deterministic mode: mapper iterations after each frame ...
+  iterations_per_keyframe: 15   # ... and after each keyframe (oa-roam-A: 2 / 15 / 1100 gives 30.94 dB, 8 / 30 / 600 29.40 dB)
+  refine_iterations: 1100       # final refinement (deterministic); --refine-seconds S refines for S seconds instead
+  refine_seconds: 0.0
+  queue_capacity: 6             # frames between tracking and mapping (real time: the oldest non-keyframe is dropped)
+  max_pending_frames: 32        # frames kept while the tracker initialises (posed afterwards)
+  max_held_out: 512             # held-out frames kept in memory for the final evaluation
+  scale_after_keyframes: 8      # with slam.camera_height: scale to metres at this many keyframes, re-estimate every N more
+  scale_update_threshold: 0.01  # a re-estimate is applied when it changes the scale by more than this
+  checkpoint_every_keyframes: 10  # OUT/checkpoint.odgs (atomic) every N mapped keyframes, and at the end; 0 = only at the end
+  progress_interval_s: 2.0      # seconds between progress lines
+  pose_refine:                  # held-out frames' poses refined against the map at the end
+    iterations: 25              # Adam steps
+    lr_rotation: 5.0e-4         # radians per step
+    lr_translation: 1.0e-3      # times the scene extent
+    downscale: 2                # refine on images reduced by this factor

@@ -1,0 +1,3 @@
+slam:
+  ba_window: 4
+  ba_window: 5

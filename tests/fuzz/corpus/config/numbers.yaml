@@ -1,0 +1,4 @@
+mapper:
+  floor_tolerance: .nan
+node:
+  refine_iterations: -1e309

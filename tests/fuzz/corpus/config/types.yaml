@@ -1,0 +1,5 @@
+train:
+  iterations: lots
+slam:
+  features: [1, 2]
+node: 3

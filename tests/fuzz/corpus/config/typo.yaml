@@ -1,0 +1,2 @@
+train:
+  typo_key: 1

@@ -1,0 +1,2 @@
+renderer:
+  x: 1

@@ -1,0 +1,51 @@
+#pragma once
+// Shared by the fuzz targets (tests/fuzz/fuzz_*.cpp). Each target is a libFuzzer entry
+// point (LLVMFuzzerTestOneInput). Built with -DODGS_FUZZ=ON (clang) it is a fuzzer; in the
+// default build replay_main.cpp runs it over its seed corpus as a ctest (fuzz_seeds_*).
+//
+// The contract a target checks: bad input may raise odgs::InputError (a clear message,
+// exit code 1 in the CLI); anything else leaving the loader (std::bad_alloc, out_of_range,
+// a segfault, a sanitizer report) or a loaded result that breaks the loader's promises
+// (non-finite values in a map, inconsistent buffers) is a finding: the target aborts.
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
+#include "odgs/capture/error.h"
+
+namespace odgs::fuzz {
+
+// Writes the input to a per-process scratch file with extension `ext` and returns its path
+// (the loaders under test read files).
+inline std::string write_input(const std::uint8_t* data, std::size_t size, const char* ext) {
+  static const std::string dir = [] {
+    const char* t = std::getenv("TMPDIR");
+    return std::string(t && *t ? t : "/tmp");
+  }();
+  const std::string path = dir + "/odgs_fuzz_" + std::to_string(::getpid()) + ext;
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return path;
+}
+
+// Runs `load`; InputError is the expected answer to bad input, returns false then.
+template <class F>
+bool loads(F&& load) {
+  try {
+    load();
+    return true;
+  } catch (const odgs::InputError&) {
+    return false;
+  }
+}
+
+[[noreturn]] inline void finding(const char* target, const std::string& what) {
+  std::fprintf(stderr, "fuzz %s: %s\n", target, what.c_str());
+  std::abort();
+}
+
+}  // namespace odgs::fuzz

@@ -1,0 +1,171 @@
+// Writes the seed corpora of the fuzz targets (tests/fuzz/corpus/<target>/): small valid
+// inputs of every format and the hostile cases of the reliability issue (list elements
+// before 'vertex', counts larger than the file, NaN / Inf, torn JPEG buffers). The files
+// are committed; rerun after a format change:  build/tests/fuzz_make_seeds tests/fuzz/corpus
+#include <cmath>
+#include <cstring>
+#include <iterator>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+#include "odgs/splat/map_checkpoint.h"
+#include "odgs/splat/ply.h"
+
+namespace fs = std::filesystem;
+using namespace odgs;
+
+namespace {
+
+fs::path root;
+
+void put(const std::string& target, const std::string& name, const std::string& bytes) {
+  fs::create_directories(root / target);
+  std::ofstream(root / target / name, std::ios::binary) << bytes;
+}
+
+splat::GaussianModel small_model(std::size_t n, int sh_degree) {
+  splat::GaussianModel m;
+  m.max_sh_degree = sh_degree;
+  m.active_sh_degree = sh_degree;
+  m.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    m.mean[3 * i] = 0.1f * i, m.mean[3 * i + 1] = -0.2f, m.mean[3 * i + 2] = 1.0f + i;
+    for (int k = 0; k < 3; ++k) m.log_scale[3 * i + k] = -3.0f + 0.1f * k;
+    m.quat[4 * i] = 1.0f;
+    m.opacity[i] = 0.5f;
+    m.set_rgb(i, 0.2f, 0.5f, 0.8f);
+  }
+  return m;
+}
+
+std::string header_of(const std::string& ply) { return ply.substr(0, ply.find("end_header\n") + 11); }
+
+void gaussian_ply_seeds() {
+  const std::string ok = splat::encode_gaussian_ply(small_model(3, 3));
+  put("gaussian_ply", "valid_sh3.ply", ok);
+  put("gaussian_ply", "valid_sh0.ply", splat::encode_gaussian_ply(small_model(2, 0)));
+  // A face element (with a list property) before vertex; a huge count before vertex.
+  std::string face = ok;
+  face.insert(face.find("element vertex"), "element face 1\nproperty list uchar int vertex_indices\n");
+  const std::string body = ok.substr(header_of(ok).size());
+  face = header_of(face) + std::string("\x03\x00\x00\x00\x00\x01\x00\x00\x00\x02\x00\x00\x00", 13) + body;
+  put("gaussian_ply", "face_first.ply", face);
+  std::string huge = ok;
+  huge.insert(huge.find("element vertex"), "element face 99999999999\nproperty list uchar int vertex_indices\n");
+  put("gaussian_ply", "huge_face_count.ply", huge);
+  std::string count = ok;
+  count.replace(count.find("element vertex 3"), 16, "element vertex 9223372036854775807");
+  put("gaussian_ply", "huge_vertex_count.ply", count);
+  std::string nan = ok;
+  const float q = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(&nan[header_of(ok).size() + 4], &q, 4);  // y of the first Gaussian
+  put("gaussian_ply", "nan_position.ply", nan);
+  put("gaussian_ply", "truncated.ply", ok.substr(0, ok.size() - 7));
+}
+
+void point_cloud_seeds() {
+  put("point_cloud", "ascii_rgb.ply",
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n0 0 1 255 0 0\n1 2 3 0 128 255\n");
+  put("point_cloud", "ascii_double_nocolor.ply",
+      "ply\nformat ascii 1.0\ncomment x\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\n"
+      "end_header\n0.5 -1e3 2\n");
+  std::string bin = "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                    "property float z\nproperty float red\nproperty float green\nproperty float blue\nend_header\n";
+  const unsigned char be_one[4] = {0x3F, 0x80, 0x00, 0x00};  // 1.0f big endian
+  for (int k = 0; k < 6; ++k) bin.append(reinterpret_cast<const char*>(be_one), 4);
+  put("point_cloud", "binary_big_endian.ply", bin);
+  put("point_cloud", "nan.ply",
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+      "nan 0 0\n");
+  put("point_cloud", "count_beyond_file.ply",
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\n"
+      "property float z\nend_header\n");
+}
+
+void config_seeds() {
+  std::ifstream in(fs::path(ODGS_SOURCE_DIR) / "config" / "default.yaml");
+  put("config", "default.yaml", std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()));
+  put("config", "typo.yaml", "train:\n  typo_key: 1\n");
+  put("config", "duplicate.yaml", "slam:\n  ba_window: 4\n  ba_window: 5\n");
+  put("config", "types.yaml", "train:\n  iterations: lots\nslam:\n  features: [1, 2]\nnode: 3\n");
+  put("config", "knn.yaml", "train:\n  init:\n    knn: 100000000\n");
+  put("config", "unknown_section.yaml", "renderer:\n  x: 1\n");
+  put("config", "numbers.yaml", "mapper:\n  floor_tolerance: .nan\nnode:\n  refine_iterations: -1e309\n");
+}
+
+void trajectory_seeds() {
+  put("trajectory", "tum.txt", "# timestamp tx ty tz qx qy qz qw\n0 0 0 0 0 0 0 1\n0.1 0.1 0 0 0 0 0.0499792 0.9987503\n");
+  put("trajectory", "gt_9_columns.txt", "0.0 0 1 2 3 0 0 0 1\n0.1 1 1 2 3 0 0 0 1\n");
+  put("trajectory", "bom_crlf.txt", "\xEF\xBB\xBF" "0 0 0 0 0 0 0 1\r\n1 0 0 0 0 0 0 1\r\n");
+  put("trajectory", "nan.txt", "0 nan 0 0 0 0 0 1\n");
+  put("trajectory", "not_unit.txt", "0 0 0 0 0 0 0 2\n");
+  put("trajectory", "decreasing.txt", "1 0 0 0 0 0 0 1\n0 0 0 0 0 0 0 1\n");
+}
+
+void jpeg_seeds() {
+  cv::Mat img(32, 64, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(255));
+  std::vector<unsigned char> small, big, progressive;
+  cv::imencode(".jpg", cv::Mat(32, 64, CV_8UC3, cv::Scalar(40, 90, 200)), small);
+  cv::imencode(".jpg", img, big, {cv::IMWRITE_JPEG_QUALITY, 98});
+  cv::imencode(".jpg", img, progressive, {cv::IMWRITE_JPEG_PROGRESSIVE, 1});
+  const std::string s(small.begin(), small.end()), b(big.begin(), big.end());
+  put("jpeg", "valid.jpg", s);
+  put("jpeg", "progressive.jpg", std::string(progressive.begin(), progressive.end()));
+  put("jpeg", "zero_padded.jpg", s + std::string(200, '\0'));
+  put("jpeg", "stale_tail.jpg", s + b.substr(s.size()));
+  put("jpeg", "truncated.jpg", b.substr(0, b.size() / 2));
+}
+
+void checkpoint_seeds() {
+  splat::MapCheckpoint c;
+  c.model = small_model(2, 1);
+  c.frames_consumed = 3;
+  c.mapper_iterations = 10;
+  c.source = "seed";
+  c.metadata_json = "{\"seed\": true}";
+  splat::CheckpointView v;
+  v.name = "000000.png";
+  v.width = 8;
+  v.height = 4;
+  v.image_bgr = cv::Mat(4, 8, CV_8UC3, cv::Scalar(1, 2, 3));
+  v.depth_points = {Eigen::Vector3f(0, 0, 1)};
+  c.views.push_back(v);
+  const fs::path p = root / "checkpoint" / "valid.odgs";
+  fs::create_directories(p.parent_path());
+  splat::save_checkpoint(p.string(), c);
+  std::ifstream in(p, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  put("checkpoint", "truncated.odgs", bytes.substr(0, bytes.size() * 2 / 3));
+  std::string version = bytes;
+  for (std::size_t i = 0; i + 4 < version.size() && i < 64; ++i)
+    if (version.compare(i, 4, "\x01\x00\x00\x00", 4) == 0) {  // the first little-endian 1: the version
+      version[i] = 9;
+      break;
+    }
+  put("checkpoint", "future_version.odgs", version);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::fprintf(stderr, "usage: %s CORPUS_ROOT\n", argv[0]);
+    return 2;
+  }
+  root = argv[1];
+  gaussian_ply_seeds();
+  point_cloud_seeds();
+  config_seeds();
+  trajectory_seeds();
+  jpeg_seeds();
+  checkpoint_seeds();
+  std::printf("seeds written under %s\n", root.c_str());
+  return 0;
+}

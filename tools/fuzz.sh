@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Fuzzes the parsers that read untrusted files (PLY maps and point clouds, the YAML config,
+# trajectory tables, MJPEG buffers, node checkpoints) with libFuzzer + ASan + UBSan.
+#   tools/fuzz.sh [--seconds S=60] [--jobs J=1] [TARGET...]   (default: every target)
+# Builds build-fuzz/ with clang (-DODGS_FUZZ=ON), copies each seed corpus
+# (tests/fuzz/corpus/<target>) to build-fuzz/corpus/<target> so what the fuzzer adds stays
+# out of the repository, runs each target for S seconds and prints a JSON summary
+# (build-fuzz/fuzz_report.json). A finding leaves crash-*/leak-*/timeout-* files in
+# build-fuzz/findings/<target>/ and makes the script exit 1; reproduce one with
+# build-fuzz/tests/fuzz_<target> FILE. Needs clang (tools/setup.sh installs it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds=60
+jobs=1
+targets=()
+while (($#)); do
+  case "$1" in
+    --seconds) seconds=$2; shift 2 ;;
+    --jobs) jobs=$2; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    -*) echo "fuzz.sh: unknown option $1" >&2; exit 2 ;;
+    *) targets+=("$1"); shift ;;
+  esac
+done
+all=(gaussian_ply point_cloud config trajectory jpeg checkpoint)
+((${#targets[@]})) || targets=("${all[@]}")
+command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (tools/setup.sh installs it)" >&2; exit 2; }
+if [ ! -f build-fuzz/CMakeCache.txt ]; then
+  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \
+    -DCMAKE_CXX_COMPILER=clang++ -DODGS_FUZZ=ON -DODGS_BUILD_BENCH=OFF
+fi
+cmake --build build-fuzz -j "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
+status=0
+report="{\n  \"seconds_per_target\": $seconds,\n  \"targets\": {"
+sep=""
+for t in "${targets[@]}"; do
+  corpus=build-fuzz/corpus/$t
+  findings=build-fuzz/findings/$t
+  mkdir -p "$corpus" "$findings"
+  cp -n tests/fuzz/corpus/"$t"/* "$corpus"/ 2> /dev/null || true
+  log=build-fuzz/findings/$t.log
+  echo "fuzz.sh: $t for ${seconds}s"
+  set +e
+  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+    build-fuzz/tests/fuzz_"$t" "$corpus" -max_total_time="$seconds" -jobs="$jobs" -workers="$jobs" \
+    -rss_limit_mb=2048 -max_len=65536 -timeout=10 -artifact_prefix="$findings"/ -print_final_stats=1 > "$log" 2>&1
+  rc=$?
+  set -e
+  runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  found=$(find "$findings" -maxdepth 1 -type f | wc -l)
+  if ((rc != 0 || found > 0)); then
+    status=1
+    echo "fuzz.sh: $t: FINDING (exit $rc, $found files in $findings); log $log" >&2
+    grep -m3 -E "ERROR|fuzz $t|runtime error" "$log" >&2 || true
+  fi
+  report+="$sep\n    \"$t\": {\"executions\": ${runs:-0}, \"corpus_files\": $(find "$corpus" -type f | wc -l), \"findings\": $found, \"exit_code\": $rc}"
+  sep=","
+done
+printf "%b\n  }\n}\n" "$report" | tee build-fuzz/fuzz_report.json
+exit $status
