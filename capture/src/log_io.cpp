@@ -102,6 +102,7 @@ Frame Log360::load_frame(std::size_t i, bool with_depth) const {
 
 cv::Mat read_image_checked(const std::string& path, int expected_width, int expected_height) {
   if (!fs::exists(path)) throw InputError(path, 0, "image file is missing");
+  if (fs::is_directory(path)) throw InputError(path, 0, "is a directory, not an image file");
   cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
   if (img.empty()) throw InputError(path, 0, "image cannot be decoded (corrupt or unsupported format)");
   if (expected_width > 0 && (img.cols != expected_width || img.rows != expected_height)) {
@@ -113,6 +114,7 @@ cv::Mat read_image_checked(const std::string& path, int expected_width, int expe
 }
 
 cv::Mat read_depth_png(const std::string& path) {
+  if (fs::is_directory(path)) throw InputError(path, 0, "is a directory, not a depth image");
   cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (raw.empty()) throw InputError(path, 0, "depth image missing or unreadable");
   if (raw.type() != CV_16UC1) throw InputError(path, 0, "depth image must be 16-bit single channel (mm)");

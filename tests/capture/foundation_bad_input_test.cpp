@@ -90,6 +90,9 @@ TEST_F(BadLog, ImageVanishedOrResizedAfterRead) {
   EXPECT_THAT(input_error_message([&] { log.load_frame(2); }), HasSubstr(image(2) + ": image file is missing"));
   ASSERT_TRUE(cv::imwrite(image(1), cv::Mat(5, 10, CV_8UC3, cv::Scalar::all(0))));
   EXPECT_THAT(input_error_message([&] { log.load_frame(1); }), HasSubstr(image(1) + ": image is 10x5, expected 8x4"));
+  fs::create_directory(image(2));  // a folder where the image was
+  EXPECT_THAT(input_error_message([&] { log.load_frame(2); }), HasSubstr(image(2) + ": is a directory, not an image file"));
+  EXPECT_THAT(input_error_message([&] { read_depth_png(image(2)); }), HasSubstr("is a directory, not a depth image"));
 }
 
 TEST_F(BadLog, WidthNotTwiceHeight) {

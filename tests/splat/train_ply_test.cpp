@@ -120,6 +120,11 @@ TEST(TrainPly, BadFilesGiveClearErrors) {
   const fs::path d = temp_dir();
   EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "missing.ply").string()); }), HasSubstr("cannot open PLY file"));
   EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "missing.ply").string()); }), HasSubstr("missing.ply"));
+  fs::create_directories(d / "folder.ply");
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "folder.ply").string()); }),
+              HasSubstr("folder.ply: is a directory, not a PLY file"));
+  EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "folder.ply").string()); }),
+              HasSubstr("is a directory, not a PLY file"));
   std::ofstream(d / "junk.ply") << "hello world\n";
   EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "junk.ply").string()); }), HasSubstr("not a PLY file"));
   {
