@@ -62,7 +62,7 @@ int run_map(odgs::runtime::Args& a) {
   if (!(speed > 0)) throw odgs::InputError("odgs map: --speed must be > 0");
   if (log.empty() && device.empty()) log = odgs::runtime::ensure_default_log(!quiet);
 
-  const odgs::runtime::ConfigSection root = odgs::runtime::load_config(config);
+  const odgs::runtime::ConfigSection root = odgs::runtime::load_checked_config(config);
   odgs::runtime::TrainConfig train = odgs::runtime::bind_train(root);
   odgs::slam::TrackerOptions tracker = odgs::runtime::bind_tracker(root);
   odgs::splat::MapperOptions mapper = odgs::runtime::bind_mapper(root);

@@ -32,7 +32,7 @@ int run_record(odgs::runtime::Args& a) {
   limits.max_seconds = a.get_double("seconds", 0);
   a.finish();
 
-  odgs::V4l2Options o = odgs::runtime::bind_capture(odgs::runtime::load_config(config_path));
+  odgs::V4l2Options o = odgs::runtime::bind_capture(odgs::runtime::load_checked_config(config_path));
   if (!device.empty()) o.device = device;
   if (!format.empty()) o.pixel_format = format;
   if (width > 0) o.width = static_cast<int>(width);

@@ -170,7 +170,7 @@ int run_track(odgs::runtime::Args& a) {
   // OpenCV's pool is off unless asked, so timings are per-core figures.
   cv::setNumThreads(static_cast<int>(threads));
 
-  const ConfigSection root = odgs::runtime::load_config(config_path);
+  const ConfigSection root = odgs::runtime::load_checked_config(config_path);
   odgs::slam::TrackerOptions options = odgs::runtime::bind_tracker(root);
   if (features > 0) options.features.max_features = static_cast<int>(features);
   if (window > 0) options.ba_window = static_cast<int>(window);

@@ -45,7 +45,7 @@ TrainJob parse_train_args(Args& a) {
   job.log_dir = a.require("log");
   job.out_dir = a.require("out");
   job.init_path = a.get("init", "");
-  job.cfg = bind_train(load_config(a.get("config", default_config_path())));
+  job.cfg = bind_train(load_checked_config(a.get("config", default_config_path())));
   TrainConfig& cfg = job.cfg;
   const bool has_budget = a.has("budget-seconds"), has_iters = a.has("iterations");
   job.eval_only = a.flag("eval-only");

@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include <cctype>
+
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -57,6 +59,44 @@ std::vector<double> ConfigSection::get_doubles(const std::string& key, std::size
 }
 
 int ConfigSection::line(const std::string& key) const { return has(key) ? node_[key].Mark().line + 1 : 0; }
+
+namespace {
+
+bool names_word(const std::string& text, const std::string& word) {
+  auto ident = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  for (std::size_t at = text.find(word); !word.empty() && at != std::string::npos; at = text.find(word, at + 1))
+    if ((at == 0 || !ident(text[at - 1])) && (at + word.size() == text.size() || !ident(text[at + word.size()])))
+      return true;
+  return false;
+}
+
+struct KeyMatch {
+  int line = 0, score = -1;
+  std::size_t length = 0;
+};
+
+void match_keys(const YAML::Node& node, const std::string& message, int ancestors_named, KeyMatch* best) {
+  if (!node.IsMap()) return;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) continue;
+    const std::string name = kv.first.Scalar();
+    const bool named = names_word(message, name);
+    if (named && !kv.second.IsMap()) {
+      const int score = ancestors_named;
+      if (score > best->score || (score == best->score && name.size() > best->length))
+        *best = {static_cast<int>(kv.first.Mark().line) + 1, score, name.size()};
+    }
+    match_keys(kv.second, message, ancestors_named + (named ? 1 : 0), best);
+  }
+}
+
+}  // namespace
+
+int ConfigSection::line_of_key_named_in(const std::string& message) const {
+  KeyMatch best;
+  match_keys(node_, message, 0, &best);
+  return best.line;
+}
 
 ConfigSection ConfigSection::optional_section(const std::string& key) const {
   if (!has(key) || node_[key].IsNull()) return ConfigSection(YAML::Node(), file_, path_.empty() ? key : path_ + "." + key);

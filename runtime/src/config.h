@@ -33,6 +33,11 @@ class ConfigSection {
   // errors found after a value was read (ranges, unknown names).
   int line(const std::string& key) const;
   std::string where(const std::string& key) const;
+  // 1-based line of the key of this section (or of a sub-section) that `message` names as a
+  // word ("ba_window must be >= 1" -> the line of ba_window), preferring keys whose parent
+  // sections the message also names; 0 when it names none. Gives the options structs'
+  // check() errors, which know the field but not the file, their line.
+  int line_of_key_named_in(const std::string& message) const;
   // Throws InputError for any key of this section not in `allowed`.
   void check_keys(const std::set<std::string>& allowed) const;
   const YAML::Node& node() const { return node_; }

@@ -1,4 +1,5 @@
 #include "config_bind.h"
+#include "config_bind_node.h"
 
 #include <algorithm>
 #include <charconv>
@@ -294,7 +295,7 @@ void TrainConfig::check() const {
 odgs::LogReadOptions bind_log(const ConfigSection& root) {
   odgs::LogReadOptions o;
   read_section(root, "log", o, [](auto& v, auto& x) { log_fields(v, x); });
-  check_in_file(root.file(), o);
+  check_in_file(root.optional_section("log"), o);
   return o;
 }
 
@@ -303,22 +304,33 @@ TrainConfig bind_train(const ConfigSection& root) {
   read_section(root, "train", c, [](auto& v, auto& x) { train_fields(v, x); });
   c.dataset.quat_order = bind_log(root).quat_order;
   c.init.max_sh_degree = c.trainer.sh_degree;
-  check_in_file(root.file(), c);
+  check_in_file(root.optional_section("train"), c);
   return c;
 }
 
 slam::TrackerOptions bind_tracker(const ConfigSection& root) {
   slam::TrackerOptions o;
   read_section(root, "slam", o, [](auto& v, auto& x) { tracker_fields(v, x); });
-  check_in_file(root.file(), o);
+  check_in_file(root.optional_section("slam"), o);
   return o;
 }
 
 odgs::V4l2Options bind_capture(const ConfigSection& root) {
   odgs::V4l2Options o;
   read_section(root, "capture", o, [](auto& v, auto& x) { capture_fields(v, x); });
-  check_in_file(root.file(), o);
+  check_in_file(root.optional_section("capture"), o);
   return o;
+}
+
+ConfigSection load_checked_config(const std::string& path) {
+  ConfigSection root = load_config(path);
+  bind_log(root);
+  bind_train(root);
+  bind_tracker(root);
+  bind_capture(root);
+  bind_mapper(root);
+  bind_node(root);
+  return root;
 }
 
 Json log_values(const odgs::LogReadOptions& o) {

@@ -49,6 +49,10 @@ odgs::LogReadOptions bind_log(const ConfigSection& root);      // log:
 TrainConfig bind_train(const ConfigSection& root);             // train: (+ log.quat_order)
 slam::TrackerOptions bind_tracker(const ConfigSection& root);  // slam:
 odgs::V4l2Options bind_capture(const ConfigSection& root);     // capture:
+// load_config(path), then every section bound once so that a bad value anywhere in the file
+// is an error naming its line, also in a section the command does not use (a typo in
+// capture: is not ignored by `odgs train`). Commands load their configuration with it.
+ConfigSection load_checked_config(const std::string& path);
 
 // Every key of a section with the value bound, in the file's layout (nested sections as
 // objects). Tests compare bindings with it; a report can record what a run used.
@@ -71,7 +75,7 @@ Json capture_values(const odgs::V4l2Options& options);
 //   ConfigReader r(root.optional_section("mapper"));
 //   mapper_fields(r, o);
 //   r.finish();
-//   check_in_file(r.section_file(), o);
+//   check_in_file(r.section(), o);
 
 class ConfigReader {
  public:
@@ -91,7 +95,7 @@ class ConfigReader {
   void section(const char* key, Body&& body);
   // Throws InputError (file, line, allowed keys) for any key of the section no visit named.
   void finish() const;
-  const std::string& section_file() const { return section_.file(); }
+  const ConfigSection& section() const { return section_; }
 
  private:
   bool take(const char* key);  // marks the key as allowed; true when the file sets it
@@ -118,15 +122,16 @@ class ConfigWriter {
   Json json_ = Json::object();
 };
 
-// options.check(), its InputError re-thrown naming `file`.
+// options.check(), its InputError re-thrown naming the file and, when the message names a key
+// of `section` (or of its sub-sections), that key's line.
 template <class Options>
-void check_in_file(const std::string& file, const Options& options) {
+void check_in_file(const ConfigSection& section, const Options& options) {
   try {
     options.check();
   } catch (const odgs::InputError& e) {
-    throw odgs::InputError(file, 0, e.what());
+    throw odgs::InputError(section.file(), section.line_of_key_named_in(e.what()), e.what());
   } catch (const std::invalid_argument& e) {  // library option checks that predate InputError
-    throw odgs::InputError(file, 0, e.what());
+    throw odgs::InputError(section.file(), section.line_of_key_named_in(e.what()), e.what());
   }
 }
 

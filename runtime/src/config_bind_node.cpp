@@ -63,7 +63,7 @@ splat::MapperOptions bind_mapper(const ConfigSection& root) {
   ConfigReader r(root.optional_section("mapper"));
   mapper_fields(r, o);
   r.finish();
-  check_in_file(r.section_file(), o);
+  check_in_file(r.section(), o);
   return o;
 }
 
@@ -72,7 +72,7 @@ NodeOptions bind_node(const ConfigSection& root) {
   ConfigReader r(root.optional_section("node"));
   node_fields(r, o);
   r.finish();
-  check_in_file(r.section_file(), o);
+  check_in_file(r.section(), o);
   return o;
 }
 

@@ -184,11 +184,28 @@ TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
   expect("t6.yaml", "train:\n  lr: 0.1\n", train, ":2:", "'train.lr' must be a mapping");
   expect("t7.yaml", "log:\n  quat_order: zyxw\n", [](const ConfigSection& r) { bind_log(r); }, ":2:",
          "must be one of: xyzw, wxyz");
-  // check() runs in the binder; its errors name the file.
-  expect("t8.yaml", "train:\n  sh_degree: 7\n", train, ": ", "sh_degree must be in 0..3");
-  expect("t9.yaml", "log:\n  fps_without_gt: 0\n", [](const ConfigSection& r) { bind_log(r); }, ": ", "fps_without_gt");
-  expect("t10.yaml", "capture:\n  width: -1\n", [](const ConfigSection& r) { bind_capture(r); }, ": ", "width");
-  expect("t11.yaml", "train:\n  render:\n    backend: vulkan\n", train, ": ", "render.backend 'vulkan' is not one of: auto");
+  // check() runs in the binder; its errors name the file and the line of the key they name.
+  expect("t8.yaml", "train:\n  sh_degree: 7\n", train, ":2: ", "sh_degree must be in 0..3");
+  expect("t9.yaml", "log:\n  fps_without_gt: 0\n", [](const ConfigSection& r) { bind_log(r); }, ":2: ", "fps_without_gt");
+  expect("t10.yaml", "capture:\n  device: /dev/video0\n  width: -1\n", [](const ConfigSection& r) { bind_capture(r); }, ":3: ",
+         "width");
+  expect("t11.yaml", "train:\n  iterations: 100\n  render:\n    backend: vulkan\n", train, ":4: ",
+         "render.backend 'vulkan' is not one of: auto");
+  // A key name the message shares with another section's key: the one under the section
+  // the message names wins (densify.interval, not a top-level interval).
+  expect("t12.yaml", "train:\n  densify:\n    start_iteration: 10\n    interval: 0\n", train, ":4: ", "interval must be >= 1");
+}
+
+// Commands load with load_checked_config: a bad value in a section the command does not
+// bind itself (capture: for `odgs train`) is still an error, with its line.
+TEST(ConfigBind, CheckedLoadRejectsBadValuesInEverySection) {
+  for (const char* text : {"capture:\n  fps: -3\n", "mapper:\n  floor_tolerance: 2\n", "node:\n  refine_iterations: -1\n",
+                           "slam:\n  ba_window: 0\n", "log:\n  fps_without_gt: -1\n", "train:\n  sh_degree: 9\n"}) {
+    const auto path = write_yaml("checked.yaml", text);
+    EXPECT_NO_THROW(load_config(path)) << text;
+    EXPECT_THAT(input_error_message([&] { load_checked_config(path); }), HasSubstr(path + ":2: ")) << text;
+  }
+  EXPECT_NO_THROW(load_checked_config(default_config_path()));
 }
 
 TEST(ConfigBind, TrainHonoursLogQuatOrder) {
