@@ -112,7 +112,9 @@ ConfigSection ConfigSection::section(const std::string& key) const {
 void ConfigSection::check_keys(const std::set<std::string>& allowed) const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
-    const std::string k = kv.first.as<std::string>();
+    if (!kv.first.IsScalar())
+      throw InputError(file_, kv.first.Mark().line + 1, "a key under '" + path_ + "' must be a name, not a list or mapping");
+    const std::string k = kv.first.Scalar();
     if (!allowed.count(k)) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
@@ -137,8 +139,12 @@ void check_no_duplicate_keys(const YAML::Node& n, const std::string& file, const
   if (!n.IsMap()) return;
   std::map<std::string, int> first_line;
   for (const auto& kv : n) {
-    const std::string k = kv.first.Scalar();
     const int line = kv.first.Mark().line + 1;
+    // A list or mapping used as a key ("? [a, b]: 1", found by fuzzing) names no option.
+    if (!kv.first.IsScalar())
+      throw InputError(file, line, "a key " + std::string(path.empty() ? "" : "under '" + path + "' ") +
+                                       "must be a name, not a list or mapping");
+    const std::string k = kv.first.Scalar();
     const std::string where = path.empty() ? k : path + "." + k;
     const auto [it, fresh] = first_line.emplace(k, line);
     if (!fresh)

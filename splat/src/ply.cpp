@@ -383,7 +383,12 @@ PointCloud read_point_cloud(const std::string& path) {
   if (ix < 0 || iy < 0 || iz < 0) throw InputError(path, 0, "vertex element lacks x, y or z");
   int ir = v->find("red"), ig = v->find("green"), ib = v->find("blue");
   if (ir < 0 || ig < 0 || ib < 0) ir = ig = ib = -1;
-  const bool byte_colour = ir >= 0 && v->props[ir].size == 1;
+  // Integer colours are 0..max of their type (uchar 0..255, ushort 0..65535), float ones 0..1.
+  auto colour_scale = [&](int k) {
+    const std::string& t = v->props[k].type;
+    const bool is_float = t == "float" || t == "double" || t == "float32" || t == "float64";
+    return is_float ? 1.0 : 1.0 / (std::ldexp(1.0, 8 * v->props[k].size) - 1.0);
+  };
   const std::size_t np = v->props.size();
   PointCloud pc;
   pc.xyz.reserve(v->count);
@@ -393,8 +398,17 @@ PointCloud read_point_cloud(const std::string& path) {
       throw InputError(path, 0, "vertex " + std::to_string(i) + " has a non-finite coordinate");
     pc.xyz.emplace_back(static_cast<float>(r[ix]), static_cast<float>(r[iy]), static_cast<float>(r[iz]));
     if (ir >= 0) {
-      const float s = byte_colour ? 1.0f / 255.0f : 1.0f;
-      pc.rgb.emplace_back(static_cast<float>(r[ir]) * s, static_cast<float>(r[ig]) * s, static_cast<float>(r[ib]) * s);
+      Eigen::Vector3f c;
+      const int channel[3] = {ir, ig, ib};
+      for (int k = 0; k < 3; ++k) {
+        const double value = r[channel[k]] * colour_scale(channel[k]);
+        if (!(value >= 0.0 && value <= 1.0))  // also NaN; a negative signed char
+          throw InputError(path, 0, "vertex " + std::to_string(i) + " has colour " + v->props[channel[k]].name + " = " +
+                                        std::to_string(r[channel[k]]) + " outside the range of its type " +
+                                        v->props[channel[k]].type + " (floats 0..1, integers 0..max)");
+        c[k] = static_cast<float>(value);
+      }
+      pc.rgb.push_back(c);
     }
   }
   return pc;

@@ -151,6 +151,11 @@ TEST(ConfigBind, AbsentOrEmptySectionsKeepDefaultsForeignSectionsAreRefused) {
   const auto foreign = write_yaml("foreign.yaml", "train:\nother_tool:\n  anything: 1\n");
   EXPECT_THAT(input_error_message([&] { load_config(foreign); }), HasSubstr("unknown key 'other_tool'"));
   EXPECT_THAT(input_error_message([] { load_config(write_yaml("list.yaml", "- 1\n- 2\n")); }), HasSubstr("mapping of sections"));
+  // Found by fuzzing: a list or mapping as a key ended in yaml-cpp's "bad conversion".
+  EXPECT_THAT(input_error_message([] { load_config(write_yaml("listkey.yaml", "train:\n  ? [a, b]\n  : 1\n")); }),
+              HasSubstr("listkey.yaml:2: a key under 'train' must be a name, not a list or mapping"));
+  EXPECT_THAT(input_error_message([] { load_config(write_yaml("mapkey.yaml", "? {x: 1}\n: 2\n")); }),
+              HasSubstr("a key must be a name"));
 }
 
 TEST(ConfigBind, UnknownKeyNamesFileLineAndAllowedKeys) {

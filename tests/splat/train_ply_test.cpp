@@ -120,6 +120,23 @@ TEST(TrainPly, BadFilesGiveClearErrors) {
   const fs::path d = temp_dir();
   EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "missing.ply").string()); }), HasSubstr("cannot open PLY file"));
   EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "missing.ply").string()); }), HasSubstr("missing.ply"));
+  // Found by fuzzing: float colours above 1 (and negative signed chars) were passed on.
+  std::ofstream(d / "colour.ply") << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                                     "property float z\nproperty float red\nproperty float green\nproperty float blue\n"
+                                     "end_header\n0 0 0 0.5 0.5 0.5\n0 0 1 1 2.5 0\n";
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "colour.ply").string()); }),
+              HasSubstr("vertex 1 has colour green = 2.500000 outside the range of its type float"));
+  std::ofstream(d / "char.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                                   "property float z\nproperty char red\nproperty char green\nproperty char blue\n"
+                                   "end_header\n0 0 0 -3 10 10\n";
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "char.ply").string()); }), HasSubstr("colour red = -3"));
+  std::ofstream(d / "ushort.ply") << "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                                     "property float z\nproperty ushort red\nproperty ushort green\nproperty ushort blue\n"
+                                     "end_header\n0 0 0 65535 0 32768\n";
+  const PointCloud sixteen = read_point_cloud((d / "ushort.ply").string());
+  ASSERT_EQ(sixteen.rgb.size(), 1u);
+  EXPECT_FLOAT_EQ(sixteen.rgb[0].x(), 1.0f);
+  EXPECT_NEAR(sixteen.rgb[0].z(), 0.5f, 1e-4);
   fs::create_directories(d / "folder.ply");
   EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "folder.ply").string()); }),
               HasSubstr("folder.ply: is a directory, not a PLY file"));
