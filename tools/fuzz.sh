@@ -7,7 +7,7 @@
 # out of the repository, runs each target for S seconds and prints a JSON summary
 # (build-fuzz/fuzz_report.json). A finding leaves crash-*/leak-*/timeout-* files in
 # build-fuzz/findings/<target>/ and makes the script exit 1; reproduce one with
-# build-fuzz/tests/fuzz_<target> FILE. Needs clang (tools/setup.sh installs it).
+# build-fuzz/tests/fuzz_<target> FILE. Needs clang + libFuzzer: tools/setup.sh --with-fuzz.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=60
@@ -24,7 +24,8 @@ while (($#)); do
 done
 all=(gaussian_ply point_cloud config trajectory jpeg checkpoint)
 ((${#targets[@]})) || targets=("${all[@]}")
-command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found (tools/setup.sh installs it)" >&2; exit 2; }
+tools/setup.sh --with-fuzz --no-build
+command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
 if [ ! -f build-fuzz/CMakeCache.txt ]; then
   cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang \
     -DCMAKE_CXX_COMPILER=clang++ -DODGS_FUZZ=ON -DODGS_BUILD_BENCH=OFF

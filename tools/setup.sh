@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages odgs needs (idempotent) and builds Release into build/.
-#   tools/setup.sh [--with-vm-tests] [--no-build] [--sanitize]
+#   tools/setup.sh [--with-vm-tests] [--with-fuzz] [--no-build] [--sanitize]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,6 +13,8 @@ PACKAGES=(
 # Host tools of the VM test. The guest kernel, its headers and v4l2loopback-dkms are only
 # downloaded and extracted (tools/vm/fetch_vm_debs.sh), never installed on the host.
 VM_PACKAGES=(qemu-system-x86 busybox-static cpio v4l-utils)
+# tools/fuzz.sh: clang with libFuzzer and the sanitizer runtimes.
+FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 with_vm=0
 
 build=1
@@ -20,6 +22,7 @@ sanitize=OFF
 for arg in "$@"; do
   case "$arg" in
     --with-vm-tests) PACKAGES+=("${VM_PACKAGES[@]}"); with_vm=1 ;;
+    --with-fuzz) PACKAGES+=("${FUZZ_PACKAGES[@]}") ;;
     --no-build) build=0 ;;
     --sanitize) sanitize=ON ;;
     -h|--help) sed -n '2,3p' "$0"; exit 0 ;;

@@ -164,6 +164,69 @@ TEST(RasterProjection, ErpPixelMatchesCameraModel) {
   }
 }
 
+// The ERP map written out here from its definition (conventions.h), independently of
+// projection.h: u = W (0.5 + lon / 2 pi), v = H (0.5 - lat / pi), lon = atan2(x, z),
+// lat = asin(-y / r).
+void reference_erp(const double* t, int W, int H, double* uv) {
+  const double r = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+  uv[0] = W * (0.5 + std::atan2(t[0], t[2]) / (2 * M_PI));
+  uv[1] = H * (0.5 - std::asin(-t[1] / r) / M_PI);
+}
+
+// The covariance Jacobian (and the mean's) must be d(u, v)/dt of the ERP map: every other
+// test checks the backward against the forward, so a J that is wrong the same way in both
+// passes them. Central differences of the independent map above, 2000 directions off the
+// seam and the pole clamp band, ranges 0.3 .. 50 m; then Sigma2D = J Sigma3D J^T + 0.3 I of
+// project_gaussian with that J.
+TEST(RasterProjection, CovarianceJacobianIsTheDerivativeOfTheErpMap) {
+  const int W = 2048, H = 1024;
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> U(0, 1);
+  double worst_J = 0, worst_mean = 0, worst_cov = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const double lon = (2 * U(rng) - 1) * 3.1, lat = (2 * U(rng) - 1) * 1.5, r = 0.3 * std::pow(50 / 0.3, U(rng));
+    const double t[3] = {r * std::cos(lat) * std::sin(lon), -r * std::sin(lat), r * std::cos(lat) * std::cos(lon)};
+    double fd[6];
+    for (int k = 0; k < 3; ++k) {
+      const double h = 1e-6 * r;
+      double tp[3] = {t[0], t[1], t[2]}, tm[3] = {t[0], t[1], t[2]}, up[2], um[2];
+      tp[k] += h, tm[k] -= h;
+      reference_erp(tp, W, H, up);
+      reference_erp(tm, W, H, um);
+      fd[k] = (up[0] - um[0]) / (2 * h), fd[3 + k] = (up[1] - um[1]) / (2 * h);
+    }
+    double J[6], P[6];
+    bool clamped = true;
+    raster::erp_cov_jacobian(t, W, H, J, &clamped);
+    raster::erp_mean_jacobian(t, W, H, P);
+    ASSERT_FALSE(clamped);
+    worst_J = std::max(worst_J, rel_err(J, fd, 6));
+    worst_mean = std::max(worst_mean, rel_err(P, fd, 6));
+    // Sigma2D of a random Gaussian at t (identity camera) against FD-J Sigma3D FD-J^T + 0.3 I.
+    const double ls[3] = {std::log(0.01 * r) + U(rng), std::log(0.01 * r) - U(rng), std::log(0.02 * r)};
+    const double q[4] = {U(rng) + 0.1, U(rng) - 0.5, U(rng) - 0.5, U(rng) - 0.5};
+    raster::CameraParams<double> cam = make_camera_params<double>(Equirectangular(W, H), Pose());
+    Projected<double> p;
+    ASSERT_EQ(raster::project_gaussian(cam, t, ls, q, 0.2, &p), raster::ProjectStatus::kOk);
+    double JS[6] = {0, 0, 0, 0, 0, 0};
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 3; ++j)
+        for (int k = 0; k < 3; ++k) JS[3 * i + j] += fd[3 * i + k] * p.c3.cov[3 * k + j];
+    double expect[3] = {raster::kCovDilation, 0, raster::kCovDilation};
+    for (int k = 0; k < 3; ++k) {
+      expect[0] += JS[k] * fd[k];
+      expect[1] += JS[k] * fd[3 + k];
+      expect[2] += JS[3 + k] * fd[3 + k];
+    }
+    worst_cov = std::max(worst_cov, rel_err(p.cov2d, expect, 3));
+  }
+  std::printf("[jacobian] worst relative error vs the ERP map's derivative: J %.2e, mean %.2e, Sigma2D %.2e\n", worst_J,
+              worst_mean, worst_cov);
+  EXPECT_LT(worst_J, 1e-6);
+  EXPECT_LT(worst_mean, 1e-6);
+  EXPECT_LT(worst_cov, 1e-6);
+}
+
 TEST(RasterProjection, ShGradientsMatchFiniteDifferences) {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> U(-1, 1);
