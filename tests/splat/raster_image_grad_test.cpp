@@ -4,7 +4,9 @@
 // opacities, all 48 SH coefficients at degree 3). Relative errors per family are printed.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 
 #include "raster_test_util.h"
@@ -46,10 +48,23 @@ double loss_and_grad(const RasterOutputT<double>& o, const Targets& t, const Los
   return L;
 }
 
-void check_image_gradients(const CameraModel& camera, bool erp, std::uint64_t seed, double tol) {
+// Hard cases: after the random Gaussians are made, `setup` may move / reshape some of them;
+// `skip_fd(family, k)` names parameters whose finite difference is not the gradient by
+// design (a quaternion of near-zero norm acts as the identity, its gradient is taken there).
+using Setup = std::function<void(Params<double>*, const Pose&)>;
+using SkipFd = std::function<bool(int family, std::size_t k)>;
+
+struct HardCaseOptions {
+  bool l2_only = false;  // L1's kink at a zero residual meets the renderer's discontinuities
+  double step = 1e-6;    // relative finite-difference step
+};
+
+void check_image_gradients(const CameraModel& camera, bool erp, std::uint64_t seed, double tol, std::size_t n = 6,
+                           const Setup& setup = {}, const SkipFd& skip_fd = {}, const HardCaseOptions& hard = {}) {
   const Pose pose = testing::random_pose(seed);
-  Params<double> p = testing::random_params<double>(6, seed + 1, pose, erp, 3);
+  Params<double> p = testing::random_params<double>(n, seed + 1, pose, erp, 3);
   if (erp) testing::place(&p, 5, pose, 3.1, 0.2, 1.7);  // one straddling the seam
+  if (setup) setup(&p, pose);
   const raster::CameraParams<double> cam = make_camera_params<double>(camera, pose);
   RenderOptions opt;
   opt.threads = 2;
@@ -58,6 +73,8 @@ void check_image_gradients(const CameraModel& camera, bool erp, std::uint64_t se
   RasterOutputT<double> out;
   engine.forward(p.view(), cam, opt, &out);
   ASSERT_GT(out.stats.visible, 3u);
+  for (double x : out.rgb) ASSERT_TRUE(std::isfinite(x));
+  for (double x : out.depth) ASSERT_TRUE(std::isfinite(x));
   std::mt19937_64 rng(seed + 3);
   std::uniform_real_distribution<double> U(0, 1);
   Targets t;
@@ -66,6 +83,7 @@ void check_image_gradients(const CameraModel& camera, bool erp, std::uint64_t se
   for (double x : out.depth) t.depth.push_back(x + 0.5 * (U(rng) - 0.5));
   const LossSpec specs[] = {{false, 1.0, 0.5, 0.2, "L2"}, {true, 1.0, 0.5, 0.2, "L1"}};
   for (const LossSpec& s : specs) {
+    if (hard.l2_only && s.l1) continue;
     std::vector<double> g_rgb, g_a, g_d;
     engine.forward(p.view(), cam, opt, &out);
     loss_and_grad(out, t, s, &g_rgb, &g_a, &g_d);
@@ -76,7 +94,9 @@ void check_image_gradients(const CameraModel& camera, bool erp, std::uint64_t se
       std::vector<double>& buf = p.family(f);
       double num2 = 0, den2 = 0;
       for (std::size_t k = 0; k < buf.size(); ++k) {
-        const double x = buf[k], h = 1e-6;
+        ASSERT_TRUE(std::isfinite((*analytic[f])[k])) << testing::family_name(f) << " " << k;
+        if (skip_fd && skip_fd(f, k)) continue;
+        const double x = buf[k], h = hard.step * std::max(1.0, std::abs(x));
         buf[k] = x + h;
         engine.forward(p.view(), cam, opt, &out);
         const double lp = loss_and_grad(out, t, s, nullptr, nullptr, nullptr);
@@ -112,6 +132,73 @@ namespace {
 // Partial tiles (72 = 4.5 tiles) including the wrapped last tile at the seam.
 TEST(RasterImageGradients, Erp72x36PartialTiles) {
   check_image_gradients(Equirectangular(72, 36), true, 43, 1e-5);
+}
+}  // namespace
+}  // namespace odgs::splat
+
+namespace odgs::splat {
+namespace {
+// The mission's hard cases, whole-image finite differences in double (issue 11): the pole
+// axis region and both sides of the cos-latitude clamp (|lat| > 89.943 deg), |lat| > 85 deg,
+// the longitude seam at +-179.9 deg, a Gaussian just beyond `near` (a tile-capped
+// footprint), log-scales -12 and +8, opacity logits +-100, quaternions of norm 1e-20 and
+// 1e20. Every image value and gradient must be finite; the gradients match the
+// differences (relative step 1e-6) except where noted.
+constexpr double kDeg = M_PI / 180.0;
+
+// Near the pole axis u changes like 1/rho: a 1e-7 step keeps the differences' truncation
+// error (h / rho)^2 below the tolerance.
+TEST(RasterImageGradients, HardCasesNearThePoles) {
+  check_image_gradients(
+      Equirectangular(64, 32), true, 51, 1e-5, 10,
+      [](Params<double>* p, const Pose& pose) {
+        const double lats[] = {86, -87.5, 89.9, 89.96, -89.99};  // the last two inside the clamp band
+        for (int i = 0; i < 5; ++i) testing::place(p, 5 + i, pose, 0.7 * i - 1.4, lats[i] * kDeg, 1.5 + 0.2 * i);
+      },
+      {}, HardCaseOptions{false, 1e-7});
+}
+
+// L2 only: with L1, a pixel whose residual is within a step's change of zero flips the
+// loss's sign, and these Gaussians (one just beyond near covering most of the image) make
+// the renderer's own discontinuities (early termination at T < 1e-4, the 1/255 alpha
+// floor) show up there; measured L1 errors 5e-3 .. 2e-2, L2 1e-8.
+TEST(RasterImageGradients, HardCasesSeamNearTinyAndSaturated) {
+  check_image_gradients(
+      Equirectangular(64, 32), true, 52, 1e-5, 12,
+      [](Params<double>* p, const Pose& pose) {
+        testing::place(p, 5, pose, 179.9 * kDeg, 0.1, 1.2);  // straddles the seam by a few pixels
+        testing::place(p, 6, pose, -179.95 * kDeg, -0.3, 2.0);
+        testing::place(p, 7, pose, 0.4, 0.1, 0.2 * 1.05);     // just beyond near = 0.2: a huge footprint
+        testing::place(p, 8, pose, -1.0, 0.2, 2.5);
+        for (int k = 0; k < 3; ++k) p->log_scale[3 * 8 + k] = -12.0;  // far below a pixel
+        p->opacity[10] = 100.0, p->opacity[11] = -100.0;
+      },
+      {}, HardCaseOptions{true, 1e-6});
+}
+
+// A log-scale of +8 (a 3 km needle passing the camera): Sigma3D's condition number ~1e9
+// makes the forward itself lose digits, so small steps measure round-off (errors grow from
+// 5e-5 at 1e-6 to 4e-3 at 1e-8); at a 1e-4 step the gradients agree to 6e-5.
+TEST(RasterImageGradients, HardCasesHugeLogScale) {
+  check_image_gradients(
+      Equirectangular(64, 32), true, 52, 1e-4, 12,
+      [](Params<double>* p, const Pose& pose) {
+        testing::place(p, 9, pose, 1.3, -0.2, 3.0);
+        p->log_scale[3 * 9] = 8.0;
+      },
+      {}, HardCaseOptions{true, 1e-4});
+}
+
+TEST(RasterImageGradients, HardCasesDegenerateQuaternions) {
+  check_image_gradients(
+      Equirectangular(64, 32), true, 53, 1e-5, 8,
+      [](Params<double>* p, const Pose& pose) {
+        testing::place(p, 6, pose, 0.5, 0.1, 1.5);
+        testing::place(p, 7, pose, -0.8, -0.2, 1.8);
+        for (int k = 0; k < 4; ++k) p->quat[4 * 6 + k] = 1e-20 * (k + 1);  // acts as the identity
+        for (int k = 0; k < 4; ++k) p->quat[4 * 7 + k] = 1e20 * (k == 0 ? 0.9 : 0.2);
+      },
+      [](int family, std::size_t k) { return family == 2 && k / 4 == 6; });
 }
 }  // namespace
 }  // namespace odgs::splat
