@@ -28,8 +28,8 @@ set_tests_properties(odgs_help PROPERTIES PASS_REGULAR_EXPRESSION "commands:" LA
 # Boots Debian's stock kernel in QEMU (TCG) with vivid + v4l2loopback and runs odgs's real
 # V4L2 backend against them. Label `vm`; exits 77 (SKIP) when qemu or the kernel debs from
 # `tools/setup.sh --with-vm-tests` are missing, so the default suite never needs it.
-# Not in sanitizer builds: the in-VM probe is linked -static, which ASan cannot do.
-if(NOT ODGS_SANITIZE)
+# Not in sanitizer builds: the in-VM probe is linked -static, which ASan and TSan cannot do.
+if(NOT ODGS_SANITIZE AND NOT ODGS_TSAN)
 set(_odgs_vm_probe_sources
   ${PROJECT_SOURCE_DIR}/tools/vm/vm_probe.cpp
   ${PROJECT_SOURCE_DIR}/capture/src/v4l2_capture.cpp ${PROJECT_SOURCE_DIR}/capture/src/v4l2_sys.cpp

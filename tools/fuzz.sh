@@ -22,7 +22,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(gaussian_ply point_cloud config trajectory jpeg checkpoint)
+all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv)
 ((${#targets[@]})) || targets=("${all[@]}")
 tools/setup.sh --with-fuzz --no-build
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }

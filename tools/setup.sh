@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages odgs needs (idempotent) and builds Release into build/.
-#   tools/setup.sh [--with-vm-tests] [--with-fuzz] [--no-build] [--sanitize]
+#   tools/setup.sh [--with-vm-tests] [--with-fuzz] [--no-build] [--sanitize | --tsan]
+# --sanitize builds build-sanitize/ (ASan + UBSan), --tsan build-tsan/ (ThreadSanitizer).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,12 +20,14 @@ with_vm=0
 
 build=1
 sanitize=OFF
+tsan=OFF
 for arg in "$@"; do
   case "$arg" in
     --with-vm-tests) PACKAGES+=("${VM_PACKAGES[@]}"); with_vm=1 ;;
     --with-fuzz) PACKAGES+=("${FUZZ_PACKAGES[@]}") ;;
     --no-build) build=0 ;;
     --sanitize) sanitize=ON ;;
+    --tsan) tsan=ON ;;
     -h|--help) sed -n '2,3p' "$0"; exit 0 ;;
     *) echo "setup.sh: unknown option $arg" >&2; exit 2 ;;
   esac
@@ -51,8 +54,9 @@ fi
 if ((build)); then
   builddir=build
   [ "$sanitize" = ON ] && builddir=build-sanitize
+  [ "$tsan" = ON ] && builddir=build-tsan
   if [ ! -f "$builddir/CMakeCache.txt" ]; then
-    cmake -S . -B "$builddir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DODGS_SANITIZE="$sanitize"
+    cmake -S . -B "$builddir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DODGS_SANITIZE="$sanitize" -DODGS_TSAN="$tsan"
   fi
   cmake --build "$builddir" -j "$(nproc)"
   echo "setup.sh: built $builddir/odgs"

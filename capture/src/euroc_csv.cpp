@@ -1,5 +1,6 @@
 // data.csv / frames.csv parsing for EuRoC camera folders (OpenCV-free).
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -29,9 +30,14 @@ std::vector<std::string> split_csv(const std::string& line) {
 }
 
 std::int64_t parse_int64(const std::string& file, int line, const std::string& text, const char* what) {
-  if (text.empty() || !std::all_of(text.begin() + (text[0] == '-' ? 1 : 0), text.end(), ::isdigit) || text.size() > 19)
-    throw InputError(file, line, std::string(what) + " '" + text + "' is not an integer");
-  return std::stoll(text);
+  // from_chars: no exceptions ("-" alone and 19-digit values above INT64_MAX made std::stoll
+  // throw past the InputError contract: found by fuzzing).
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+    throw InputError(file, line, std::string(what) + " '" + text + "' is not an integer" +
+                                     (ec == std::errc::result_out_of_range ? " (out of range)" : ""));
+  return v;
 }
 
 }  // namespace
@@ -63,6 +69,9 @@ std::vector<EurocEntry> read_euroc_csv(const std::string& cam_dir) {
     if (e.timestamp_ns <= last) throw InputError(csv, n, "timestamps must increase");
     last = e.timestamp_ns;
     e.filename = f[1];
+    // A plain name inside data/: "../x" or "a/b" would read files from elsewhere.
+    if (e.filename.empty() || e.filename.find('/') != std::string::npos || e.filename == "." || e.filename == "..")
+      throw InputError(csv, n, "filename '" + e.filename + "' must be a plain file name inside data/");
     e.path = cam_dir + "/data/" + f[1];
     e.line = n;
     if (!fs::is_regular_file(e.path)) throw InputError(csv, n, "listed image is missing: " + e.path);

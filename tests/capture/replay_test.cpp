@@ -132,6 +132,14 @@ TEST(Replay, EurocBadInputsAreClearErrors) {
   EXPECT_NE(error_of([&] { make_euroc_replay(empty.str()); }).find("no mav0/cam0/data.csv"), std::string::npos);
   test::write_bytes(empty / "mav0/cam0/data.csv", "#timestamp [ns],filename\n12x,a.jpg\n");
   EXPECT_NE(error_of([&] { make_euroc_replay(empty.str()); }).find("data.csv:2: timestamp '12x'"), std::string::npos);
+  // Found by the euroc_csv fuzz target: these ended in std::stoll's exceptions (exit 3).
+  test::write_bytes(empty / "mav0/cam0/data.csv", "9999999999999999999,a.jpg\n");
+  EXPECT_NE(error_of([&] { make_euroc_replay(empty.str()); }).find("is not an integer (out of range)"), std::string::npos);
+  test::write_bytes(empty / "mav0/cam0/data.csv", "-,a.jpg\n");
+  EXPECT_NE(error_of([&] { make_euroc_replay(empty.str()); }).find("timestamp '-' is not an integer"), std::string::npos);
+  test::write_bytes(empty / "mav0/cam0/data.csv", "1000,../../secret.jpg\n");
+  EXPECT_NE(error_of([&] { make_euroc_replay(empty.str()); }).find("must be a plain file name inside data/"),
+            std::string::npos);
 }
 
 TEST(Replay, FolderWithTimestampsTxt) {
