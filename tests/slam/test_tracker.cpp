@@ -208,31 +208,6 @@ TEST(Tracker, MapExposesKeyframesPointsAndCovisibility) {
   }
 }
 
-
-void seam_stats(const char* name, const Log360& log) {
-  Tracker tracker(test_options());
-  // point-id threshold per keyframe
-  std::map<int, std::size_t> existing;
-  for (std::size_t i = 0; i < log.frames.size(); ++i) {
-    const std::size_t np = tracker.map().points().size();
-    const TrackResult res = tracker.track(log.load_frame(i));
-    if (res.keyframe) existing[tracker.map().num_keyframes() - 1] = np;
-  }
-  const Map& map = tracker.map();
-  for (double z : {2.0, 4.0, 8.0, 16.0}) {
-    int seam_n = 0, seam_t = 0, mid_n = 0, mid_t = 0;
-    for (const auto& [kf, np] : existing) {
-      const auto& K = map.keyframe(kf);
-      for (std::size_t kp = 0; kp < K.features.pixels.size(); ++kp) {
-        const double u = K.features.pixels[kp].x;
-        const bool tracked = K.point_ids[kp] >= 0 && static_cast<std::size_t>(K.point_ids[kp]) < np;
-        if (u < z || u > kWidth - z) seam_n++, seam_t += tracked;
-        if (std::abs(u - kWidth / 2.0) < z) mid_n++, mid_t += tracked;
-      }
-    }
-    std::fprintf(stderr, "EXP %s z %.0f seam %d/%d = %.3f mid %d/%d = %.3f\n", name, z, seam_t, seam_n, double(seam_t) / seam_n, mid_t, mid_n, double(mid_t) / mid_n);
-  }
-}
 // A frame from a different scene (a corridor of another seed: textured, 800 features,
 // nothing of this map in it) gets no pose, and the next real frame is relocalised.
 TEST(Tracker, FrameOfAnotherSceneIsLostNotPosed) {
