@@ -482,7 +482,8 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   pool.parallel_for(static_cast<std::size_t>(ntiles), [&](std::size_t t, int thread) {
     Scratch& s = scratch[thread];
     const std::uint32_t b = tile_offset[t], e = tile_offset[t + 1];
-    sort_tile(&entry_key[b], &entry_gauss[b], &entry_slot[b], e - b, &s.sort_tmp);
+    // .data() + b: the entry arrays are empty when no Gaussian is visible (&v[0] of an empty vector is UB).
+    sort_tile(entry_key.data() + b, entry_gauss.data() + b, entry_slot.data() + b, e - b, &s.sort_tmp);
     const raster::TileList<T> L = gather(static_cast<int>(t), true);
     raster::TileForwardArgs<T> a;
     a.x0 = static_cast<int>(t % gx) * kTileSize, a.y0 = static_cast<int>(t / gx) * kTileSize;
