@@ -65,7 +65,12 @@ int run_record(odgs::runtime::Args& a) {
   odgs::runtime::write_json_atomic(out + "/record_summary.json", odgs::runtime::record_summary_json(o.device, r));
   std::printf("%s\nsummary: %s/record_summary.json; replay with the EuRoC reader (folder %s)\n",
               odgs::runtime::record_summary_line(r).c_str(), out.c_str(), out.c_str());
-  return r.frames > 0 ? 0 : 1;
+  if (r.frames == 0) {  // nothing to replay: an error, said as one
+    std::fprintf(stderr, "odgs record: error: no frame recorded (%s); %s holds an empty recording\n", r.end_reason.c_str(),
+                 out.c_str());
+    return 1;
+  }
+  return 0;
 }
 
 }  // namespace
