@@ -181,7 +181,12 @@ struct LibcameraSource::Impl {
     }
     have_seq = true;
     last_seq = seq;
-    if (ok && is_jpeg_fourcc(fourcc_code)) ok = jpeg_looks_complete(raw.data.data(), raw.data.size());
+    if (ok && is_jpeg_fourcc(fourcc_code)) {
+      // Keep the JPEG up to its EOI (padding or a stale tail may follow, as with V4L2).
+      const std::size_t end = jpeg_end_of_image(raw.data.data(), raw.data.size());
+      ok = end > 0;
+      raw.data.resize(end);
+    }
     if (!ok || raw.data.empty()) {
       ++stats.rejected;
       ++lost_pending;
