@@ -44,9 +44,10 @@ std::int64_t parse_int64(const std::string& file, int line, const std::string& t
 
 std::string find_euroc_camera_dir(const std::string& root, const std::string& camera) {
   const fs::path r(root);
-  if (!fs::exists(r)) throw InputError(root, 0, "recording folder does not exist");
+  std::error_code ec;
+  if (!fs::exists(r, ec)) throw InputError(root, 0, "recording folder does not exist");
   for (const fs::path& c : {r / "mav0" / camera, r / camera, r})
-    if (fs::is_regular_file(c / "data.csv")) return c.string();
+    if (fs::is_regular_file(c / "data.csv", ec)) return c.string();
   throw InputError(root, 0, "not a EuRoC/ASL folder: no mav0/" + camera + "/data.csv");
 }
 
@@ -74,7 +75,8 @@ std::vector<EurocEntry> read_euroc_csv(const std::string& cam_dir) {
       throw InputError(csv, n, "filename '" + e.filename + "' must be a plain file name inside data/");
     e.path = cam_dir + "/data/" + f[1];
     e.line = n;
-    if (!fs::is_regular_file(e.path)) throw InputError(csv, n, "listed image is missing: " + e.path);
+    std::error_code ec;  // the non-throwing form: a 4000-character name is ENAMETOOLONG (found by fuzzing)
+    if (!fs::is_regular_file(e.path, ec)) throw InputError(csv, n, "listed image is missing: " + e.path);
     entries.push_back(e);
   }
   if (entries.empty()) throw InputError(csv, 0, "no frames listed");
