@@ -413,7 +413,10 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
     ++lost_pending_;
     return GrabStatus::kNoFrame;
   }
-  if (is_jpeg_fourcc(format_.pixel_format) && !jpeg_looks_complete(out->data.data(), out->data.size())) {
+  // One walk of the JPEG structure: its end tells completeness and where to cut (below).
+  const std::size_t jpeg_end =
+      is_jpeg_fourcc(format_.pixel_format) ? jpeg_end_of_image(out->data.data(), out->data.size()) : 0;
+  if (is_jpeg_fourcc(format_.pixel_format) && jpeg_end == 0) {
     ++counters_.truncated_jpeg;
     ++lost_pending_;
     return GrabStatus::kNoFrame;
@@ -430,11 +433,10 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
     // full-size first buffer) or the stale tail of an earlier, longer frame in a re-used
     // buffer (v4l2loopback reports the larger bytesused). The stored JPEG is then exactly
     // the camera's.
-    const std::size_t end = jpeg_end_of_image(out->data.data(), out->data.size());
-    if (std::any_of(out->data.begin() + static_cast<std::ptrdiff_t>(end), out->data.end(),
+    if (std::any_of(out->data.begin() + static_cast<std::ptrdiff_t>(jpeg_end), out->data.end(),
                     [](std::uint8_t b) { return b != 0; }))
       ++counters_.stale_tail;
-    out->data.resize(end);
+    out->data.resize(jpeg_end);
   }
   out->pixel_format = format_.pixel_format;
   out->width = format_.width;

@@ -112,9 +112,7 @@ ConfigSection ConfigSection::section(const std::string& key) const {
 void ConfigSection::check_keys(const std::set<std::string>& allowed) const {
   if (!node_.IsMap()) return;
   for (const auto& kv : node_) {
-    if (!kv.first.IsScalar())
-      throw InputError(file_, kv.first.Mark().line + 1, "a key under '" + path_ + "' must be a name, not a list or mapping");
-    const std::string k = kv.first.Scalar();
+    const std::string k = kv.first.Scalar();  // load_config already refused non-scalar keys
     if (!allowed.count(k)) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
