@@ -53,6 +53,9 @@ find_package(opengv REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
+# The render service (odgs serve): Debian's libcpp-httplib-dev, a compiled library whose
+# header needs the same feature macros it was built with (pkg-config's Cflags carry them).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(OdgsLibrary)

@@ -6,3 +6,5 @@ foreach(_b IN LISTS _bench_srcs)
   target_link_libraries(bench_${_n} PRIVATE odgs_runtime benchmark::benchmark)
   set_target_properties(bench_${_n} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()
+# bench_serve is an HTTP client of the render service.
+target_link_libraries(bench_serve PRIVATE PkgConfig::HTTPLIB)

@@ -195,6 +195,10 @@ node:                           # (the hold-out split is train.hold_out_every: t
   scale_update_threshold: 0.01  # a re-estimate is applied when it changes the scale by more than this
   checkpoint_every_keyframes: 10  # OUT/checkpoint.odgs (atomic) every N mapped keyframes, and at the end; 0 = only at the end
   progress_interval_s: 2.0      # seconds between progress lines
+  serve_port: -1                # render service while mapping (odgs serve --help): -1 off, 0 any free port; --serve [PORT]
+  serve_bind: 127.0.0.1         # its address (loopback; anything else is reachable from the network); --bind ADDR
+  serve_publish_interval_s: 1.0 # seconds between map snapshots handed to the service
+  serve_render_threads: 1       # rasterizer threads per request (the other cores map)
   pose_refine:                  # held-out frames' poses refined against the map at the end
     iterations: 25              # Adam steps
     lr_rotation: 5.0e-4         # radians per step

@@ -3,7 +3,8 @@ file(GLOB _runtime_lib_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.
 list(FILTER _runtime_lib_srcs EXCLUDE REGEX "/main\\.cpp$")
 add_library(odgs_runtime STATIC ${_runtime_lib_srcs})
 target_include_directories(odgs_runtime PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(odgs_runtime PUBLIC odgs_capture odgs_slam odgs_splat odgs_synth yaml-cpp nlohmann_json::nlohmann_json)
+target_link_libraries(odgs_runtime PUBLIC odgs_capture odgs_slam odgs_splat odgs_synth yaml-cpp nlohmann_json::nlohmann_json
+  PRIVATE PkgConfig::HTTPLIB)
 target_compile_definitions(odgs_runtime PUBLIC ODGS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Subcommands register themselves (static registrars), so they are compiled

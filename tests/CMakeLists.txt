@@ -15,7 +15,7 @@ odgs_add_test_suite(capture odgs_capture odgs_synth)
 odgs_add_test_suite(synth odgs_synth)
 odgs_add_test_suite(slam odgs_slam odgs_synth)
 odgs_add_test_suite(splat odgs_splat odgs_synth)
-odgs_add_test_suite(runtime odgs_runtime)
+odgs_add_test_suite(runtime odgs_runtime PkgConfig::HTTPLIB)
 
 # Parser fuzz targets; their seed corpora run in the default suite (label fuzz).
 add_subdirectory(fuzz)
@@ -51,6 +51,18 @@ endif()
 # The main job end to end on a tiny synthetic log.
 add_test(NAME odgs_map_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/map_smoke.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_map_smoke PROPERTIES LABELS runtime TIMEOUT 120)
+# Batch renders with depth and odgs serve over a real socket.
+add_test(NAME odgs_render_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/render_cli.sh $<TARGET_FILE:odgs>)
+set_tests_properties(odgs_render_cli PROPERTIES LABELS runtime TIMEOUT 120)
+# The viewer page (GET /) in headless chromium; skipped (exit 77, with the reason) without it.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME odgs_viewer_browser COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/runtime/viewer_browser.py
+           $<TARGET_FILE:odgs>)
+  set_tests_properties(odgs_viewer_browser PROPERTIES LABELS runtime TIMEOUT 180 SKIP_RETURN_CODE 77)
+else()
+  message(WARNING "python3 not found: the viewer page's browser test (tests/runtime/viewer_browser.py) is not run")
+endif()
 # Every command's --help, exit code 1 with a one-line error for bad input, odgs map --poses track.
 add_test(NAME odgs_cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/cli_contract.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_cli_contract PROPERTIES LABELS runtime TIMEOUT 120)

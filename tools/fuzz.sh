@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes the parsers that read untrusted files (PLY maps and point clouds, the YAML config,
-# trajectory tables, MJPEG buffers, node checkpoints) with libFuzzer + ASan + UBSan.
+# trajectory tables, MJPEG buffers, node checkpoints, render requests) with libFuzzer + ASan + UBSan.
 #   tools/fuzz.sh [--seconds S=60] [--jobs J=1] [TARGET...]   (default: every target)
 # Builds build-fuzz/ with clang (-DODGS_FUZZ=ON), copies each seed corpus
 # (tests/fuzz/corpus/<target>) to build-fuzz/corpus/<target> so what the fuzzer adds stays
@@ -22,7 +22,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv)
+all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request)
 ((${#targets[@]})) || targets=("${all[@]}")
 tools/setup.sh --with-fuzz --no-build
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
@@ -42,9 +42,11 @@ for t in "${targets[@]}"; do
   log=build-fuzz/findings/$t.log
   echo "fuzz.sh: $t for ${seconds}s"
   set +e
-  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-    build-fuzz/tests/fuzz_"$t" "$corpus" -max_total_time="$seconds" -jobs="$jobs" -workers="$jobs" \
-    -rss_limit_mb=2048 -max_len=65536 -timeout=10 -artifact_prefix="$findings"/ -print_final_stats=1 > "$log" 2>&1
+  # From build-fuzz/: with --jobs, libFuzzer writes its fuzz-N.log files into the working directory.
+  (cd build-fuzz && ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 \
+    UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+    tests/fuzz_"$t" corpus/"$t" -max_total_time="$seconds" -jobs="$jobs" -workers="$jobs" \
+    -rss_limit_mb=2048 -max_len=65536 -timeout=10 -artifact_prefix=findings/"$t"/ -print_final_stats=1) > "$log" 2>&1
   rc=$?
   set -e
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

@@ -7,9 +7,10 @@ cd "$(dirname "$0")/.."
 
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
-  libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libceres-dev libopengv-dev
+  libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcpp-httplib-dev libceres-dev libopengv-dev
   libcamera-dev libv4l-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3 chromium  # tests/runtime/viewer_browser.py: the viewer page in a headless browser
 )
 # Host tools of the VM test. The guest kernel, its headers and v4l2loopback-dkms are only
 # downloaded and extracted (tools/vm/fetch_vm_debs.sh), never installed on the host.

@@ -1,7 +1,9 @@
 // odgs map: the mapping node (capture -> front end -> incremental ODGS mapper) on a replay
 // (default: the bundled synthetic room) or a live V4L2 camera. The work is MappingNode
 // (runtime/src/node.h); this file parses flags and prints.
+#include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -56,6 +58,9 @@ int run_map(odgs::runtime::Args& a) {
   const long long threads = a.get_int("threads", -1, -1, 1024);
   const std::string backend = a.get("backend", "auto");
   const std::string resume = a.get("resume", "");
+  const std::optional<std::string> serve = a.flag_or_value("serve");
+  const bool has_bind = a.has("bind");
+  const std::string serve_bind = a.get("bind", "");
   a.finish();
   if (!log.empty() && !device.empty()) throw odgs::InputError("odgs map: give --log or --device, not both");
   if (!device.empty() && poses == "gt") throw odgs::InputError("odgs map: --poses gt needs a log with gt.txt, not a live camera");
@@ -80,6 +85,19 @@ int run_map(odgs::runtime::Args& a) {
   if (seed >= 0) train.trainer.seed = mapper.seed = static_cast<std::uint64_t>(seed);
   if (threads >= 0) train.trainer.render.threads = static_cast<int>(threads);
   if (!log.empty() && fs::exists(fs::path(log) / "images")) node.log_dir = log;
+  if (serve) {
+    if (node.serve_port < 0) node.serve_port = 8090;
+    if (!serve->empty()) {
+      char* end = nullptr;
+      const long p = std::strtol(serve->c_str(), &end, 10);
+      if (*end != '\0' || p < 0 || p > 65535) throw odgs::InputError("odgs map: --serve takes a port in [0, 65535], got '" + *serve + "'");
+      node.serve_port = static_cast<int>(p);
+    }
+  }
+  if (has_bind) {
+    if (node.serve_port < 0) throw odgs::InputError("odgs map: --bind needs --serve (or node.serve_port in the config)");
+    node.serve_bind = serve_bind;
+  }
   node.check();
 
   std::unique_ptr<odgs::FrameSource> source = open_source(log, device, node.realtime, speed, root, quiet);
@@ -111,6 +129,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "odgs map [--log DIR | --device /dev/videoN] [--out DIR=out/map] [--poses track|gt] [--realtime [--speed X]]\n"
     "         [--refine-seconds S | --refine-iterations N] [--camera-height M] [--config YAML] [--seed N]\n"
     "         [--threads N] [--backend cpu|auto] [--max-frames N] [--resume OUT] [--no-images] [--quiet]\n"
+    "         [--serve [PORT=8090] [--bind ADDR]]\n"
     "  --log DIR         any replay source: 360VO log, EuRoC folder (odgs record), folder with\n"
     "                    timestamps.txt, ERP video; default: the bundled synthetic room (rendered into\n"
     "                    the cache directory on first use; $ODGS_CACHE_DIR overrides the location)\n"
@@ -121,6 +140,9 @@ ODGS_COMMAND(odgs::runtime::Command{
     "                    tracking or mapping lags, as with a live camera. Default: deterministic, every\n"
     "                    frame, a fixed mapper schedule, the same output every run\n"
     "  --refine-seconds  refinement at the end for this long (default node.refine_iterations iterations)\n"
+    "  --serve [PORT]    the render service (odgs serve --help) while mapping, from snapshots the mapper\n"
+    "                    publishes about once a second and with the final map; stops when the node ends.\n"
+    "                    Loopback unless --bind names another address; 0 = any free port (printed)\n"
     "  --resume OUT      continue from OUT/checkpoint.odgs (same source and config; the frames it had\n"
     "                    consumed run through the front end again, then mapping goes on)\n"
     "  --camera-height   metres above the floor (slam.camera_height): the map is scaled to metres\n"

@@ -48,6 +48,13 @@ bool Args::flag(const std::string& name) {
   return flags_.count(name) > 0;
 }
 
+std::optional<std::string> Args::flag_or_value(const std::string& name) {
+  used_.insert(name);
+  if (flags_.count(name)) return std::string();
+  if (!values_.count(name)) return std::nullopt;
+  return get(name, "");
+}
+
 bool Args::has(const std::string& name) const {
   return values_.count(name) > 0 || flags_.count(name) > 0;
 }

@@ -3,6 +3,7 @@
 // registers itself with ODGS_COMMAND, so adding one needs no edit elsewhere.
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -18,6 +19,9 @@ class Args {
   const std::string& command() const { return command_; }
   bool flag(const std::string& name);  // "--name" with no value
   bool has(const std::string& name) const;
+  // An option with an optional value ("--depth" or "--depth z"): nullopt when absent, ""
+  // for the bare flag, else its one value.
+  std::optional<std::string> flag_or_value(const std::string& name);
   std::string get(const std::string& name, const std::string& fallback);
   std::string require(const std::string& name);  // throws InputError when absent
   double get_double(const std::string& name, double fallback);

@@ -48,6 +48,10 @@ void node_fields(V& v, O& o) {
   v("scale_update_threshold", o.scale_update_threshold);
   v("checkpoint_every_keyframes", o.checkpoint_every_keyframes);
   v("progress_interval_s", o.progress_interval_s);
+  v("serve_port", o.serve_port);
+  v("serve_bind", o.serve_bind);
+  v("serve_publish_interval_s", o.serve_publish_interval_s);
+  v("serve_render_threads", o.serve_render_threads);
   v.section("pose_refine", [&](auto& s) {
     s("iterations", o.pose_refine.iterations);
     s("lr_rotation", o.pose_refine.lr_rotation);

@@ -9,6 +9,7 @@
 
 #include "node_impl.h"
 #include "output_dir.h"
+#include "render_service.h"
 #include "odgs/capture/error.h"
 
 namespace odgs::runtime {
@@ -26,6 +27,9 @@ void NodeOptions::check() const {
   if (!(scale_update_threshold >= 0)) throw InputError("node.scale_update_threshold must be >= 0");
   if (checkpoint_every_keyframes < 0) throw InputError("node.checkpoint_every_keyframes must be >= 0");
   if (!(progress_interval_s > 0)) throw InputError("node.progress_interval_s must be > 0");
+  if (serve_port < -1 || serve_port > 65535) throw InputError("node.serve_port must be -1 (off), 0 (any) or a port");
+  if (!(serve_publish_interval_s > 0)) throw InputError("node.serve_publish_interval_s must be > 0");
+  if (serve_render_threads < 0) throw InputError("node.serve_render_threads must be >= 0");
   pose_refine.check();
 }
 
@@ -60,6 +64,13 @@ void MappingNode::resume(const splat::MapCheckpoint& c) {
 
 void MappingNode::set_ground_truth_points(splat::PointCloud points) { impl_->gt_points = std::move(points); }
 
+int MappingNode::serve_port() const { return impl_->service_port.load(); }
+
+void MappingNode::on_map_published(std::function<void(const std::shared_ptr<const MapSnapshot>&)> observer) {
+  if (!impl_->publisher) impl_->publisher = std::make_shared<MapPublisher>();
+  impl_->publisher->set_observer(std::move(observer));
+}
+
 namespace {
 
 const char* state_name(int s) {
@@ -78,6 +89,27 @@ void print_progress(const MappingNode::Impl& n, const FrameSource& source, doubl
                static_cast<long long>(n.source_drops.load()), n.queue.drops());
 }
 
+// GET /status of the render service: the progress line's counters (atomics: read from an
+// HTTP thread while the node runs).
+Json progress_json(const MappingNode::Impl& n) {
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - n.run_start).count();
+  Json j;
+  j["mode"] = "mapping";
+  j["phase"] = !n.tracking_done ? "tracking" : !n.mapping_done ? "mapping" : "refining";
+  j["elapsed_s"] = elapsed;
+  j["frames"] = n.n_frames.load();
+  j["tracking_state"] = state_name(n.track_state.load());
+  j["fps"] = elapsed > 0 ? n.n_frames.load() / elapsed : 0.0;
+  j["posed"] = n.n_posed.load();
+  j["keyframes"] = n.n_keyframes.load();
+  j["mapped"] = n.n_mapped.load();
+  j["gaussians"] = n.n_gaussians.load();
+  j["iterations"] = n.n_iterations.load();
+  j["queue"] = {{"depth", n.queue.depth()}, {"capacity", n.queue.capacity()}};
+  j["drops"] = {{"source", n.source_drops.load()}, {"queue", n.queue.drops()}};
+  return j;
+}
+
 }  // namespace
 
 NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
@@ -90,6 +122,23 @@ NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
                  n.mapper->trainer().rasterizer().name().c_str());
   const auto t0 = std::chrono::steady_clock::now();
   n.run_start = t0;
+  std::unique_ptr<RenderService> service;
+  if (n.opt.serve_port >= 0) {
+    RenderServiceOptions so;
+    so.port = n.opt.serve_port;
+    so.bind = n.opt.serve_bind;
+    so.backend = n.backend;
+    so.render_threads = n.opt.serve_render_threads;
+    so.max_concurrent_renders = 1;
+    so.quiet = n.opt.quiet;
+    so.status = [&n] { return progress_json(n); };
+    if (!n.publisher) n.publisher = std::make_shared<MapPublisher>();
+    service = std::make_unique<RenderService>(n.publisher, so);
+    n.service_port = service->start();
+    if (!n.opt.quiet)
+      std::fprintf(stderr, "[node] render service listening on http://%s:%d (GET / viewer, /map; POST /render; 503 until the first map)\n",
+                   so.bind.c_str(), n.service_port.load());
+  }
   std::thread tracking([&] { n.tracking_loop(source, stop); });
   std::thread mapping([&] { n.mapping_loop(stop); });
   auto last = t0;

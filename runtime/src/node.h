@@ -17,6 +17,7 @@
 // same map. Real-time / live: tracking never waits for mapping; when the queue is full the
 // oldest non-keyframe frame is dropped (counted), so memory is bounded.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,6 +28,10 @@
 #include "odgs/splat/mapper.h"
 #include "odgs/splat/ply.h"
 #include "stop_signal.h"
+
+namespace odgs::runtime {
+struct MapSnapshot;  // map_publisher.h
+}
 
 namespace odgs::runtime {
 
@@ -55,6 +60,14 @@ struct NodeOptions {
   std::int64_t max_frames = 0;       // 0 = the whole source
   splat::PoseRefineOptions pose_refine;  // held-out / dropped frames against the map
   std::string log_dir;               // the 360VO log (for persp/ views), "" for other sources
+  // Render service while mapping (render_service.h): -1 = off, 0 = any free port. Requests
+  // are answered from a snapshot the mapping thread publishes (a copy of the model) at most
+  // every serve_publish_interval_s, after keyframes and in real-time idle training, and once
+  // more with the final map; the service stops when the node returns.
+  int serve_port = -1;
+  std::string serve_bind = "127.0.0.1";
+  double serve_publish_interval_s = 1.0;
+  int serve_render_threads = 1;      // rasterizer threads per request: leave the cores to mapping
   void check() const;                // throws InputError naming the field
 };
 
@@ -77,6 +90,13 @@ class MappingNode {
   void resume(const splat::MapCheckpoint& checkpoint);
   // --poses gt: the points the map is seeded from (the log's points3d.ply).
   void set_ground_truth_points(splat::PointCloud points);
+  // The port the render service listens on (NodeOptions::serve_port), once run() started
+  // it; -1 before or when off.
+  int serve_port() const;
+  // Every map snapshot the node publishes (those the render service answers from), on the
+  // mapping thread; with no service (serve_port -1) the node publishes for the observer alone.
+  // Set before run().
+  void on_map_published(std::function<void(const std::shared_ptr<const MapSnapshot>&)> observer);
 
   struct Impl;
 

@@ -51,6 +51,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
         const int total = std::max(done + 1, static_cast<int>(opt.refine_seconds / std::max(1e-3, per_it)));
         mapper->refine(10, done, std::min(total, est));
         done += 10;
+        publish_map(false);
       }
       rep.refine_iterations = done;
     } else {
@@ -60,6 +61,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
         const int n = std::min(50, opt.refine_iterations - done);
         mapper->refine(n, done, opt.refine_iterations);
         done += n;
+        publish_map(false);
       }
       rep.refine_iterations = done;
     }
@@ -68,6 +70,7 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
   interrupted = interrupted || stop.stop_requested();
   // The map and a checkpoint first: an evaluation that fails must not lose them.
   if (!mapper->model().empty()) mapper->trainer().save((out / "map.ply").string());
+  publish_map(true, /*final=*/true);
   if (mapper->num_views() > 0) save_checkpoint();
 
   // 2. Final poses: training views (front end x photometric correction), held-out frames

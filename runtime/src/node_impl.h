@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bounded_queue.h"
+#include "map_publisher.h"
 #include "node.h"
 #include "odgs/capture/trajectory_io.h"
 #include "odgs/splat/map_checkpoint.h"
@@ -67,6 +68,8 @@ struct MappingNode::Impl {
   void handle(MapperMsg& msg, bool fixed_schedule);
   void save_checkpoint();
   splat::MapCheckpoint make_checkpoint() const;
+  // Render service (NodeOptions::serve_port): a snapshot of the map for its readers, when due.
+  void publish_map(bool force, bool final = false);
 
   NodeOptions opt;
   slam::TrackerOptions tracker_opt;
@@ -116,6 +119,10 @@ struct MappingNode::Impl {
   int checkpoints = 0;
   int checkpoint_failures = 0;
   double checkpoint_ms = 0;
+
+  std::shared_ptr<MapPublisher> publisher;     // null when the service is off
+  std::chrono::steady_clock::time_point last_publish{};
+  std::atomic<int> service_port{-1};
 
   std::chrono::steady_clock::time_point run_start;
   double online_seconds = 0.0;

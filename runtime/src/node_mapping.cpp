@@ -45,6 +45,24 @@ void MappingNode::Impl::handle(MapperMsg& msg, bool fixed_schedule) {
   gaussians_over_time.emplace_back(index, mapper->model().size());
   if (keyframe && opt.checkpoint_every_keyframes > 0 && mapped_keyframes % opt.checkpoint_every_keyframes == 0)
     save_checkpoint();
+  publish_map(false);
+}
+
+void MappingNode::Impl::publish_map(bool force, bool final) {
+  if (!publisher || mapper->model().empty()) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (!force && publisher->revision() > 0 &&
+      std::chrono::duration<double>(now - last_publish).count() < opt.serve_publish_interval_s)
+    return;
+  const MapScale scale = opt.poses == "gt" || mapper_scale_metric ? MapScale::kMetric : MapScale::kArbitrary;
+  CameraPath path;
+  for (std::size_t i = 0; i < mapper->num_views(); ++i) {
+    const Eigen::Vector3d c = mapper->view_pose(i).t;
+    path.frames.push_back(c);
+    if (mapper->view_state(i).keyframe) path.keyframes.push_back(c);
+  }
+  publisher->publish(mapper->model(), scale, source_description, mapper->iterations(), final, std::move(path));
+  last_publish = now;
 }
 
 void MappingNode::Impl::mapping_loop(const StopToken& stop) {
@@ -63,6 +81,7 @@ void MappingNode::Impl::mapping_loop(const StopToken& stop) {
         ++iterations_since_keyframe;
         n_iterations = mapper->iterations();
         n_gaussians = mapper->model().size();
+        publish_map(false);
       }
     }
     // Stopped: frames still queued are not mapped, but scale and pose updates are applied

@@ -152,6 +152,22 @@ void checkpoint_seeds() {
   put("checkpoint", "future_version.odgs", version);
 }
 
+// The render service's request bodies: both spellings, every output, and the refusals.
+void render_request_seeds() {
+  const std::string pose = R"("T_wc": {"t": [1, 2, 3], "q": [0, 0, 0.7071068, 0.7071068]})";
+  put("render_request", "pinhole_depth16.json",
+      "{" + pose + R"(, "camera": {"model": "pinhole", "fx": 40, "fy": 40, "cx": 32, "cy": 24, "width": 64, "height": 48}, "output": "depth16", "depth": "z", "min_alpha": 0.3})");
+  put("render_request", "erp_rgb.json", "{" + pose + R"(, "camera": {"model": "erp", "width": 128}})");
+  put("render_request", "compact_pinhole.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [40, 41, 32, 24, 64, 48], "output": "depth32"})");
+  put("render_request", "compact_erp_alpha.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "output": "alpha"})");
+  put("render_request", "huge.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [1, 1, 0, 0, 1e300, 4]})");
+  put("render_request", "nan_quaternion.json", R"({"T_wc": {"t": [0, 0, 0], "q": [0, 0, 0, NaN]}, "erp": 64})");
+  put("render_request", "zero_quaternion.json", R"({"pose": [0, 0, 0, 0, 0, 0, 0], "erp": 64})");
+  put("render_request", "z_of_erp.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "output": "depth16", "depth": "z"})");
+  put("render_request", "both_cameras.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "pinhole": [1, 1, 0, 0, 4, 4]})");
+  put("render_request", "nested.json", std::string(2000, '[') + std::string(2000, ']'));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -166,6 +182,7 @@ int main(int argc, char** argv) {
   trajectory_seeds();
   jpeg_seeds();
   checkpoint_seeds();
+  render_request_seeds();
   std::printf("seeds written under %s\n", root.c_str());
   return 0;
 }

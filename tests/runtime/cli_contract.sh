@@ -44,6 +44,12 @@ expect_input_error "cannot open PLY file" eval depth --map "$tmp/nope.ply" --log
 expect_input_error "expected a metric" eval bogus
 expect_input_error "/dev/video99: no such device" record --out "$tmp/rec" --device /dev/video99 --frames 3
 expect_input_error "cannot open PLY file" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --out "$tmp/v.png"
+expect_input_error "--depth z needs --pinhole" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --depth z --out "$tmp/v.png"
+expect_input_error "give exactly one of --pose" render --map "$tmp/nope.ply" --erp 64 --out "$tmp/v.png"
+expect_input_error "cannot open PLY file" serve --map "$tmp/nope.ply" --port 0
+expect_input_error "--port" serve --map "$tmp/nope.ply" --port 70000
+expect_input_error "--serve takes a port" map --log "$tmp/log" --out "$tmp/m4" --serve 99999
+expect_input_error "--bind needs --serve" map --log "$tmp/log" --out "$tmp/m5" --bind 0.0.0.0
 expect_input_error "must be an even number" synth --out "$tmp/s" --width 63
 expect_input_error "does not exist" track --log "$tmp/nope" --out "$tmp/t"
 expect_input_error "data set does not exist" train --log "$tmp/nope" --out "$tmp/tr"

@@ -7,16 +7,19 @@
 #include <filesystem>
 #include <map>
 #include <signal.h>
+#include <mutex>
 #include <sstream>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include "json.h"
+#include "map_publisher.h"
 #include "node.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/replay_source.h"
 #include "odgs/splat/map_checkpoint.h"
 #include "odgs/synth/synth.h"
+#include "view_render.h"
 
 namespace odgs::runtime {
 namespace {
@@ -237,6 +240,109 @@ TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeConti
   EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
   EXPECT_EQ(r["map"]["views"].get<int>(), 35);  // every frame but the 5 held out
   EXPECT_GT(r["held_out"]["psnr"].get<double>(), 16.0);
+}
+
+}  // namespace
+}  // namespace odgs::runtime
+
+// --- The render service while mapping (odgs map --serve) -------------------------------
+// Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen headers after it.
+#include <httplib.h>
+
+#include <atomic>
+#include <set>
+#include <thread>
+
+namespace odgs::runtime {
+namespace {
+
+TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
+  const std::string log = log_dir("serve", "roam", 16);
+  const fs::path out = out_dir("serve");
+  NodeOptions o = node_options(out);
+  o.serve_port = 0;
+  o.serve_publish_interval_s = 0.05;
+  o.serve_render_threads = 1;
+  o.write_images = false;
+  ReplayOptions ro;
+  ro.verbose = false;
+  auto src = open_replay(log, ro);
+  MappingNode node(o, tracker_options(), {}, trainer_options(), "cpu");
+  // Every snapshot the node publishes, to render directly afterwards.
+  std::mutex snapshots_mutex;
+  std::map<long long, std::shared_ptr<const MapSnapshot>> snapshots;
+  node.on_map_published([&](const std::shared_ptr<const MapSnapshot>& s) {
+    std::lock_guard<std::mutex> lock(snapshots_mutex);
+    snapshots[s->revision] = s;
+  });
+  std::atomic<bool> done{false};
+  struct Answer {
+    long long revision;
+    std::string png;
+  };
+  // Two clients at once, each polling GET /map and rendering depth16 from the room's middle.
+  std::vector<long long> map_revisions[2];
+  std::vector<Answer> answers[2];
+  std::size_t max_gaussians[2] = {0, 0};
+  int failures[2] = {0, 0};
+  const std::string body = R"({"T_wc": {"t": [0, 0, 0], "q": [0, 0, 0, 1]}, "camera": {"model": "erp", "width": 64},
+                              "output": "depth16"})";
+  auto client = [&](int k) {
+    while (node.serve_port() < 0 && !done) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    if (done) return;
+    httplib::Client c("127.0.0.1", node.serve_port());
+    c.set_read_timeout(30, 0);
+    while (!done) {
+      if (auto m = c.Get("/map")) {
+        if (m->status == 200) {
+          const Json j = Json::parse(m->body);
+          map_revisions[k].push_back(j["revision"].get<long long>());
+          max_gaussians[k] = std::max(max_gaussians[k], j["num_gaussians"].get<std::size_t>());
+          auto r = c.Post("/render", body, "application/json");
+          if (r && r->status == 200) answers[k].push_back({std::stoll(r->get_header_value("X-Odgs-Revision")), r->body});
+          else ++failures[k];
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  };
+  std::thread client0(client, 0), client1(client, 1);
+  const NodeResult result = node.run(*src, StopToken());
+  done = true;
+  client0.join();
+  client1.join();
+  ASSERT_EQ(result.exit_code, 0);
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_FALSE(map_revisions[k].empty()) << "client " << k << ": the service never answered with a map";
+    EXPECT_TRUE(std::is_sorted(map_revisions[k].begin(), map_revisions[k].end()));  // never an older snapshot
+    EXPECT_GE(std::set<long long>(map_revisions[k].begin(), map_revisions[k].end()).size(), 2u);  // it follows the mapper
+    EXPECT_GT(max_gaussians[k], 100u);
+    EXPECT_FALSE(answers[k].empty());
+    EXPECT_EQ(failures[k], 0);
+  }
+  // Each answer is exactly the render of the revision it names (a half-updated map, or one
+  // snapshot's header on another's image, would differ).
+  Equirectangular erp(64, 32);
+  ViewRenderOptions vo;
+  vo.depth = true;
+  vo.threads = 1;
+  auto raster = splat::make_rasterizer("cpu");
+  std::map<long long, std::string> direct;
+  std::size_t compared = 0;
+  std::set<long long> revisions_seen;
+  for (const auto& list : answers)
+    for (const Answer& a : list) {
+      revisions_seen.insert(a.revision);
+      if (!direct.count(a.revision)) {
+        ASSERT_TRUE(snapshots.count(a.revision)) << "revision " << a.revision << " was never published";
+        const ViewImages v = render_view(*raster, snapshots.at(a.revision)->model, erp, Pose(), vo);
+        direct[a.revision] = encode_png(depth_to_mm16(v.depth));
+      }
+      EXPECT_EQ(a.png, direct[a.revision]) << "revision " << a.revision;
+      ++compared;
+    }
+  EXPECT_GE(revisions_seen.size(), 2u) << "every render came from one revision";
+  std::printf("[ serve    ] %zu answers from %zu revisions matched direct renders\n", compared, revisions_seen.size());
 }
 
 }  // namespace

@@ -1,0 +1,51 @@
+#pragma once
+// A render request of the map service (`odgs serve`, `odgs map --serve`), parsed from JSON
+// and checked against stated limits before any rendering. Body (POST /render):
+//   {"T_wc": {"t": [x, y, z], "q": [qx, qy, qz, qw]},       camera-to-world, OpenCV axes
+//    "camera": {"model": "pinhole", "fx": .., "fy": .., "cx": .., "cy": .., "width": .., "height": ..}
+//            | {"model": "erp", "width": W},                 W x W/2 equirectangular
+//    "output": "rgb" | "depth16" | "depth32" | "alpha",      optional, default rgb
+//    "depth": "range" | "z",                                 optional, default range
+//    "min_alpha": 0.5}                                       optional, (0, 1]
+// or, compactly: "pose": [tx, ty, tz, qx, qy, qz, qw] for T_wc, and "pinhole": [fx, fy, cx,
+// cy, width, height] or "erp": W for the camera.
+// Unknown keys are refused (a typo must not silently render the default).
+#include <cstddef>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/pose.h"
+#include "view_render.h"
+
+namespace odgs::runtime {
+
+// A request the service refuses with 400: what() is one line naming the field.
+class BadRequest : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct RequestLimits {
+  int max_side = 8192;                          // width and height, pixels
+  long long max_pixels = 4096LL * 4096;         // width * height
+  std::size_t max_body_bytes = 64 * 1024;       // larger bodies get 413
+  double quaternion_tolerance = 1e-3;           // | |q| - 1 | above this is refused, as in TUM files
+};
+
+enum class RenderOutputKind { kRgb, kDepthPng16, kDepthF32, kAlpha };
+const char* to_string(RenderOutputKind kind);
+
+struct RenderRequest {
+  Pose T_wc;
+  std::shared_ptr<const CameraModel> camera;
+  RenderOutputKind output = RenderOutputKind::kRgb;
+  DepthKind depth_kind = DepthKind::kRange;
+  float min_alpha = 0.5f;
+};
+
+// Throws BadRequest (never anything else for any input text).
+RenderRequest parse_render_request(const std::string& body, const RequestLimits& limits);
+
+}  // namespace odgs::runtime
