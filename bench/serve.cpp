@@ -127,6 +127,7 @@ void BM_Post_Pinhole320x240_Rgb(benchmark::State& s) { post(s, kPinholeCamera, "
 void BM_Post_Pinhole320x240_Depth16(benchmark::State& s) { post(s, kPinholeCamera, "depth16"); }
 void BM_Post_Pinhole320x240_Depth32(benchmark::State& s) { post(s, kPinholeCamera, "depth32"); }
 void BM_Post_Erp512x256_Rgb(benchmark::State& s) { post(s, kErpCamera, "rgb"); }
+void BM_Post_Pinhole320x240_Rgbd32(benchmark::State& s) { post(s, kPinholeCamera, "rgbd32"); }
 
 void BM_Post_Pinhole320x240_Depth16_Clients(benchmark::State& s) { post(s, kPinholeCamera, "depth16"); }
 
@@ -148,6 +149,7 @@ BENCHMARK(BM_Direct_Pinhole320x240_Depth16)->Unit(benchmark::kMillisecond)->UseR
 BENCHMARK(BM_Post_Pinhole320x240_Depth16)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Direct_Pinhole320x240_Depth32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Depth32)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Post_Pinhole320x240_Rgbd32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Direct_Erp512x256_Rgb)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Erp512x256_Rgb)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Depth16_Clients)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2)->Threads(4);

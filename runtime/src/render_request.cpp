@@ -14,8 +14,13 @@ const char* to_string(RenderOutputKind kind) {
     case RenderOutputKind::kDepthPng16: return "depth16";
     case RenderOutputKind::kDepthF32: return "depth32";
     case RenderOutputKind::kAlpha: return "alpha";
+    case RenderOutputKind::kRgbDepth: return "rgbd32";
   }
   return "?";
+}
+
+bool needs_depth(RenderOutputKind kind) {
+  return kind == RenderOutputKind::kDepthPng16 || kind == RenderOutputKind::kDepthF32 || kind == RenderOutputKind::kRgbDepth;
 }
 
 namespace {
@@ -124,12 +129,12 @@ std::shared_ptr<const CameraModel> parse_camera(const json& j, const RequestLimi
 }
 
 RenderOutputKind parse_output(const json& j) {
-  if (!j.is_string()) bad("output must be a string: rgb, depth16, depth32 or alpha");
+  if (!j.is_string()) bad("output must be a string: rgb, depth16, depth32, alpha or rgbd32");
   const std::string s = j.get<std::string>();
   for (RenderOutputKind k : {RenderOutputKind::kRgb, RenderOutputKind::kDepthPng16, RenderOutputKind::kDepthF32,
-                             RenderOutputKind::kAlpha})
+                             RenderOutputKind::kAlpha, RenderOutputKind::kRgbDepth})
     if (s == to_string(k)) return k;
-  bad("output '" + s + "' is unknown (rgb, depth16, depth32 or alpha)");
+  bad("output '" + s + "' is unknown (rgb, depth16, depth32, alpha or rgbd32)");
 }
 
 }  // namespace
@@ -163,8 +168,7 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
     if (!(a > 0 && a <= 1)) bad("min_alpha must be in (0, 1]");
     r.min_alpha = static_cast<float>(a);
   }
-  const bool wants_depth = r.output == RenderOutputKind::kDepthPng16 || r.output == RenderOutputKind::kDepthF32;
-  if (wants_depth && r.depth_kind == DepthKind::kZ && r.camera->type() != CameraType::kPinhole)
+  if (needs_depth(r.output) && r.depth_kind == DepthKind::kZ && r.camera->type() != CameraType::kPinhole)
     bad("depth z needs a pinhole camera (an erp view has rays behind the camera): use range");
   return r;
 }

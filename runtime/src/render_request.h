@@ -4,7 +4,7 @@
 //   {"T_wc": {"t": [x, y, z], "q": [qx, qy, qz, qw]},       camera-to-world, OpenCV axes
 //    "camera": {"model": "pinhole", "fx": .., "fy": .., "cx": .., "cy": .., "width": .., "height": ..}
 //            | {"model": "erp", "width": W},                 W x W/2 equirectangular
-//    "output": "rgb" | "depth16" | "depth32" | "alpha",      optional, default rgb
+//    "output": "rgb" | "depth16" | "depth32" | "alpha" | "rgbd32",   optional, default rgb
 //    "depth": "range" | "z",                                 optional, default range
 //    "min_alpha": 0.5}                                       optional, (0, 1]
 // or, compactly: "pose": [tx, ty, tz, qx, qy, qz, qw] for T_wc, and "pinhole": [fx, fy, cx,
@@ -34,8 +34,16 @@ struct RequestLimits {
   double quaternion_tolerance = 1e-3;           // | |q| - 1 | above this is refused, as in TUM files
 };
 
-enum class RenderOutputKind { kRgb, kDepthPng16, kDepthF32, kAlpha };
+enum class RenderOutputKind {
+  kRgb,         // "rgb": PNG
+  kDepthPng16,  // "depth16": 16-bit PNG, millimetres
+  kDepthF32,    // "depth32": raw float32
+  kAlpha,       // "alpha": 8-bit PNG
+  kRgbDepth,    // "rgbd32": raw RGB8 then raw float32 depth of the same render (one revision)
+};
 const char* to_string(RenderOutputKind kind);
+// The outputs that need the render's depth.
+bool needs_depth(RenderOutputKind kind);
 
 struct RenderRequest {
   Pose T_wc;

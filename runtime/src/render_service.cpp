@@ -145,7 +145,7 @@ struct RenderService::Impl {
     const auto snapshot = maps->current();  // held until the reply is built
     if (!snapshot) return reply_error(res, 503, "no map published yet");
     ViewRenderOptions vo;
-    vo.depth = r.output == RenderOutputKind::kDepthPng16 || r.output == RenderOutputKind::kDepthF32;
+    vo.depth = needs_depth(r.output);
     vo.depth_kind = r.depth_kind;
     vo.min_alpha = r.min_alpha;
     vo.threads = opt.render_threads;
@@ -163,6 +163,10 @@ struct RenderService::Impl {
       case RenderOutputKind::kAlpha: res.set_content(encode_png(alpha_to_8bit(v.alpha)), "image/png"); break;
       case RenderOutputKind::kDepthPng16: res.set_content(encode_png(depth_to_mm16(v.depth)), "image/png"); break;
       case RenderOutputKind::kDepthF32: res.set_content(float_image_bytes(v.depth), "application/octet-stream"); break;
+      case RenderOutputKind::kRgbDepth:
+        res.set_content(rgb_bytes(v.bgr) + float_image_bytes(v.depth), "application/octet-stream");
+        res.set_header("X-Odgs-Layout", "rgb8 height x width x 3, then float32 height x width depth");
+        break;
     }
     res.set_header("X-Odgs-Revision", std::to_string(snapshot->revision));
     res.set_header("X-Odgs-Width", std::to_string(r.camera->width()));

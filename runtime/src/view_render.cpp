@@ -101,6 +101,17 @@ cv::Mat alpha_to_8bit(const cv::Mat& alpha) {
   return a8;
 }
 
+std::string rgb_bytes(const cv::Mat& bgr) {
+  CV_Assert(bgr.type() == CV_8UC3);
+  std::string bytes(bgr.total() * 3, '\0');
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3b* row = bgr.ptr<cv::Vec3b>(y);
+    char* out = bytes.data() + static_cast<std::size_t>(y) * bgr.cols * 3;
+    for (int x = 0; x < bgr.cols; ++x) out[3 * x] = row[x][2], out[3 * x + 1] = row[x][1], out[3 * x + 2] = row[x][0];
+  }
+  return bytes;
+}
+
 std::string float_image_bytes(const cv::Mat& image) {
   CV_Assert(image.type() == CV_32FC1);
   static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "raw float32 output assumes a little-endian host");

@@ -55,6 +55,8 @@ std::string encode_png(const cv::Mat& image);
 cv::Mat depth_to_mm16(const cv::Mat& depth);
 // 8-bit alpha (alpha * 255, rounded).
 cv::Mat alpha_to_8bit(const cv::Mat& alpha);
+// Raw RGB8 of a CV_8UC3 BGR image, row-major, no header.
+std::string rgb_bytes(const cv::Mat& bgr);
 // Raw float32 little-endian, row-major, no header (the sidecar says the size).
 std::string float_image_bytes(const cv::Mat& image);
 // The sidecar of a raw float32 depth image: width, height, dtype, byte order, kind, units,

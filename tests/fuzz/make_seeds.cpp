@@ -159,6 +159,7 @@ void render_request_seeds() {
       "{" + pose + R"(, "camera": {"model": "pinhole", "fx": 40, "fy": 40, "cx": 32, "cy": 24, "width": 64, "height": 48}, "output": "depth16", "depth": "z", "min_alpha": 0.3})");
   put("render_request", "erp_rgb.json", "{" + pose + R"(, "camera": {"model": "erp", "width": 128}})");
   put("render_request", "compact_pinhole.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [40, 41, 32, 24, 64, 48], "output": "depth32"})");
+  put("render_request", "compact_rgbd.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [40, 40, 32, 24, 64, 48], "output": "rgbd32", "depth": "z"})");
   put("render_request", "compact_erp_alpha.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "output": "alpha"})");
   put("render_request", "huge.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [1, 1, 0, 0, 1e300, 4]})");
   put("render_request", "nan_quaternion.json", R"({"T_wc": {"t": [0, 0, 0], "q": [0, 0, 0, NaN]}, "erp": 64})");

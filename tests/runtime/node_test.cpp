@@ -282,6 +282,7 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
   };
   // Two clients at once, each polling GET /map and rendering depth16 from the room's middle.
   std::vector<long long> map_revisions[2];
+  Json status_seen, path_seen;  // client 0's last GET /status and /path while mapping
   std::vector<Answer> answers[2];
   std::size_t max_gaussians[2] = {0, 0};
   int failures[2] = {0, 0};
@@ -301,6 +302,12 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
           auto r = c.Post("/render", body, "application/json");
           if (r && r->status == 200) answers[k].push_back({std::stoll(r->get_header_value("X-Odgs-Revision")), r->body});
           else ++failures[k];
+          if (k == 0) {
+            auto st = c.Get("/status");
+            auto pa = c.Get("/path");
+            if (st && st->status == 200) status_seen = Json::parse(st->body);
+            if (pa && pa->status == 200) path_seen = Json::parse(pa->body);
+          }
         }
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -320,6 +327,17 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
     EXPECT_FALSE(answers[k].empty());
     EXPECT_EQ(failures[k], 0);
   }
+  // The viewer page's sources: the node's progress and the cameras behind the map.
+  ASSERT_TRUE(status_seen.is_object());
+  EXPECT_EQ(status_seen["mode"], "mapping");
+  EXPECT_GT(status_seen["frames"].get<long long>(), 0);
+  EXPECT_GT(status_seen["keyframes"].get<int>(), 0);
+  EXPECT_TRUE(status_seen.contains("fps") && status_seen.contains("drops") && status_seen.contains("tracking_state"));
+  EXPECT_GT(status_seen["revision"].get<long long>(), 0);
+  ASSERT_TRUE(path_seen.is_object());
+  EXPECT_GT(path_seen["frames"].size(), 1u);
+  EXPECT_GT(path_seen["keyframes"].size(), 0u);
+  EXPECT_LE(path_seen["keyframes"].size(), path_seen["frames"].size());
   // Each answer is exactly the render of the revision it names (a half-updated map, or one
   // snapshot's header on another's image, would differ).
   Equirectangular erp(64, 32);

@@ -320,6 +320,18 @@ TEST(RenderService, ServesTheMapAndRendersWhatARenderGives) {
   res = s.client->Post("/render", body, "application/json");
   ASSERT_TRUE(res && res->status == 200);
   EXPECT_EQ(res->body, encode_png(alpha_to_8bit(direct.alpha)));
+  // rgbd32: RGB8 (not BGR) then the float32 depth, from one render.
+  body.replace(body.find("\"alpha\""), 7, "\"rgbd32\"");
+  res = s.client->Post("/render", body, "application/json");
+  ASSERT_TRUE(res && res->status == 200) << (res ? res->body : "no answer");
+  ASSERT_EQ(res->body.size(), 64u * 48 * 7);
+  EXPECT_EQ(res->body.substr(64 * 48 * 3), float_image_bytes(direct.depth));
+  const cv::Vec3b centre = direct.bgr.at<cv::Vec3b>(24, 32);
+  const std::size_t at = 3 * (24 * 64 + 32);
+  EXPECT_EQ(static_cast<unsigned char>(res->body[at]), centre[2]);
+  EXPECT_EQ(static_cast<unsigned char>(res->body[at + 2]), centre[0]);
+  EXPECT_NE(centre[0], centre[2]);  // the wall is orange: the order is tested
+  EXPECT_EQ(res->get_header_value("X-Odgs-Depth"), "z");
 }
 
 TEST(RenderService, BadRequestsGetFourHundredsWithOneLine) {
