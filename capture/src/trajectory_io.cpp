@@ -46,7 +46,8 @@ std::vector<StampedPose> read_tum(const std::string& path, QuatOrder order) {
   return parse_pose_rows(path, read_text_rows(path), false, order);
 }
 
-std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder order) {
+std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder order,
+                                         std::vector<std::string>* timestamp_text) {
   const std::vector<TextRow> rows = read_text_rows(path);
   if (rows.empty()) return {};
   const bool named_gt = std::filesystem::path(path).filename() == "gt.txt";
@@ -55,7 +56,12 @@ std::vector<StampedPose> read_trajectory(const std::string& path, QuatOrder orde
     throw InputError(path, rows.front().line,
                      "expected 8 columns (TUM: timestamp tx ty tz qx qy qz qw) or 9 (gt.txt: timestamp frame_id tx ty tz "
                      "qx qy qz qw), got " + std::to_string(rows.front().fields.size()));
-  return parse_pose_rows(path, rows, gt, order);
+  std::vector<StampedPose> poses = parse_pose_rows(path, rows, gt, order);
+  if (timestamp_text) {
+    timestamp_text->clear();
+    for (const TextRow& row : rows) timestamp_text->push_back(row.fields[0]);
+  }
+  return poses;
 }
 
 const StampedPose* nearest_pose(const std::vector<StampedPose>& trajectory, double t, double max_dt) {

@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <set>
 
 #include "command.h"
 #include "json.h"
@@ -66,43 +65,34 @@ std::vector<std::string> write_view(const ViewImages& v, const std::string& stem
   files.push_back(rgb_path);
   if (!vo.depth) return files;
   if (d.png16) {
-    odgs::write_file_atomic(stem + "_depth.png", odgs::runtime::encode_png(odgs::runtime::depth_to_mm16(v.depth)));
-    files.push_back(stem + "_depth.png");
+    odgs::write_file_atomic(stem + ".depth.png", odgs::runtime::encode_png(odgs::runtime::depth_to_mm16(v.depth)));
+    files.push_back(stem + ".depth.png");
   }
   if (d.f32) {
-    odgs::write_file_atomic(stem + "_depth.f32", odgs::runtime::float_image_bytes(v.depth));
-    odgs::runtime::write_json_atomic(stem + "_depth.json", odgs::runtime::depth_sidecar(v, vo));
-    files.push_back(stem + "_depth.f32");
-    files.push_back(stem + "_depth.json");
+    odgs::write_file_atomic(stem + ".depth.f32", odgs::runtime::float_image_bytes(v.depth));
+    odgs::runtime::write_json_atomic(stem + ".depth.json", odgs::runtime::depth_sidecar(v, vo));
+    files.push_back(stem + ".depth.f32");
+    files.push_back(stem + ".depth.json");
   }
   return files;
-}
-
-std::string timestamp_name(double t) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6f", t);
-  return buf;
 }
 
 int render_batch(const GaussianModel& model, Rasterizer& rasterizer, const odgs::CameraModel& camera,
                  const std::string& poses_path, const std::string& out_dir, const ViewRenderOptions& vo,
                  const DepthOutputs& d) {
-  const std::vector<odgs::StampedPose> poses = odgs::read_trajectory(poses_path);
+  // Files are named by the timestamps as the file writes them (strictly increasing values,
+  // so the names are unique), which a client can match without reformatting.
+  std::vector<std::string> stamps;
+  const std::vector<odgs::StampedPose> poses = odgs::read_trajectory(poses_path, odgs::QuatOrder::kXYZW, &stamps);
   if (poses.empty()) throw odgs::InputError(poses_path, 0, "no poses to render");
-  std::set<std::string> names;
-  for (const auto& p : poses)
-    if (!names.insert(timestamp_name(p.timestamp)).second)
-      throw odgs::InputError(poses_path, 0, "two poses share the file name " + timestamp_name(p.timestamp) +
-                                                " (timestamps closer than 1 us)");
   odgs::runtime::prepare_output_dir(out_dir);
   odgs::runtime::Json views = odgs::runtime::Json::array();
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const std::string name = timestamp_name(poses[i].timestamp);
-    const std::string stem = (fs::path(out_dir) / name).string();
+    const std::string stem = (fs::path(out_dir) / stamps[i]).string();
     const ViewImages v = odgs::runtime::render_view(rasterizer, model, camera, poses[i].T_wc, vo);
     odgs::runtime::Json files = odgs::runtime::Json::array();
     for (const std::string& f : write_view(v, stem, vo, d, stem + ".png")) files.push_back(fs::path(f).filename().string());
-    views.push_back({{"timestamp", poses[i].timestamp}, {"files", files}, {"visible", v.visible}});
+    views.push_back({{"timestamp", stamps[i]}, {"files", files}, {"visible", v.visible}});
     if ((i + 1) % 25 == 0 || i + 1 == poses.size())
       std::cerr << "odgs render: " << i + 1 << " / " << poses.size() << " views" << std::endl;
   }
@@ -171,13 +161,14 @@ ODGS_COMMAND(odgs::runtime::Command{
     "            (--erp W | --pinhole fx fy cx cy w h) [--depth [range|z]] [--depth-format png16,f32]\n"
     "            [--min-alpha A=0.5] [--background r g b] [--threads N] [--sh-degree D] [--backend NAME]\n"
     "  --pose    camera-to-world pose, OpenCV camera axes, quaternion x y z w\n"
-    "  --poses   every pose of a TUM file (or a 360VO gt.txt): DIR/<timestamp>.png, DIR/renders.json\n"
+    "  --poses   every pose of a TUM file (or a 360VO gt.txt): DIR/<timestamp>.png (the timestamp as\n"
+    "            written in the file), DIR/renders.json\n"
     "  --erp     equirectangular image of W x W/2 pixels\n"
     "  --pinhole pinhole intrinsics (u = fx x/z + cx, pixel centres at +0.5) and size\n"
     "  --depth   also depth: range (distance from the camera centre, default) or z (along the optical\n"
     "            axis, pinhole only), alpha-normalised, in map units (metres for a metric map); pixels\n"
-    "            with alpha below --min-alpha have none (0). Written as <stem>_depth.png (uint16\n"
-    "            millimetres, saturating at 65.535 m) and <stem>_depth.f32 (raw float32, little endian,\n"
-    "            row-major) with <stem>_depth.json (width, height, units)\n"
+    "            with alpha below --min-alpha have none (0). Written as <stem>.depth.png (uint16\n"
+    "            millimetres, saturating at 65.535 m) and <stem>.depth.f32 (raw float32, little endian,\n"
+    "            row-major) with <stem>.depth.json (width, height, units)\n"
     "  --backend rasterizer backend: auto (default: the best one built) or cpu",
     [](odgs::runtime::Args& a) -> int { return run_render(a); }});

@@ -245,9 +245,11 @@ TEST_F(BadTum, TextQuirksAndGtFiles) {
   // gt.txt: 9 columns; one that lost its frame id is an error naming the layout, not a TUM row.
   const std::string gt = tmp_.str("gt.txt");
   write_text(gt, std::string("0.0 0 ") + kIdentity + "\n" + "0.1 1 " + kIdentity + "\n");
-  const auto poses = read_trajectory(gt);
+  std::vector<std::string> stamps;
+  const auto poses = read_trajectory(gt, QuatOrder::kXYZW, &stamps);
   ASSERT_EQ(poses.size(), 2u);
   EXPECT_DOUBLE_EQ(poses[1].timestamp, 0.1);
+  EXPECT_EQ(stamps, (std::vector<std::string>{"0.0", "0.1"}));  // as written, for file names
   write_text(gt, std::string("0.0 ") + kIdentity + "\n");
   EXPECT_THAT(input_error_message([&] { read_trajectory(gt); }), HasSubstr(gt + ":1: expected 9 columns"));
   write_text(gt, std::string("0.0 0 ") + kIdentity + "\n0.1 1 0 0 0 0 0 0\n");  // qw missing

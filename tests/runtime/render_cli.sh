@@ -20,15 +20,19 @@ bad() { echo "FAIL: $*" >&2; fail=1; }
 "$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --pinhole 30 30 32 24 64 48 --depth z \
   --out "$tmp/r" > "$tmp/render.txt" 2>&1 || bad "odgs render --poses failed: $(tail -3 "$tmp/render.txt")"
 n=$(grep -vc '^#' "$tmp/m/trajectory.tum")
-[ "$(ls "$tmp/r"/*_depth.png 2> /dev/null | wc -l)" -eq "$n" ] || bad "want $n depth PNGs in $tmp/r: $(ls "$tmp/r" | head)"
-[ "$(ls "$tmp/r"/*_depth.f32 2> /dev/null | wc -l)" -eq "$n" ] || bad "want $n float32 depth files"
-f32=$(ls "$tmp/r"/*_depth.f32 | head -1)
+[ "$(ls "$tmp/r"/*.depth.png 2> /dev/null | wc -l)" -eq "$n" ] || bad "want $n depth PNGs in $tmp/r: $(ls "$tmp/r" | head)"
+[ "$(ls "$tmp/r"/*.depth.f32 2> /dev/null | wc -l)" -eq "$n" ] || bad "want $n float32 depth files"
+# Named by the timestamps as trajectory.tum writes them.
+for stamp in $(grep -v '^#' "$tmp/m/trajectory.tum" | awk '{print $1}'); do
+  [ -f "$tmp/r/$stamp.png" ] && [ -f "$tmp/r/$stamp.depth.png" ] || bad "no $stamp.png / $stamp.depth.png in $tmp/r: $(ls "$tmp/r" | head -3)"
+done
+f32=$(ls "$tmp/r"/*.depth.f32 | head -1)
 [ "$(stat -c %s "$f32")" -eq $((64 * 48 * 4)) ] || bad "$f32 is $(stat -c %s "$f32") bytes, want 64 x 48 x 4"
 grep -q '"depth": "z"' "${f32%.f32}.json" || bad "sidecar does not say z-depth"
 grep -q '"width": 64' "${f32%.f32}.json" || bad "sidecar does not give the width"
 grep -q '"views": ' "$tmp/r/renders.json" || bad "renders.json lists no views"
 # 16-bit PNG: colour type 0 (grey) at bit depth 16 in the IHDR chunk (bytes 25 and 26).
-png=$(ls "$tmp/r"/*_depth.png | head -1)
+png=$(ls "$tmp/r"/*.depth.png | head -1)
 [ "$(od -An -tu1 -j24 -N2 "$png" | tr -s ' ')" = " 16 0" ] || bad "$png is not a 16-bit grey PNG"
 
 # --- service -------------------------------------------------------------------------------
