@@ -350,6 +350,89 @@ void decode_depth_points(std::string_view data, std::vector<CheckpointView>* vie
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last view's depth points");
 }
 
+// Optimiser state (TRST) and per-view state (VSTA): optional sections.
+void float_array(ByteWriter& w, const std::vector<float>& v) { w.bytes(v.data(), v.size() * sizeof(float)); }
+
+std::vector<float> read_floats(ByteReader& r, std::uint64_t n, const char* field, bool non_negative = false) {
+  const std::string_view raw = r.take(n * sizeof(float), field);
+  std::vector<float> v(static_cast<std::size_t>(n));
+  std::memcpy(v.data(), raw.data(), raw.size());
+  for (const float x : v)
+    if (!std::isfinite(x) || (non_negative && x < 0)) throw FormatError(std::string(field) + ": a non-finite or negative value");
+  return v;
+}
+
+std::string encode_training(const TrainingState& t, std::uint64_t n) {
+  ByteWriter w;
+  w.pod<std::uint64_t>(n);
+  w.pod<std::int64_t>(t.adam_steps);
+  for (int p = 0; p < kNumParams; ++p) float_array(w, t.adam_m[p]), float_array(w, t.adam_v[p]);
+  for (const auto* a : {&t.densify.grad_accum, &t.densify.denom, &t.densify.max_radius, &t.densify.threshold,
+                        &t.densify.error_accum})
+    float_array(w, *a);
+  for (const std::string* rng : {&t.trainer_rng, &t.mapper_rng}) {
+    w.pod<std::uint32_t>(static_cast<std::uint32_t>(rng->size()));
+    w.bytes(rng->data(), rng->size());
+  }
+  return std::move(w.str());
+}
+
+TrainingState decode_training(std::string_view data, std::uint64_t n_model) {
+  ByteReader r(data, "TRST section");
+  const auto n = r.pod<std::uint64_t>("Gaussian count");
+  if (n != n_model) throw FormatError("optimiser state for " + std::to_string(n) + " Gaussians, the model has " + std::to_string(n_model));
+  TrainingState t;
+  t.adam_steps = r.pod<std::int64_t>("Adam steps");
+  if (t.adam_steps < 0) throw FormatError("negative Adam step count");
+  for (int p = 0; p < kNumParams; ++p) {
+    t.adam_m[p] = read_floats(r, n * kParamWidth[p], "Adam first moments");
+    t.adam_v[p] = read_floats(r, n * kParamWidth[p], "Adam second moments", true);
+  }
+  for (auto* a : {&t.densify.grad_accum, &t.densify.denom, &t.densify.max_radius, &t.densify.threshold,
+                  &t.densify.error_accum})
+    *a = read_floats(r, n, "densification statistics");
+  for (std::string* rng : {&t.trainer_rng, &t.mapper_rng}) {
+    const auto len = r.pod<std::uint32_t>("rng state length");
+    *rng = std::string(r.take(len, "rng state"));
+  }
+  if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the optimiser state");
+  return t;
+}
+
+std::string encode_view_states(const std::vector<CheckpointView>& views) {
+  ByteWriter w;
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(views.size()));
+  for (const auto& v : views) {
+    const CheckpointViewState& s = *v.state;
+    for (const double x : s.pose_adam_m) w.pod<double>(x);
+    for (const double x : s.pose_adam_v) w.pod<double>(x);
+    w.pod<std::int32_t>(s.pose_adam_t);
+    w.pod<double>(s.last_loss);
+    w.pod<std::int64_t>(s.last_fitted);
+    w.pod<std::int32_t>(s.iterations);
+  }
+  return std::move(w.str());
+}
+
+void decode_view_states(std::string_view data, std::vector<CheckpointView>* views) {
+  ByteReader r(data, "VSTA section");
+  if (r.pod<std::uint32_t>("view count") != views->size()) throw FormatError("VSTA section: view count differs from the header's");
+  for (auto& v : *views) {
+    CheckpointViewState s;
+    for (double& x : s.pose_adam_m) x = r.pod<double>("pose Adam m");
+    for (double& x : s.pose_adam_v) x = r.pod<double>("pose Adam v");
+    s.pose_adam_t = r.pod<std::int32_t>("pose Adam t");
+    s.last_loss = r.pod<double>("last loss");
+    s.last_fitted = r.pod<std::int64_t>("last fitted");
+    s.iterations = r.pod<std::int32_t>("iterations");
+    bool ok = s.pose_adam_t >= 0 && s.iterations >= 0 && std::isfinite(s.last_loss);
+    for (int k = 0; k < 6; ++k) ok = ok && std::isfinite(s.pose_adam_m[k]) && std::isfinite(s.pose_adam_v[k]) && s.pose_adam_v[k] >= 0;
+    if (!ok) throw FormatError("view " + v.name + ": invalid optimisation state");
+    v.state = s;
+  }
+  if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last view's state");
+}
+
 void write_model(ByteWriter& w, const GaussianModel& m) {
   std::uint64_t bytes = 8 + 4 + 4;
   for (int p = 0; p < kNumParams; ++p) bytes += m.buffer(static_cast<Param>(p)).size() * sizeof(float);
@@ -451,6 +534,20 @@ std::string check_checkpoint(const MapCheckpoint& c) {
   if (!std::isfinite(c.metric_scale) || !(c.metric_scale > 0)) return "metric_scale must be finite and > 0";
   for (std::size_t i = 0; i < c.views.size(); ++i)
     if (std::string e = check_view(c.views[i], i); !e.empty()) return e;
+  const bool any_state = std::any_of(c.views.begin(), c.views.end(), [](const CheckpointView& v) { return v.state.has_value(); });
+  const bool all_state = std::all_of(c.views.begin(), c.views.end(), [](const CheckpointView& v) { return v.state.has_value(); });
+  if (any_state && !all_state) return "some views have an optimisation state and some do not";
+  if (c.training) {
+    const TrainingState& t = *c.training;
+    const std::size_t n = c.model.size();
+    for (int p = 0; p < kNumParams; ++p)
+      if (t.adam_m[p].size() != n * kParamWidth[p] || t.adam_v[p].size() != n * kParamWidth[p])
+        return "the optimiser's moments do not match the model's size";
+    for (const auto* a : {&t.densify.grad_accum, &t.densify.denom, &t.densify.max_radius, &t.densify.threshold,
+                          &t.densify.error_accum})
+      if (a->size() != n) return "the densification statistics do not match the model's size";
+    if (t.trainer_rng.size() > 65536 || t.mapper_rng.size() > 65536) return "an rng state longer than 64 KiB";
+  }
   return "";
 }
 
@@ -465,12 +562,15 @@ std::string encode_checkpoint(const MapCheckpoint& c) {
   w.pod<std::uint32_t>(MapCheckpoint::kVersion);
   w.pod<std::uint64_t>(0);  // total size, patched below
   w.pod<std::uint64_t>(0);  // preamble hash, patched below
-  w.pod<std::uint32_t>(static_cast<std::uint32_t>(4 + c.views.size()));
+  const bool view_states = !c.views.empty() && c.views.front().state.has_value();
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(4 + c.views.size() + (c.training ? 1 : 0) + (view_states ? 1 : 0)));
   w.section("HEAD", encode_header(c));
   w.section("META", c.metadata_json);
   write_model(w, c.model);
   for (const auto& png : pngs) w.section("IMG ", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
   w.section("DPTS", encode_depth_points(c.views));
+  if (c.training) w.section("TRST", encode_training(*c.training, c.model.size()));
+  if (view_states) w.section("VSTA", encode_view_states(c.views));
   std::string& out = w.str();
   write_pod<std::uint64_t>(&out, kSizeOffset, out.size() + kChecksumSize);
   write_pod<std::uint64_t>(&out, kPreambleHashOffset, fnv1a64(out.data(), kPreambleHashOffset));
@@ -505,7 +605,7 @@ void check_envelope(const std::string& path, const std::string& d) {
 }
 
 struct Sections {
-  std::vector<std::string_view> head, meta, gaus, images, depth_points;
+  std::vector<std::string_view> head, meta, gaus, images, depth_points, training, view_states;
 };
 
 Sections split_sections(std::string_view body) {
@@ -521,12 +621,15 @@ Sections split_sections(std::string_view body) {
     else if (tag == "GAUS") s.gaus.push_back(data);
     else if (tag == "IMG ") s.images.push_back(data);
     else if (tag == "DPTS") s.depth_points.push_back(data);
+    else if (tag == "TRST") s.training.push_back(data);
+    else if (tag == "VSTA") s.view_states.push_back(data);
     // other tags: sections a later version-1 writer added; skipped on purpose
   }
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last section");
   if (s.head.size() != 1 || s.meta.size() != 1 || s.gaus.size() != 1)
     throw FormatError("needs exactly one HEAD, META and GAUS section");
   if (s.depth_points.size() > 1) throw FormatError("more than one DPTS section");
+  if (s.training.size() > 1 || s.view_states.size() > 1) throw FormatError("more than one TRST or VSTA section");
   return s;
 }
 
@@ -543,6 +646,8 @@ MapCheckpoint decode_body(std::string_view body) {
   c.model = decode_model(s.gaus[0]);
   for (std::size_t i = 0; i < c.views.size(); ++i) c.views[i].image_bgr = decode_png(s.images[i], c.views[i], i);
   if (!s.depth_points.empty()) decode_depth_points(s.depth_points[0], &c.views);
+  if (!s.training.empty()) c.training = decode_training(s.training[0], c.model.size());
+  if (!s.view_states.empty()) decode_view_states(s.view_states[0], &c.views);
   if (std::string e = check_checkpoint(c); !e.empty()) throw FormatError(e);
   return c;
 }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "odgs/capture/error.h"
@@ -264,10 +265,21 @@ void IncrementalMapper::restore(const MapCheckpoint& c) {
     s.T_frontend = cv.T_wc_frontend;
     s.T_correction = cv.T_correction;
     s.keyframe = cv.keyframe;
+    if (cv.state) {
+      s.adam_m = cv.state->pose_adam_m, s.adam_v = cv.state->pose_adam_v, s.adam_t = cv.state->pose_adam_t;
+      s.last_loss = cv.state->last_loss, s.last_fitted = cv.state->last_fitted, s.iterations = cv.state->iterations;
+    }
     append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr),
                 cv.depth_points, s);
   }
   iterations_ = c.mapper_iterations;
+  if (c.training) {
+    const TrainingState& t = *c.training;
+    trainer_.restore_optimiser(t.adam_steps, t.adam_m, t.adam_v, t.densify, t.trainer_rng);
+    std::istringstream in(t.mapper_rng);
+    in >> rng_;
+    if (in.fail()) throw std::invalid_argument("IncrementalMapper::restore: unreadable rng state");
+  }
 }
 
 MapCheckpoint IncrementalMapper::checkpoint() const {
@@ -287,9 +299,23 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
     cv.keyframe = s.keyframe;
     cv.image_bgr = rgb_to_bgr8(views[i].rgb.data(), views[i].width(), views[i].height());
     cv.depth_points = views[i].depth_points;
+    cv.state = CheckpointViewState{s.adam_m, s.adam_v, s.adam_t, s.last_loss, s.last_fitted, s.iterations};
     c.views.push_back(std::move(cv));
   }
   c.mapper_iterations = iterations_;
+  TrainingState t;
+  const AdamOptimizer& adam = trainer_.optimizer();
+  t.adam_steps = adam.steps();
+  for (int p = 0; p < kNumParams; ++p) {
+    t.adam_m[p] = adam.exp_avg(static_cast<Param>(p));
+    t.adam_v[p] = adam.exp_avg_sq(static_cast<Param>(p));
+  }
+  t.densify = trainer_.stats();
+  t.trainer_rng = trainer_.rng_state();
+  std::ostringstream rng;
+  rng << rng_;
+  t.mapper_rng = rng.str();
+  c.training = std::move(t);
   return c;
 }
 

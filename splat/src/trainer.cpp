@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <sstream>
 #include <stdexcept>
 
 #include "odgs/capture/error.h"
@@ -83,6 +84,35 @@ void Trainer::set_model(GaussianModel model) {
   model_.active_sh_degree = std::min(model_.active_sh_degree, model_.max_sh_degree);
   adam_.reset(model_.size());
   stats_.reset(model_.size());
+}
+
+void Trainer::restore_optimiser(long long adam_steps, const std::array<std::vector<float>, kNumParams>& adam_m,
+                                const std::array<std::vector<float>, kNumParams>& adam_v, const DensifyStats& stats,
+                                const std::string& rng_state) {
+  AdamOptimizer adam(options_.adam);
+  adam.reset(model_.size());
+  for (int p = 0; p < kNumParams; ++p) {
+    adam.exp_avg(static_cast<Param>(p)) = adam_m[p];
+    adam.exp_avg_sq(static_cast<Param>(p)) = adam_v[p];
+  }
+  adam.set_steps(adam_steps);
+  if (!adam.consistent_with(model_) || stats.size() != model_.size() || stats.grad_accum.size() != model_.size() ||
+      stats.max_radius.size() != model_.size() || stats.threshold.size() != model_.size() ||
+      stats.error_accum.size() != model_.size())
+    throw std::invalid_argument("Trainer::restore_optimiser: state sizes do not match the model");
+  std::mt19937_64 rng;
+  std::istringstream in(rng_state);
+  in >> rng;
+  if (in.fail()) throw std::invalid_argument("Trainer::restore_optimiser: unreadable rng state");
+  adam_ = std::move(adam);
+  stats_ = stats;
+  rng_ = rng;
+}
+
+std::string Trainer::rng_state() const {
+  std::ostringstream out;
+  out << rng_;
+  return out.str();
 }
 
 void Trainer::add_gaussians(const GaussianModel& more) {

@@ -150,6 +150,20 @@ void checkpoint_seeds() {
       break;
     }
   put("checkpoint", "future_version.odgs", version);
+  // With the optional optimiser (TRST) and view (VSTA) sections.
+  splat::TrainingState t;
+  t.adam_steps = 5;
+  for (int k = 0; k < splat::kNumParams; ++k) {
+    t.adam_m[k].assign(2 * splat::kParamWidth[k], 0.25f);
+    t.adam_v[k].assign(2 * splat::kParamWidth[k], 1e-4f);
+  }
+  t.densify.reset(2);
+  t.trainer_rng = "1 2 3";  // not a whole mt19937_64 state: the mapper refuses it at restore
+  t.mapper_rng = "";
+  c.training = t;
+  c.views[0].state = splat::CheckpointViewState{};
+  const fs::path pt = root / "checkpoint" / "with_training_state.odgs";
+  splat::save_checkpoint(pt.string(), c);
 }
 
 // The render service's request bodies: both spellings, every output, and the refusals.

@@ -271,9 +271,11 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
   // Every snapshot the node publishes, to render directly afterwards.
   std::mutex snapshots_mutex;
   std::map<long long, std::shared_ptr<const MapSnapshot>> snapshots;
+  std::atomic<bool> final_published{false};  // after it the service stops: a request may then fail
   node.on_map_published([&](const std::shared_ptr<const MapSnapshot>& s) {
     std::lock_guard<std::mutex> lock(snapshots_mutex);
     snapshots[s->revision] = s;
+    if (s->final) final_published = true;
   });
   std::atomic<bool> done{false};
   struct Answer {
@@ -301,7 +303,7 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
           max_gaussians[k] = std::max(max_gaussians[k], j["num_gaussians"].get<std::size_t>());
           auto r = c.Post("/render", body, "application/json");
           if (r && r->status == 200) answers[k].push_back({std::stoll(r->get_header_value("X-Odgs-Revision")), r->body});
-          else ++failures[k];
+          else if (!final_published) ++failures[k];
           if (k == 0) {
             auto st = c.Get("/status");
             auto pa = c.Get("/path");

@@ -197,7 +197,9 @@ TEST(StopSignal, ASecondSignalEndsTheProcess) {
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
     EXPECT_TRUE(WIFSIGNALED(status)) << "exit code " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1);
-    if (WIFSIGNALED(status)) EXPECT_EQ(WTERMSIG(status), second);
+    if (WIFSIGNALED(status)) {
+      EXPECT_EQ(WTERMSIG(status), second);
+    }
   }
 }
 

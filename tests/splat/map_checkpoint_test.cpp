@@ -16,6 +16,7 @@
 #include <iostream>
 #include <limits>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "odgs/capture/error.h"
@@ -221,6 +222,84 @@ TEST(MapCheckpoint, LoadsFilesWithoutDepthPoints) {
   const MapCheckpoint back = load_checkpoint(path.string());
   for (auto& v : c.views) v.depth_points.clear();
   expect_same(back, c);
+}
+
+// The optimiser state (TRST) and the views' optimisation state (VSTA) come back exactly; a
+// state that does not fit the model, a negative second moment or a bad rng are refused.
+TEST(MapCheckpoint, OptimiserAndViewStatesRoundTripAndAreChecked) {
+  const TempDir tmp("training");
+  const fs::path path = tmp.path / "map.ckpt";
+  MapCheckpoint c = make_checkpoint(40, 3);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  TrainingState t;
+  t.adam_steps = 1234;
+  for (int p = 0; p < kNumParams; ++p) {
+    for (std::size_t i = 0; i < 40 * std::size_t(kParamWidth[p]); ++i) {
+      t.adam_m[p].push_back(u(rng) - 0.5f);
+      t.adam_v[p].push_back(u(rng) * 1e-6f);
+    }
+  }
+  t.densify.reset(40);
+  for (std::size_t i = 0; i < 40; ++i) t.densify.grad_accum[i] = u(rng), t.densify.denom[i] = float(i % 5);
+  std::mt19937_64 trainer_rng(11), mapper_rng(12);
+  trainer_rng.discard(17);
+  std::ostringstream a, b;
+  a << trainer_rng;
+  b << mapper_rng;
+  t.trainer_rng = a.str(), t.mapper_rng = b.str();
+  c.training = t;
+  for (std::size_t i = 0; i < c.views.size(); ++i) {
+    CheckpointViewState s;
+    s.pose_adam_m = {1e-3, -2e-3, 0, 0.5, 1, -1};
+    s.pose_adam_v = {1e-6, 2e-6, 0, 1, 2, 3};
+    s.pose_adam_t = int(7 + i), s.last_loss = 0.125 * double(i + 1), s.last_fitted = 40 + long(i), s.iterations = 3;
+    c.views[i].state = s;
+  }
+  save_checkpoint(path.string(), c);
+  const MapCheckpoint back = load_checkpoint(path.string());
+  expect_same(back, c);
+  ASSERT_TRUE(back.training.has_value());
+  EXPECT_EQ(back.training->adam_steps, 1234);
+  for (int p = 0; p < kNumParams; ++p) {
+    EXPECT_EQ(back.training->adam_m[p], t.adam_m[p]);
+    EXPECT_EQ(back.training->adam_v[p], t.adam_v[p]);
+  }
+  EXPECT_EQ(back.training->densify.grad_accum, t.densify.grad_accum);
+  EXPECT_EQ(back.training->densify.denom, t.densify.denom);
+  std::mt19937_64 restored;
+  std::istringstream(back.training->trainer_rng) >> restored;
+  EXPECT_EQ(restored(), trainer_rng());
+  for (std::size_t i = 0; i < c.views.size(); ++i) {
+    ASSERT_TRUE(back.views[i].state.has_value());
+    EXPECT_EQ(back.views[i].state->pose_adam_m, c.views[i].state->pose_adam_m);
+    EXPECT_EQ(back.views[i].state->pose_adam_t, c.views[i].state->pose_adam_t);
+    EXPECT_EQ(back.views[i].state->last_loss, c.views[i].state->last_loss);
+    EXPECT_EQ(back.views[i].state->last_fitted, c.views[i].state->last_fitted);
+  }
+  // Refused at save: moments of another size, states on some views only.
+  MapCheckpoint wrong = c;
+  wrong.training->adam_m[0].pop_back();
+  EXPECT_THROW(save_checkpoint((tmp.path / "w.ckpt").string(), wrong), std::invalid_argument);
+  wrong = c;
+  wrong.views[1].state.reset();
+  EXPECT_THROW(save_checkpoint((tmp.path / "w.ckpt").string(), wrong), std::invalid_argument);
+  // Refused at load (a resealed file, so only the content is wrong).
+  const std::string d = read_bytes(path);
+  const std::size_t trst = d.find("TRST");
+  ASSERT_NE(trst, std::string::npos);
+  auto error_with = [&](std::size_t at, const std::string& bytes) {
+    std::string bad = d;
+    bad.replace(at, bytes.size(), bytes);
+    write_bytes(tmp.path / "bad.ckpt", reseal(bad));
+    return load_error(tmp.path / "bad.ckpt");
+  };
+  const std::uint64_t n41 = 41;
+  EXPECT_THAT(error_with(trst + 12, std::string(reinterpret_cast<const char*>(&n41), 8)),
+              HasSubstr("optimiser state for 41 Gaussians, the model has 40"));
+  const float negative = -1.0f;  // the first second moment of the means
+  EXPECT_THAT(error_with(trst + 12 + 16 + 40 * 3 * 4, std::string(reinterpret_cast<const char*>(&negative), 4)),
+              HasSubstr("Adam second moments"));
 }
 
 TEST(MapCheckpoint, RoundTripEdgeCases) {

@@ -3,10 +3,14 @@
 // metric rescale, bounded views, and held-out pose refinement against the map.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 
 #include "odgs/capture/error.h"
 #include "odgs/splat/dataset.h"
+#include "odgs/splat/map_checkpoint.h"
 #include "odgs/splat/mapper.h"
 #include "odgs/splat/metrics.h"
 #include "odgs/synth/synth.h"
@@ -271,6 +275,71 @@ TEST(IncrementalMapper, ViewFromFrameChecksItsInput) {
   Pose bad;
   bad.t.x() = std::nan("");
   EXPECT_THROW(view_from_frame(f, bad), odgs::InputError);
+}
+
+}  // namespace
+}  // namespace odgs::splat
+
+namespace odgs::splat {
+namespace {
+
+std::vector<float> all_parameters(const GaussianModel& m) {
+  std::vector<float> v;
+  for (int p = 0; p < kNumParams; ++p) {
+    const auto& b = m.buffer(static_cast<Param>(p));
+    v.insert(v.end(), b.begin(), b.end());
+  }
+  return v;
+}
+
+void continue_mapping(IncrementalMapper* m) {
+  m->add_frame(frame_at(5, false));
+  m->optimise(25);
+  m->add_frame(frame_at(6, true));
+  m->optimise(25);
+}
+
+TEST(IncrementalMapper, ResumedFromItsCheckpointFileContinuesExactlyAsTheOriginal) {
+  MapperOptions mo;
+  mo.densify_interval = 20;  // densification rounds before and after the checkpoint
+  mo.densify_start = 10;
+  mo.recent_views = 2;  // replay of older views (the mapper's rng, the views' loss and age) after the checkpoint
+  IncrementalMapper original(mo, trainer_options(), make_rasterizer("cpu"));
+  for (int k : {0, 2, 4}) {
+    original.add_frame(frame_at(k, k != 2));
+    original.optimise(30);
+  }
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("odgs_mapper_resume_" + std::to_string(::getpid()) + ".odgs")).string();
+  save_checkpoint(path, original.checkpoint());
+  const MapCheckpoint loaded = load_checkpoint(path);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(loaded.training.has_value());
+  EXPECT_GT(loaded.training->adam_steps, 0);
+  ASSERT_TRUE(loaded.views.front().state.has_value());
+
+  IncrementalMapper resumed(mo, trainer_options(), make_rasterizer("cpu"));
+  resumed.restore(loaded);
+  EXPECT_EQ(resumed.trainer().optimizer().steps(), original.trainer().optimizer().steps());
+  EXPECT_EQ(resumed.trainer().optimizer().exp_avg_sq(Param::kMean), original.trainer().optimizer().exp_avg_sq(Param::kMean));
+  continue_mapping(&original);
+  continue_mapping(&resumed);
+  ASSERT_EQ(resumed.model().size(), original.model().size());
+  EXPECT_TRUE(all_parameters(resumed.model()) == all_parameters(original.model()))
+      << "the resumed mapper's model differs from the uninterrupted one's";
+  for (std::size_t i = 0; i < original.num_views(); ++i)
+    EXPECT_EQ(resumed.view_pose(i).t, original.view_pose(i).t) << "view " << i;
+
+  // Without the optimiser state (an older checkpoint) Adam restarts: the run diverges, which
+  // is what the state is for.
+  MapCheckpoint old_format = loaded;
+  old_format.training.reset();
+  for (auto& v : old_format.views) v.state.reset();
+  IncrementalMapper restarted(mo, trainer_options(), make_rasterizer("cpu"));
+  restarted.restore(old_format);
+  EXPECT_EQ(restarted.trainer().optimizer().steps(), 0);
+  continue_mapping(&restarted);
+  EXPECT_FALSE(all_parameters(restarted.model()) == all_parameters(original.model()));
 }
 
 }  // namespace

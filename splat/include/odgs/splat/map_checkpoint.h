@@ -19,17 +19,47 @@
 //                "IMG "  one per view, in view order: the image as PNG (0 bytes: no image)
 //                "DPTS"  optional (absent in older files = none): per view in view order, u32 M
 //                        then float32 xyz[3M], its camera-frame range samples
+//                "TRST"  optional (absent in older files: resume restarts the optimiser): u64 N
+//                        (= GAUS count), i64 Adam steps, per Param in enum order the float32
+//                        Adam first then second moments [N * width], the densification
+//                        statistics grad_accum denom max_radius threshold error_accum
+//                        (float32 [N] each), then two strings (u32 length, bytes): the
+//                        trainer's and the mapper's std::mt19937_64 state as operator<< writes it
+//                "VSTA"  optional: u32 view count, then per view f64 pose Adam m[6] v[6],
+//                        i32 t, f64 last_loss, i64 last_fitted, i32 iterations
 //   last 8 bytes  u64   FNV-1a 64 of every byte before it
 // Readers skip sections with unknown tags, so a version-1 writer may add sections later.
 #include <opencv2/core.hpp>
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "odgs/capture/pose.h"
+#include "odgs/splat/densify.h"
 #include "odgs/splat/gaussian_model.h"
 
 namespace odgs::splat {
+
+// A view's optimisation state (its photometric pose correction's Adam and replay statistics).
+struct CheckpointViewState {
+  std::array<double, 6> pose_adam_m{}, pose_adam_v{};
+  int pose_adam_t = 0;
+  double last_loss = 1.0;
+  long long last_fitted = -1;
+  int iterations = 0;
+};
+
+// The optimiser's state, so that a resumed run continues where the checkpoint was taken
+// instead of restarting Adam (whose first steps after a restart are large) and the
+// densification statistics.
+struct TrainingState {
+  long long adam_steps = 0;
+  std::array<std::vector<float>, kNumParams> adam_m, adam_v;  // [model.size() * kParamWidth[p]]
+  DensifyStats densify;                                        // [model.size()] each
+  std::string trainer_rng, mapper_rng;  // std::mt19937_64 state as its operator<< writes it
+};
 
 // One training view of the incremental mapper.
 struct CheckpointView {
@@ -42,6 +72,7 @@ struct CheckpointView {
   bool keyframe = false;
   cv::Mat image_bgr;               // CV_8UC3 width x height, or empty; stored as PNG (lossless)
   std::vector<Eigen::Vector3f> depth_points;  // camera-frame range samples (View::depth_points)
+  std::optional<CheckpointViewState> state;   // absent in older files
 };
 
 struct MapCheckpoint {
@@ -54,6 +85,7 @@ struct MapCheckpoint {
   bool scale_is_metric = false;
   std::string source;                 // the log / device it was built from
   std::string metadata_json;          // free-form JSON text the node adds; stored verbatim
+  std::optional<TrainingState> training;  // absent in older files
 };
 
 // Writes `ckpt` to `path` atomically (temp file in the same directory, fsync, rename, fsync

@@ -146,8 +146,10 @@ class IncrementalMapper {
   // Refines a pose (not a training view: held-out or dropped frames) against the map.
   Pose refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
                    const PoseRefineOptions& options, PoseRefineResult* result = nullptr);
-  // Restores a checkpointed state (model, views and their poses, iteration count); the
-  // Adam moments restart at zero.
+  // Restores a checkpointed state: model, views with their poses and optimisation state,
+  // iteration count, and (when the file has it: MapCheckpoint::training) Adam's moments, the
+  // densification statistics and the rngs, so a resumed run continues as the original would.
+  // Older checkpoints without that state restart Adam at zero.
   void restore(const MapCheckpoint& checkpoint);
   // The state to checkpoint (views' images as BGR8: exact for 8-bit inputs).
   MapCheckpoint checkpoint() const;

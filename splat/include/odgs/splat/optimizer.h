@@ -38,6 +38,8 @@ class AdamOptimizer {
   void reset(std::size_t n);
   std::size_t size() const { return exp_avg_[static_cast<int>(Param::kOpacity)].size(); }
   long long steps() const { return steps_; }
+  // The step count of a restored state (checkpoint resume; the moments via exp_avg()).
+  void set_steps(long long steps) { steps_ = steps; }
 
   // One Adam update of every parameter of `model` with `grads` (same layout).
   // Throws std::invalid_argument when sizes disagree.

@@ -136,6 +136,13 @@ class Trainer {
   const GaussianModel& model() const { return model_; }
   const AdamOptimizer& optimizer() const { return adam_; }
   const DensifyStats& stats() const { return stats_; }
+  // The optimiser state of a checkpoint, after set_model() of its model: Adam's moments and
+  // step count, the densification statistics, the shuffle/split rng (std::mt19937_64 as
+  // operator<< writes it). Throws std::invalid_argument when a size does not match the model.
+  void restore_optimiser(long long adam_steps, const std::array<std::vector<float>, kNumParams>& adam_m,
+                         const std::array<std::vector<float>, kNumParams>& adam_v, const DensifyStats& stats,
+                         const std::string& rng_state);
+  std::string rng_state() const;
 
   void set_schedule_length(long long iterations);
   long long schedule_length() const { return schedule_length_; }
