@@ -51,6 +51,9 @@ endif()
 # The main job end to end on a tiny synthetic log.
 add_test(NAME odgs_map_smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/map_smoke.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_map_smoke PROPERTIES LABELS runtime TIMEOUT 120)
+# Ctrl-C during odgs map writes the outputs and a checkpoint; --resume continues from it.
+add_test(NAME odgs_map_sigint COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/map_sigint.sh $<TARGET_FILE:odgs>)
+set_tests_properties(odgs_map_sigint PROPERTIES LABELS runtime TIMEOUT 180)
 # Batch renders with depth and odgs serve over a real socket.
 add_test(NAME odgs_render_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/render_cli.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_render_cli PROPERTIES LABELS runtime TIMEOUT 120)
