@@ -2,8 +2,10 @@
 // scalar kernels, determinism across thread counts, and hard inputs staying finite.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <random>
 
 #include "odgs/splat/rasterizer.h"
 #include "raster_test_util.h"
@@ -181,6 +183,56 @@ TEST(RasterRender, DeterministicAcrossThreadCounts) {
             << to_string(k) << " threads " << threads;
       }
     }
+  }
+}
+
+// The pinhole early cull (RenderOptions::pinhole_early_cull) only drops Gaussians that would
+// touch no tile: images, depth, per-pixel counts, visibility and gradients are bit-identical
+// with and without it, for Gaussians crowding the frustum's edges at every scale and
+// elongation, just in front of the near plane and far away, and a principal point off centre.
+TEST(RasterRender, PinholeEarlyCullChangesNothing) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> U(0.0f, 1.0f);
+  const int n = 20000;
+  GaussianModel m;
+  m.resize(n);
+  m.active_sh_degree = m.max_sh_degree = 1;
+  for (int i = 0; i < n; ++i) {
+    // Directions within 65 deg of the axis (the view spans 45 x 37 deg half-angles).
+    const float th = 1.13f * std::sqrt(U(rng)), ph = 6.2831853f * U(rng);
+    const float r = i % 10 == 0 ? 0.2f + 0.1f * U(rng) : 0.3f + 20.0f * U(rng) * U(rng);
+    m.mean[3 * i] = r * std::sin(th) * std::cos(ph), m.mean[3 * i + 1] = r * std::sin(th) * std::sin(ph);
+    m.mean[3 * i + 2] = r * std::cos(th);
+    for (int k = 0; k < 3; ++k) m.log_scale[3 * i + k] = -5.0f + 6.0f * U(rng);  // 7 mm .. 2.7 m, anisotropic
+    for (int k = 0; k < 4; ++k) m.quat[4 * i + k] = U(rng) - 0.5f;
+    m.opacity[i] = 4.0f * U(rng) - 1.0f;
+    for (int k = 0; k < 12; ++k) m.sh[kShFloats * i + k] = U(rng) - 0.5f;
+  }
+  for (const Pinhole& cam : {Pinhole(40, 40, 32, 24, 64, 48), Pinhole(30, 45, 10, 40, 72, 50)}) {
+    RenderOutput out[2];
+    GaussianGradients g[2];
+    for (int e = 0; e < 2; ++e) {
+      auto rast = make_cpu_rasterizer();
+      RenderOptions opt;
+      opt.pinhole_early_cull = e == 1;
+      rast->forward(m, cam, Pose(), opt, &out[e]);
+      std::vector<float> dl(out[e].rgb.size(), 0.25f), da(out[e].alpha.size(), -0.1f), dd(out[e].depth.size(), 0.05f);
+      rast->backward(m, ImageGradients{dl.data(), da.data(), dd.data()}, &g[e]);
+    }
+    auto same = [](const auto& a, const auto& b) {
+      return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(a[0])) == 0;
+    };
+    EXPECT_GT(out[0].stats.visible, 1000u);
+    EXPECT_LT(out[0].stats.visible, std::size_t(n) * 8 / 10);  // many Gaussians outside the view
+    EXPECT_EQ(out[0].stats.visible, out[1].stats.visible);
+    EXPECT_EQ(out[0].stats.culled_near, out[1].stats.culled_near);
+    EXPECT_EQ(out[0].stats.culled_degenerate, out[1].stats.culled_degenerate);
+    EXPECT_TRUE(same(out[0].rgb, out[1].rgb) && same(out[0].alpha, out[1].alpha) && same(out[0].depth, out[1].depth) &&
+                same(out[0].n_contrib, out[1].n_contrib) && same(out[0].visible, out[1].visible))
+        << cam.describe();
+    EXPECT_TRUE(same(g[0].mean, g[1].mean) && same(g[0].log_scale, g[1].log_scale) && same(g[0].sh, g[1].sh) &&
+                same(g[0].opacity, g[1].opacity) && same(g[0].pose, g[1].pose))
+        << cam.describe();
   }
 }
 

@@ -59,6 +59,31 @@ struct TileRect {
   std::int64_t count() const { return static_cast<std::int64_t>(ntx) * nty; }
 };
 
+// True when a pinhole camera's tile test would surely reject the Gaussian, decided before its
+// covariance is projected (most of a map lies outside a pinhole's view; the projection is
+// the costly part of the forward pass). Conservative: Sigma2D[0][0] = J0 Sigma J0^T + d <=
+// s_max^2 |J0|^2 + d, with |J0|^2 = (fx/z)^2 (1 + (x/z)^2) >= that of the clamped Jacobian,
+// and the footprint is kExtentSigma sigma (+ margins for rounding). Non-finite or near
+// Gaussians return false: the full path classifies and counts them.
+template <typename T>
+bool surely_outside_pinhole(const CameraParams<T>& cam, const T* mean, const T* log_scale, T near, int W, int H) {
+  if (!raster::all_finite(mean, 3) || !raster::all_finite(log_scale, 3)) return false;
+  T tc[3];
+  raster::mat3_vec(cam.R, mean, tc);
+  const double z = double(tc[2] + cam.t[2]);
+  if (!(z > double(near))) return false;
+  const double x = double(tc[0] + cam.t[0]) / z, y = double(tc[1] + cam.t[1]) / z;
+  const double s_max = std::exp(double(std::max({log_scale[0], log_scale[1], log_scale[2]})));
+  const double fx = double(cam.fx), fy = double(cam.fy), d = double(cam.dilation);
+  const double var_u = s_max * s_max * (fx / z) * (fx / z) * (1 + x * x) + d;
+  const double var_v = s_max * s_max * (fy / z) * (fy / z) * (1 + y * y) + d;
+  if (!std::isfinite(var_u) || !std::isfinite(var_v)) return false;
+  const double ext_u = raster::kExtentSigma * std::sqrt(var_u) * 1.001 + 2.0;
+  const double ext_v = raster::kExtentSigma * std::sqrt(var_v) * 1.001 + 2.0;
+  const double u = fx * x + double(cam.cx), v = fy * y + double(cam.cy);
+  return u + ext_u < 0 || u - ext_u > W || v + ext_v < 0 || v - ext_v > H;
+}
+
 // floor / ceil without libm calls (the baseline x86-64 ISA has no roundsd); |x| < 2^62.
 inline double floor_fast(double x) {
   const double t = static_cast<double>(static_cast<std::int64_t>(x));
@@ -361,6 +386,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   chunk_hist.assign(nchunks * ntiles, 0);
 
   // 1. Projection, colour, tile rectangles, per-chunk tile histograms.
+  const bool early_cull = options.pinhole_early_cull && !cam.erp && !(cam.ref_erp_width > 0);
   pool.parallel_for(nchunks, [&](std::size_t c, int) {
     ChunkStats& st = cstats[c];
     std::uint32_t* hist = &chunk_hist[c * ntiles];
@@ -368,6 +394,13 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     Projected<T> p;
     for (std::size_t i = i0; i < i1; ++i) {
       rect[i] = TileRect{};
+      // (Non-finite Gaussians take the full path, which counts them.)
+      if (early_cull && surely_outside_pinhole(cam, g.mean + 3 * i, g.log_scale + 3 * i, near, W, H) &&
+          raster::all_finite(g.quat + 4 * i, 4) && std::isfinite(g.opacity[i]) &&
+          raster::all_finite(g.sh + static_cast<std::size_t>(kShFloats) * i, 3 * (sh_degree + 1) * (sh_degree + 1))) {
+        status[i] = static_cast<std::uint8_t>(ProjectStatus::kOk);  // in front, outside the view: no tiles
+        continue;
+      }
       ProjectStatus s = raster::project_gaussian(cam, g.mean + 3 * i, g.log_scale + 3 * i, g.quat + 4 * i, near, &p);
       const T* shi = g.sh + static_cast<std::size_t>(kShFloats) * i;
       if (s == ProjectStatus::kOk &&

@@ -44,6 +44,10 @@ struct RenderOptions {
   int ref_erp_width = 0;
   float ref_dilation = 0.3f;
   std::array<double, 3> ref_up_world{0, 0, 1};
+  // Pinhole views: Gaussians whose footprint surely misses the image are dropped before their
+  // covariance is projected (a conservative bound; the image is the same either way). False
+  // only for tests and A/B benchmarks.
+  bool pinhole_early_cull = true;
   // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
   void check() const;  // throws std::invalid_argument naming the field
 };
