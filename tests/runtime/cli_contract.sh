@@ -8,10 +8,7 @@
 #    frame posed, ATE and scale in report.json.
 set -uo pipefail
 odgs=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail=0
-bad() { echo "FAIL: $*" >&2; fail=1; }
+source "$(dirname "$0")/script_lib.sh"
 
 # --- --help of every command ----------------------------------------------------------
 commands=$("$odgs" --help | sed -n 's/^  \([a-z]\+\) .*/\1/p')

@@ -4,27 +4,23 @@
 # the views it mapped, and `--resume` continues from that checkpoint to a finished map.
 set -uo pipefail
 odgs=$1
-tmp=$(mktemp -d)
-pid=""
-trap '[ -n "$pid" ] && kill -9 "$pid" 2> /dev/null; rm -rf "$tmp"' EXIT
-fail=0
-bad() { echo "FAIL: $*" >&2; fail=1; }
+source "$(dirname "$0")/script_lib.sh"
 
-"$odgs" synth --out "$tmp/log" --width 64 --frames 8 --persp-every 0 --quiet || { echo "synth failed" >&2; exit 1; }
+tiny_log "$tmp/log"
 # Refinement that would not end by itself: the stop can only come from the signal.
 "$odgs" map --log "$tmp/log" --out "$tmp/m" --poses gt --refine-iterations 100000000 > "$tmp/out.txt" 2> "$tmp/err.txt" &
-pid=$!
+bg_pid=$!
 # Progress lines every 2 s; stop once frames have been mapped.
 for _ in $(seq 600); do
   grep -q "mapped [1-9]" "$tmp/err.txt" && break
-  kill -0 "$pid" 2> /dev/null || break
+  kill -0 "$bg_pid" 2> /dev/null || break
   sleep 0.1
 done
 grep -q "mapped [1-9]" "$tmp/err.txt" || bad "odgs map mapped no frame: $(tail -3 "$tmp/err.txt")"
-kill -INT "$pid"
-wait "$pid"
+kill -INT "$bg_pid"
+wait "$bg_pid"
 rc=$?
-pid=""
+bg_pid=""
 [ "$rc" -eq 130 ] || bad "odgs map exited $rc after Ctrl-C (want 130): $(tail -3 "$tmp/err.txt")"
 grep -q "interrupted; outputs written to" "$tmp/err.txt" || bad "no 'interrupted; outputs written' line: the signal was not handled"
 [ -s "$tmp/m/map.ply" ] || bad "no map.ply after Ctrl-C"

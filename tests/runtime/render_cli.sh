@@ -6,13 +6,9 @@
 #    client needed), a bad request answered 400 with its reason, Ctrl-C stops it with exit 0.
 set -uo pipefail
 odgs=$1
-tmp=$(mktemp -d)
-server=""
-trap '[ -n "$server" ] && kill "$server" 2> /dev/null; rm -rf "$tmp"' EXIT
-fail=0
-bad() { echo "FAIL: $*" >&2; fail=1; }
+source "$(dirname "$0")/script_lib.sh"
 
-"$odgs" synth --out "$tmp/log" --width 64 --frames 8 --persp-every 0 --quiet || { echo "synth failed" >&2; exit 1; }
+tiny_log "$tmp/log"
 "$odgs" map --log "$tmp/log" --out "$tmp/m" --poses gt --refine-iterations 20 --quiet > "$tmp/map.txt" 2>&1 ||
   { echo "odgs map failed: $(tail -3 "$tmp/map.txt")" >&2; exit 1; }
 
@@ -37,7 +33,7 @@ png=$(ls "$tmp/r"/*.depth.png | head -1)
 
 # --- service -------------------------------------------------------------------------------
 "$odgs" serve --map "$tmp/m/map.ply" --port 0 > "$tmp/serve.txt" 2> "$tmp/serve.err" &
-server=$!
+bg_pid=$!
 port=""
 for _ in $(seq 100); do
   port=$(sed -n 's/.*listening on http:\/\/127\.0\.0\.1:\([0-9]*\).*/\1/p' "$tmp/serve.err")
@@ -73,10 +69,10 @@ if [ -n "$port" ]; then
   head -1 "$tmp/bad.http" | grep -q "400" || bad "odd ERP width: $(head -1 "$tmp/bad.http")"
   grep -q "must be even" "$tmp/bad.http" || bad "odd ERP width: the answer does not say why"
 fi
-kill -INT "$server"
-wait "$server"
+kill -INT "$bg_pid"
+wait "$bg_pid"
 rc=$?
-server=""
+bg_pid=""
 [ "$rc" -eq 0 ] || bad "odgs serve exited $rc after Ctrl-C (want 0)"
 grep -q "stopped after 4 requests (1 refused)" "$tmp/serve.txt" || bad "odgs serve summary: $(tail -1 "$tmp/serve.txt")"
 
