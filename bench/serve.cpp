@@ -101,12 +101,14 @@ void post(benchmark::State& state, const char* camera, const char* output) {
   state.SetItemsProcessed(state.iterations());
 }
 
-void direct(benchmark::State& state, const CameraModel& camera, bool depth, bool png) {
+void direct(benchmark::State& state, const CameraModel& camera, bool depth, bool png,
+            splat::DepthStatistic statistic = splat::kNavigationDepth) {
   const splat::GaussianModel& model = bench::room_model(kGaussians);
   auto raster = splat::make_rasterizer("cpu");
   ViewRenderOptions o;
   o.threads = 0;
   o.depth = depth;
+  o.depth_statistic = statistic;
   for (auto _ : state) {
     const ViewImages v = render_view(*raster, model, camera, bench::room_pose(), o);
     std::string encoded;
@@ -122,6 +124,10 @@ const Equirectangular kErp(512, 256);
 void BM_Direct_Pinhole320x240_Rgb(benchmark::State& s) { direct(s, kPinhole, false, true); }
 void BM_Direct_Pinhole320x240_Depth16(benchmark::State& s) { direct(s, kPinhole, true, true); }
 void BM_Direct_Pinhole320x240_Depth32(benchmark::State& s) { direct(s, kPinhole, true, false); }
+// The two depth statistics (median is the default above): the cost of tracking the median.
+void BM_Direct_Pinhole320x240_Depth32_Expected(benchmark::State& s) {
+  direct(s, kPinhole, true, false, splat::DepthStatistic::kExpected);
+}
 void BM_Direct_Erp512x256_Rgb(benchmark::State& s) { direct(s, kErp, false, true); }
 void BM_Post_Pinhole320x240_Rgb(benchmark::State& s) { post(s, kPinholeCamera, "rgb"); }
 void BM_Post_Pinhole320x240_Depth16(benchmark::State& s) { post(s, kPinholeCamera, "depth16"); }
@@ -148,6 +154,7 @@ BENCHMARK(BM_Post_Pinhole320x240_Rgb)->Unit(benchmark::kMillisecond)->UseRealTim
 BENCHMARK(BM_Direct_Pinhole320x240_Depth16)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Depth16)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Direct_Pinhole320x240_Depth32)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Direct_Pinhole320x240_Depth32_Expected)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Depth32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Rgbd32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Direct_Erp512x256_Rgb)->Unit(benchmark::kMillisecond)->UseRealTime();

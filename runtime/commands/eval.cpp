@@ -32,8 +32,10 @@ odgs::runtime::Json errors_json(const odgs::slam::TrajectoryErrors& e) {
   return j;
 }
 
-void print_summary(const char* label, const odgs::splat::DepthErrorSummary& s) {
-  std::printf("  %-22s %9zu px  median %6.2f %%  p90 %7.2f %%\n", label, s.pixels, 100.0 * s.median, 100.0 * s.p90);
+// One row: the median-depth and expected-depth errors of the same rays.
+void print_summary(const char* label, const odgs::splat::DepthErrorSummary& m, const odgs::splat::DepthErrorSummary& e) {
+  std::printf("  %-16s %9zu px  median %6.2f %%  p90 %7.2f %%   | %9zu px  median %6.2f %%  p90 %7.2f %%\n", label,
+              m.pixels, 100.0 * m.median, 100.0 * m.p90, e.pixels, 100.0 * e.median, 100.0 * e.p90);
 }
 
 int run_eval_depth(odgs::runtime::Args& a) {
@@ -48,22 +50,32 @@ int run_eval_depth(odgs::runtime::Args& a) {
   o.min_alpha = static_cast<float>(a.get_double("min-alpha", o.min_alpha));
   o.threads = static_cast<int>(a.get_int("threads", o.threads, 0, 1024));
   o.progress = !a.flag("quiet");
+  o.error_image_dir = a.get("error-images", "");
+  o.error_image_max = a.get_double("error-max", o.error_image_max);
   a.finish();
   const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
-  const odgs::splat::DepthErrorReport r = odgs::runtime::evaluate_map_depth(model, log_dir, o);
+  const odgs::splat::DepthErrorReports rs = odgs::runtime::evaluate_map_depth(model, log_dir, o);
+  const odgs::splat::DepthErrorReport &m = rs.median, &e = rs.expected;
   std::printf("depth of %s (%zu Gaussians) at %zu frames of %s, %s poses: relative range error, alpha >= %.2f\n",
-              map_path.c_str(), model.size(), r.frames, log_dir.c_str(), o.poses_tum.empty() ? "ground-truth" : "TUM",
+              map_path.c_str(), model.size(), m.frames, log_dir.c_str(), o.poses_tum.empty() ? "ground-truth" : "TUM",
               o.min_alpha);
-  print_summary("all", r.all);
-  print_summary("below -30 deg", r.below_30);
+  std::printf("  %-16s %-44s | %s\n", "", "median depth (transmittance crosses 0.5)", "expected depth (depth / alpha)");
+  print_summary("all", m.all, e.all);
+  print_summary("below -30 deg", m.below_30, e.below_30);
   for (int b = 0; b < static_cast<int>(odgs::splat::LatBand::kCount); ++b)
-    print_summary(odgs::splat::to_string(static_cast<odgs::splat::LatBand>(b)), r.bands[b]);
-  print_summary("near (< 2 m)", r.near);
-  print_summary("far (>= 2 m)", r.far);
-  std::printf("  rays that hit the scene but the map left empty: %zu\n", r.empty_rays);
+    print_summary(odgs::splat::to_string(static_cast<odgs::splat::LatBand>(b)), m.bands[b], e.bands[b]);
+  print_summary("near (< 2 m)", m.near, e.near);
+  print_summary("far (>= 2 m)", m.far, e.far);
+  print_summary("depth edges", m.edges, e.edges);
+  print_summary("surfaces", m.surfaces, e.surfaces);
+  for (std::size_t f = 0; f < m.per_frame.size(); ++f)
+    print_summary(("frame " + m.frame_labels[f]).c_str(), m.per_frame[f], e.per_frame[f]);
+  std::printf("  rays that hit the scene but the map left empty: %zu (median) / %zu (expected)\n", m.empty_rays,
+              e.empty_rays);
+  std::printf("  navigation outputs use %s depth\n", odgs::splat::to_string(odgs::splat::kNavigationDepth));
   if (!json_path.empty()) {
-    odgs::runtime::Json j = odgs::runtime::depth_report_json(
-        r, "expected range (alpha-normalised) x scale vs ray-cast range, relative error");
+    odgs::runtime::Json j =
+        odgs::runtime::depth_reports_json(rs, "rendered range (alpha >= min_alpha) x scale vs ray-cast range, relative error");
     j["map"] = map_path;
     j["log"] = log_dir;
     j["gaussians"] = model.size();
@@ -120,10 +132,14 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  the ground-truth path length, RPE, and the fraction of ground-truth frames with a pose.\n"
     "  gt may be a TUM file or a 360VO gt.txt (timestamp frame_id tx ty tz qx qy qz qw).\n"
     "odgs eval depth --map M.ply --log DIR [--every 8] [--poses T.tum] [--scale S] [--min-alpha 0.5]\n"
-    "                [--json out.json] [--threads N] [--quiet]\n"
+    "                [--json out.json] [--error-images DIR [--error-max 0.3]] [--threads N] [--quiet]\n"
     "  Renders the map at every Nth frame of the log (0 = all; 8 = the held-out frames) at the\n"
     "  log's ground-truth poses (or the TUM file's, nearest stamp within --max-dt) and compares\n"
-    "  the expected range (rendered depth / alpha, rays with alpha >= min-alpha) times --scale with\n"
-    "  the log's depth/: median and p90 relative error, overall, below -30 deg, by latitude band\n"
-    "  and near / far (2 m).",
+    "  its range times --scale with the log's depth/ (rays with alpha >= min-alpha), for both\n"
+    "  median depth (where transmittance crosses 0.5, what navigation outputs use) and expected\n"
+    "  depth (depth / alpha): median and p90 relative error, overall, below -30 deg, by latitude\n"
+    "  band, near / far (2 m), at depth edges / on surfaces, per frame. --error-images writes\n"
+    "  DIR/<frame>.depth_error.png (median depth's signed error: dark blue <= -error-max, too near;\n"
+    "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
+    "  ray empty).",
     run_eval});

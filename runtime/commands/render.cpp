@@ -101,6 +101,8 @@ int render_batch(const GaussianModel& model, Rasterizer& rasterizer, const odgs:
   manifest["camera"] = camera.describe();
   manifest["poses"] = poses_path;
   manifest["depth"] = vo.depth ? odgs::runtime::Json(odgs::runtime::to_string(vo.depth_kind)) : odgs::runtime::Json(nullptr);
+  manifest["depth_statistic"] =
+      vo.depth ? odgs::runtime::Json(odgs::splat::to_string(vo.depth_statistic)) : odgs::runtime::Json(nullptr);
   manifest["depth_units"] = "map units (metres when the map is metric); png16: millimetres; 0 = no depth";
   manifest["min_alpha"] = vo.min_alpha;
   manifest["views"] = views;
@@ -123,6 +125,8 @@ int run_render(odgs::runtime::Args& a) {
   const std::optional<std::string> depth = a.flag_or_value("depth");
   vo.depth = depth.has_value();
   if (depth && !depth->empty()) vo.depth_kind = odgs::runtime::parse_depth_kind(*depth, "odgs render: --depth");
+  vo.depth_statistic = odgs::splat::parse_depth_statistic(
+      a.get("depth-statistic", odgs::splat::to_string(odgs::splat::kNavigationDepth)), "odgs render: --depth-statistic");
   vo.min_alpha = static_cast<float>(a.get_double("min-alpha", vo.min_alpha));
   const DepthOutputs depth_outputs = parse_depth_formats(a.get("depth-format", "png16,f32"));
   const std::string backend = a.get("backend", "auto");
@@ -159,16 +163,19 @@ ODGS_COMMAND(odgs::runtime::Command{
     "render", "render views of a Gaussian map (.ply) to PNG, with depth",
     "odgs render --map M.ply (--pose tx ty tz qx qy qz qw --out img.png | --poses FILE.tum --out DIR)\n"
     "            (--erp W | --pinhole fx fy cx cy w h) [--depth [range|z]] [--depth-format png16,f32]\n"
-    "            [--min-alpha A=0.5] [--background r g b] [--threads N] [--sh-degree D] [--backend NAME]\n"
+    "            [--depth-statistic median|expected] [--min-alpha A=0.5] [--background r g b] [--threads N] [--sh-degree D] [--backend NAME]\n"
     "  --pose    camera-to-world pose, OpenCV camera axes, quaternion x y z w\n"
     "  --poses   every pose of a TUM file (or a 360VO gt.txt): DIR/<timestamp>.png (the timestamp as\n"
     "            written in the file), DIR/renders.json\n"
     "  --erp     equirectangular image of W x W/2 pixels\n"
     "  --pinhole pinhole intrinsics (u = fx x/z + cx, pixel centres at +0.5) and size\n"
     "  --depth   also depth: range (distance from the camera centre, default) or z (along the optical\n"
-    "            axis, pinhole only), alpha-normalised, in map units (metres for a metric map); pixels\n"
-    "            with alpha below --min-alpha have none (0). Written as <stem>.depth.png (uint16\n"
+    "            axis, pinhole only), in map units (metres for a metric map); pixels with alpha below\n"
+    "            --min-alpha have none (0). Written as <stem>.depth.png (uint16\n"
     "            millimetres, saturating at 65.535 m) and <stem>.depth.f32 (raw float32, little endian,\n"
     "            row-major) with <stem>.depth.json (width, height, units)\n"
+    "  --depth-statistic  median (default: the depth where the ray's transmittance crosses 0.5, the\n"
+    "            first surface; none where alpha stays below 0.5) or expected (depth / alpha, which\n"
+    "            blends semi-transparent layers with what is behind)\n"
     "  --backend rasterizer backend: auto (default: the best one built) or cpu",
     [](odgs::runtime::Args& a) -> int { return run_render(a); }});

@@ -122,6 +122,7 @@ void loss_fields(V& v, O& o) {
   v("mask_bottom_fraction", o.mask_bottom_fraction);
   v("depth_weight", o.depth_weight);
   v("depth_min_alpha", o.depth_min_alpha);
+  v("opacity_weight", o.opacity_weight);
 }
 
 template <class V, class C>

@@ -18,6 +18,7 @@ void mapper_fields(V& v, O& o) {
   v("floor_bound", o.floor_bound);
   v("floor_min_depression_deg", o.floor_min_depression_deg);
   v("floor_tolerance", o.floor_tolerance);
+  v("floor_reach", o.floor_reach);
   v("max_insert_per_keyframe", o.max_insert_per_keyframe);
   v("recent_views", o.recent_views);
   v("recent_share", o.recent_share);

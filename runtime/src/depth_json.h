@@ -7,5 +7,8 @@
 namespace odgs::runtime {
 
 Json depth_report_json(const splat::DepthErrorReport& r, const std::string& definition);
+// The navigation statistic's report (splat::kNavigationDepth) with both statistics under
+// "by_statistic" ("expected", "median").
+Json depth_reports_json(const splat::DepthErrorReports& r, const std::string& definition);
 
 }  // namespace odgs::runtime

@@ -143,17 +143,17 @@ NodeResult MappingNode::Impl::finish(FrameSource& source, const StopToken& stop,
     std::vector<splat::View> at_frontend = test;
     for (std::size_t i = 0; i < at_frontend.size(); ++i) at_frontend[i].T_wc = test_frontend[i];
     rep.test_frontend = tr.evaluate(at_frontend, splat::CameraMode::kErp, 0);
-    splat::DepthErrorAccumulator depth;
+    splat::DepthErrorAccumulators depth;
     for (std::size_t i = 0; i < test.size(); ++i) {
       const Frame& f = *test_frames[i];
       if (f.depth.empty()) continue;
       splat::RenderOptions ro = tr.options().render;
-      ro.render_depth = true;
+      splat::request_depth(splat::DepthStatistic::kMedian, &ro);
       splat::RenderOutput r;
       tr.rasterizer().forward(tr.model(), *f.camera, test[i].T_wc, ro, &r);
-      depth.add(r, f.depth, align_scale);
+      depth.add(r, f.depth, align_scale, test[i].name);
     }
-    if (depth.report().frames > 0) rep.depth = depth.report();
+    if (depth.frames() > 0) rep.depth = depth.report();
   }
   if (!tr.model().empty() && !opt.log_dir.empty()) try {
     const Log360 log = read_log(opt.log_dir);

@@ -172,8 +172,8 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   j["held_out"] = eval_json(rep->test);
   j["held_out_at_frontend_poses"] = eval_json(rep->test_frontend);
   j["perspective"] = eval_json(rep->persp);
-  j["depth"] = rep->depth ? depth_report_json(*rep->depth, "held-out frames at their final poses: expected range "
-                                                             "(alpha-normalised, alpha >= 0.5) x Sim(3) scale vs ray-cast range")
+  j["depth"] = rep->depth ? depth_reports_json(*rep->depth, "held-out frames at their final poses: rendered range "
+                                                              "(alpha >= 0.5) x Sim(3) scale vs ray-cast range")
                          : Json(nullptr);
 }
 
@@ -199,8 +199,12 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
        << fmt(rep.ate_frontend->ate_rmse_percent, 3) << " %) |\n";
   }
   if (rep.depth)
-    md << "| depth median / p90 relative error (below -30 deg) | " << fmt(100 * rep.depth->all.median) << " % / "
-       << fmt(100 * rep.depth->all.p90) << " % (" << fmt(100 * rep.depth->below_30.median) << " %) |\n";
+    for (splat::DepthStatistic s : {splat::DepthStatistic::kMedian, splat::DepthStatistic::kExpected}) {
+      const splat::DepthErrorReport& d = rep.depth->of(s);
+      md << "| depth (" << splat::to_string(s) << (s == splat::kNavigationDepth ? ", navigation" : "")
+         << ") median / p90 relative error (below -30 deg) | " << fmt(100 * d.all.median) << " % / "
+         << fmt(100 * d.all.p90) << " % (" << fmt(100 * d.below_30.median) << " %) |\n";
+    }
   md << "| scale | " << j["scale"]["note"].get<std::string>() << " |\n";
   md << "| online wall time / FPS | " << fmt(j["stages"]["online_wall_s"].get<double>(), 1) << " s / "
      << fmt(j["stages"]["online_fps"].get<double>(), 1) << " |\n";

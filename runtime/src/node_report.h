@@ -22,7 +22,7 @@ struct NodeReport {
   bool has_ate = false;
   std::optional<slam::TrajectoryErrors> ate, ate_frontend;
   splat::EvalResult test, test_frontend, persp;
-  std::optional<splat::DepthErrorReport> depth;  // when the log has depth/
+  std::optional<splat::DepthErrorReports> depth;  // when the log has depth/
   Json extra;  // filled by fill_report
 };
 

@@ -144,7 +144,7 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
   const json j = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) bad("request body is not valid JSON");
   if (!j.is_object()) bad("request body must be a JSON object");
-  only_keys(j, "request", {"T_wc", "pose", "camera", "pinhole", "erp", "output", "depth", "min_alpha"});
+  only_keys(j, "request", {"T_wc", "pose", "camera", "pinhole", "erp", "output", "depth", "depth_statistic", "min_alpha"});
   RenderRequest r;
   // Two spellings of each: the objects (self-describing) and the flat arrays (compact).
   if (j.contains("T_wc") == j.contains("pose")) bad("request: give the pose as \"T_wc\" or as \"pose\", once");
@@ -162,6 +162,13 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
     if (d == "range") r.depth_kind = DepthKind::kRange;
     else if (d == "z") r.depth_kind = DepthKind::kZ;
     else bad("depth '" + d + "' is unknown (range or z)");
+  }
+  if (j.contains("depth_statistic")) {
+    if (!j["depth_statistic"].is_string()) bad("depth_statistic must be \"median\" or \"expected\"");
+    const std::string d = j["depth_statistic"].get<std::string>();
+    if (d == "median") r.depth_statistic = splat::DepthStatistic::kMedian;
+    else if (d == "expected") r.depth_statistic = splat::DepthStatistic::kExpected;
+    else bad("depth_statistic '" + d + "' is unknown (median or expected)");
   }
   if (j.contains("min_alpha")) {
     const double a = finite_number(j["min_alpha"], "min_alpha");

@@ -6,6 +6,7 @@
 //            | {"model": "erp", "width": W},                 W x W/2 equirectangular
 //    "output": "rgb" | "depth16" | "depth32" | "alpha" | "rgbd32",   optional, default rgb
 //    "depth": "range" | "z",                                 optional, default range
+//    "depth_statistic": "median" | "expected",               optional, default median
 //    "min_alpha": 0.5}                                       optional, (0, 1]
 // or, compactly: "pose": [tx, ty, tz, qx, qy, qz, qw] for T_wc, and "pinhole": [fx, fy, cx,
 // cy, width, height] or "erp": W for the camera.
@@ -50,6 +51,7 @@ struct RenderRequest {
   std::shared_ptr<const CameraModel> camera;
   RenderOutputKind output = RenderOutputKind::kRgb;
   DepthKind depth_kind = DepthKind::kRange;
+  splat::DepthStatistic depth_statistic = splat::kNavigationDepth;
   float min_alpha = 0.5f;
 };
 

@@ -147,6 +147,7 @@ struct RenderService::Impl {
     ViewRenderOptions vo;
     vo.depth = needs_depth(r.output);
     vo.depth_kind = r.depth_kind;
+    vo.depth_statistic = r.depth_statistic;
     vo.min_alpha = r.min_alpha;
     vo.threads = opt.render_threads;
     const auto t0 = std::chrono::steady_clock::now();
@@ -175,6 +176,7 @@ struct RenderService::Impl {
     res.set_header("X-Odgs-Render-Ms", std::to_string(ms));
     if (vo.depth) {
       res.set_header("X-Odgs-Depth", to_string(r.depth_kind));
+      res.set_header("X-Odgs-Depth-Statistic", splat::to_string(r.depth_statistic));
       res.set_header("X-Odgs-Units", r.output == RenderOutputKind::kDepthPng16 ? "millimetres of map units, 0 = no depth"
                                                                                  : "map units, 0 = no depth");
     }

@@ -29,17 +29,16 @@ void ViewRenderOptions::check() const {
 
 namespace {
 
-// Depth of each pixel from the rasterizer's sum_i w_i r_i: divided by alpha, converted to
-// z along the pixel's ray when asked.
+// Depth of each pixel of the chosen statistic (radial), converted to z along the pixel's
+// ray when asked.
 cv::Mat depth_image(const splat::RenderOutput& r, const CameraModel& camera, const ViewRenderOptions& o) {
+  const std::vector<float> range = splat::view_depth(r, o.depth_statistic, o.min_alpha);
   cv::Mat depth(r.height, r.width, CV_32FC1, cv::Scalar(0));
   for (int y = 0; y < r.height; ++y) {
     float* row = depth.ptr<float>(y);
     for (int x = 0; x < r.width; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * r.width + x;
-      const float a = r.alpha[i];
-      if (!(a >= o.min_alpha)) continue;
-      float d = r.depth[i] / a;
+      float d = range[static_cast<std::size_t>(y) * r.width + x];
+      if (!(d > 0)) continue;
       if (o.depth_kind == DepthKind::kZ) d *= static_cast<float>(camera.unproject({x + 0.5, y + 0.5}).z());
       row[x] = std::isfinite(d) && d > 0 ? d : 0.0f;
     }
@@ -57,7 +56,8 @@ ViewImages render_view(splat::Rasterizer& rasterizer, const splat::GaussianModel
   if (!T_wc.is_finite()) throw InputError("the pose is not finite");
   splat::RenderOptions ro;
   ro.threads = o.threads;
-  ro.render_depth = o.depth;
+  ro.render_depth = false;
+  if (o.depth) splat::request_depth(o.depth_statistic, &ro);
   ro.background = o.background;
   splat::RenderOutput r;
   if (o.sh_degree >= 0 && o.sh_degree != model.active_sh_degree) {
@@ -130,6 +130,7 @@ Json depth_sidecar(const ViewImages& view, const ViewRenderOptions& o) {
   j["byte_order"] = "little";
   j["layout"] = "row-major, no header";
   j["depth"] = to_string(o.depth_kind);
+  j["statistic"] = splat::to_string(o.depth_statistic);
   j["units"] = "map units (metres when the map is metric)";
   j["no_depth_value"] = 0;
   j["min_alpha"] = o.min_alpha;

@@ -1,8 +1,9 @@
 #pragma once
 // Views of a map for navigation (`odgs render`, `odgs serve`): colour, depth and alpha from
-// one pose and camera, and their file encodings. Depth is the rasterizer's expected radial
-// distance normalised by alpha (depth / alpha), in map units (metres when the map is
-// metric), or its z component for a pinhole camera; pixels the map leaves below min_alpha
+// one pose and camera, and their file encodings. Depth is the rasterizer's median radial
+// distance (where the ray's transmittance crosses 0.5; splat::kNavigationDepth) or its
+// expected one (depth / alpha), in map units (metres when the map is metric), or its z
+// component for a pinhole camera; pixels the map leaves below min_alpha (median: below 0.5)
 // have no depth (0 in every encoding).
 #include <opencv2/core.hpp>
 
@@ -29,6 +30,7 @@ DepthKind parse_depth_kind(const std::string& text, const std::string& what);
 struct ViewRenderOptions {
   bool depth = false;                // render depth too
   DepthKind depth_kind = DepthKind::kRange;
+  splat::DepthStatistic depth_statistic = splat::kNavigationDepth;
   float min_alpha = 0.5f;            // less accumulated alpha: no depth there
   int threads = 0;                   // rasterizer threads (0 = all cores)
   int sh_degree = -1;                // -1: the model's active degree
@@ -59,8 +61,8 @@ cv::Mat alpha_to_8bit(const cv::Mat& alpha);
 std::string rgb_bytes(const cv::Mat& bgr);
 // Raw float32 little-endian, row-major, no header (the sidecar says the size).
 std::string float_image_bytes(const cv::Mat& image);
-// The sidecar of a raw float32 depth image: width, height, dtype, byte order, kind, units,
-// what 0 means.
+// The sidecar of a raw float32 depth image: width, height, dtype, byte order, kind,
+// statistic, units, what 0 means.
 Json depth_sidecar(const ViewImages& view, const ViewRenderOptions& options);
 
 }  // namespace odgs::runtime

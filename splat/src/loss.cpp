@@ -57,6 +57,8 @@ void LossOptions::check() const {
     throw InputError("loss: mask_top_fraction and mask_bottom_fraction must be >= 0 and sum to < 1");
   if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("loss: depth_weight must be finite and >= 0");
   if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("loss: depth_min_alpha must be in (0, 1]");
+  if (!(opacity_weight >= 0.0f) || !std::isfinite(opacity_weight))
+    throw InputError("loss: opacity_weight must be finite and >= 0");
 }
 
 std::vector<DepthSample> depth_samples(const CameraModel& camera, const std::vector<Eigen::Vector3f>& points_c,
@@ -188,6 +190,22 @@ LossValue photometric_loss(const float* render, const float* target, int W, int 
   out.l1 = l1 / (3.0 * wsum);
   out.loss = (1.0 - lambda) * out.l1 + lambda * (1.0 - out.ssim);
   return out;
+}
+
+double opacity_sparsity_loss(const std::vector<float>& logits, const std::vector<std::uint8_t>& visible,
+                             std::size_t num_pixels, const LossOptions& options, std::vector<float>* dL_dopacity) {
+  if (options.opacity_weight <= 0.0f || num_pixels == 0) return 0.0;
+  if (visible.size() != logits.size() || dL_dopacity->size() != logits.size())
+    throw std::invalid_argument("opacity_sparsity_loss: visible / gradient sizes differ from the model's");
+  const double k = static_cast<double>(options.opacity_weight) / static_cast<double>(num_pixels);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < logits.size(); ++i) {
+    if (!visible[i]) continue;
+    const double s = 1.0 / (1.0 + std::exp(-static_cast<double>(logits[i])));
+    sum += s;
+    (*dL_dopacity)[i] += static_cast<float>(k * s * (1.0 - s));
+  }
+  return k * sum;
 }
 
 }  // namespace odgs::splat

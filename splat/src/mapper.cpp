@@ -33,6 +33,7 @@ void MapperOptions::check() const {
   if (!(floor_min_depression_deg >= 0 && floor_min_depression_deg < 90))
     throw InputError("mapper.floor_min_depression_deg must be in [0, 90)");
   if (!(floor_tolerance >= 0 && floor_tolerance < 1)) throw InputError("mapper.floor_tolerance must be in [0, 1)");
+  if (!(floor_reach >= 0) || !std::isfinite(floor_reach)) throw InputError("mapper.floor_reach must be finite and >= 0");
   if (pose_warmup_iterations < 0) throw InputError("mapper.pose_warmup_iterations must be >= 0");
 }
 
@@ -179,6 +180,23 @@ void IncrementalMapper::raise_sh_degree_on_schedule() {
   if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
 }
 
+bool IncrementalMapper::floor_within_reach(const Eigen::Vector3d& y, const Eigen::Vector3d* extra_centre) const {
+  if (options_.floor_reach <= 0 || !floor_w_) return true;
+  const Eigen::Vector3d n = floor_w_->head<3>();
+  const double d = floor_w_->w();
+  auto near = [&](const Eigen::Vector3d& c) {
+    const double hc = n.dot(c) + d;
+    if (!(hc > 0)) return false;
+    Eigen::Vector3d along = y - c;
+    along -= n * n.dot(along);  // the offset along the floor
+    return along.squaredNorm() <= options_.floor_reach * options_.floor_reach * hc * hc;
+  };
+  if (extra_centre && near(*extra_centre)) return true;
+  for (const View& v : trainer_.views())
+    if (near(v.T_wc.t)) return true;
+  return false;
+}
+
 std::size_t IncrementalMapper::move_gaussians_above_floor() {
   if (!options_.floor_bound || !floor_w_ || trainer_.views().empty()) return 0;
   const Eigen::Vector3d n = floor_w_->head<3>();
@@ -203,6 +221,7 @@ std::size_t IncrementalMapper::move_gaussians_above_floor() {
     // The ray c -> x meets the floor at c + s (x - c), s = hc / (hc - hx) in (0, 1).
     const double s = hc / (hc - hx);
     const Eigen::Vector3d y = c + s * (x - c);
+    if (!floor_within_reach(y)) continue;  // the floor may step down there
     for (int k = 0; k < 3; ++k) {
       m.mean[3 * i + k] = static_cast<float>(y[k]);
       m.log_scale[3 * i + k] += static_cast<float>(std::log(s));

@@ -130,7 +130,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       bool on_floor = false;
       if (floor && cam_height > 0) {
         const double down = -floor_n.dot(R_wc * b);  // > 0: the ray heads down
-        if (down > min_down) {
+        if (down > min_down && floor_within_reach(f.T_wc.t + R_wc * (b * (cam_height / down)), &f.T_wc.t)) {
           const double t = cam_height / down;
           if (!(range > 0)) {
             range = t;

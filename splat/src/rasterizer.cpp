@@ -82,6 +82,35 @@ std::vector<float> normalised_depth(const RenderOutput& out, float min_alpha) {
   return d;
 }
 
+const char* to_string(DepthStatistic s) { return s == DepthStatistic::kMedian ? "median" : "expected"; }
+
+DepthStatistic parse_depth_statistic(const std::string& text, const std::string& what) {
+  if (text == "expected") return DepthStatistic::kExpected;
+  if (text == "median") return DepthStatistic::kMedian;
+  throw InputError(what + ": '" + text + "' is not a depth statistic (valid: expected, median)");
+}
+
+void request_depth(DepthStatistic statistic, RenderOptions* options) {
+  options->render_depth = true;
+  if (statistic == DepthStatistic::kMedian) options->render_median_depth = true;
+}
+
+std::vector<float> view_depth(const RenderOutput& out, DepthStatistic statistic, float min_alpha) {
+  const std::size_t npix = static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height);
+  if (out.alpha.size() != npix) throw std::invalid_argument("view_depth: the render has no alpha image");
+  if (statistic == DepthStatistic::kExpected) {
+    if (out.depth.size() != npix)
+      throw std::invalid_argument("view_depth: expected depth needs RenderOptions::render_depth");
+    return normalised_depth(out, min_alpha);
+  }
+  if (out.median_depth.size() != npix)
+    throw std::invalid_argument("view_depth: median depth needs RenderOptions::render_median_depth");
+  std::vector<float> d(npix, 0.0f);
+  for (std::size_t i = 0; i < npix; ++i)
+    if (out.alpha[i] >= min_alpha) d[i] = out.median_depth[i];
+  return d;
+}
+
 std::vector<std::string> rasterizer_backends() {
   std::vector<std::string> names;
   for (const Backend& b : kBackends) names.emplace_back(b.name);

@@ -229,6 +229,9 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   t0 = Clock::now();
   raster_->backward(model_, ig, &grads_);
   r.dL_dpose = grads_.pose;
+  r.opacity_loss = opacity_sparsity_loss(model_.opacity, render_.visible, static_cast<std::size_t>(W) * H,
+                                         options_.loss, &grads_.opacity);
+  r.loss += r.opacity_loss;
   timings_.backward += seconds_since(t0);
 
   t0 = Clock::now();

@@ -178,6 +178,7 @@ void render_request_seeds() {
   put("render_request", "huge.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [1, 1, 0, 0, 1e300, 4]})");
   put("render_request", "nan_quaternion.json", R"({"T_wc": {"t": [0, 0, 0], "q": [0, 0, 0, NaN]}, "erp": 64})");
   put("render_request", "zero_quaternion.json", R"({"pose": [0, 0, 0, 0, 0, 0, 0], "erp": 64})");
+  put("render_request", "expected_depth.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "output": "depth32", "depth_statistic": "expected"})");
   put("render_request", "z_of_erp.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "output": "depth16", "depth": "z"})");
   put("render_request", "both_cameras.json", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "pinhole": [1, 1, 0, 0, 4, 4]})");
   put("render_request", "nested.json", std::string(2000, '[') + std::string(2000, ']'));

@@ -44,7 +44,7 @@ TEST(DepthEval, SplitsByLatitudeAndRange) {
   gt.at<float>(2, 5) = 0.0f;       // no hit: never counted
   const std::vector<float> e = {0.5f, 0.02f, -0.04f, 0.08f, -0.16f, 0.32f};
   splat::DepthErrorAccumulator acc(0.5f, 2.0);
-  acc.add(fake_render(W, H, gt, e), gt, 1.0);
+  acc.add(fake_render(W, H, gt, e), gt, 1.0, "f0");
   const splat::DepthErrorReport r = acc.report();
   EXPECT_EQ(r.frames, 1u);
   EXPECT_EQ(r.empty_rays, static_cast<std::size_t>(W));  // row 0, alpha 0.3
@@ -59,6 +59,14 @@ TEST(DepthEval, SplitsByLatitudeAndRange) {
   EXPECT_EQ(r.below_30.pixels, static_cast<std::size_t>(2 * W));
   EXPECT_NEAR(r.near.median, 0.08, 1e-6);
   EXPECT_EQ(r.near.pixels, static_cast<std::size_t>(W));
+  // Depth edges: rows 2-4 (next to the near row 3) and row 1 around the no-hit pixel (2, 5).
+  EXPECT_EQ(r.edges.pixels, static_cast<std::size_t>(3 + 11 + 12 + 12));
+  EXPECT_EQ(r.edges.pixels + r.surfaces.pixels, r.all.pixels);
+  EXPECT_NEAR(r.edges.median, 0.08, 1e-6);
+  EXPECT_NEAR(r.surfaces.median, 0.32, 1e-6);  // 9 px of row 1 at 0.02, 12 of row 5 at 0.32
+  ASSERT_EQ(r.per_frame.size(), 1u);
+  EXPECT_EQ(r.per_frame[0].pixels, r.all.pixels);
+  EXPECT_NEAR(r.per_frame[0].median, r.all.median, 0);
   // A scale multiplies every rendered range.
   splat::DepthErrorAccumulator scaled;
   const std::vector<float> zero(H, 0.0f);
@@ -68,6 +76,9 @@ TEST(DepthEval, SplitsByLatitudeAndRange) {
   const Json j = depth_report_json(r, "test");
   EXPECT_EQ(j["latitude_bands"]["below_60"]["pixels"].get<std::size_t>(), static_cast<std::size_t>(W));
   EXPECT_TRUE(j["latitude_bands"]["above_60"]["median_rel_error"].is_null());
+  EXPECT_EQ(j["per_frame"][0]["frame"].get<std::string>(), "f0");
+  EXPECT_EQ(j["statistic"].get<std::string>(), "expected");
+  EXPECT_EQ(j["edges"]["pixels"].get<std::size_t>(), r.edges.pixels);
   // Size and type mismatches are refused.
   EXPECT_THROW(acc.add(fake_render(W, H, gt, e), cv::Mat(H, W + 1, CV_32F, cv::Scalar(1.0f)), 1.0),
                std::invalid_argument);
@@ -117,7 +128,11 @@ TEST(DepthEval, SurfaceMapScoresLowAndAScaleErrorShows) {
   MapDepthEvalOptions o;
   o.progress = false;
   o.threads = 2;
-  const splat::DepthErrorReport exact = evaluate_map_depth(model, log, o);
+  const splat::DepthErrorReports both = evaluate_map_depth(model, log, o);
+  const splat::DepthErrorReport& exact = both.expected;
+  // Median depth scores the same rays (alpha >= 0.5 is where transmittance crossed 0.5).
+  EXPECT_EQ(both.median.all.pixels, exact.all.pixels);
+  EXPECT_LT(both.median.all.median, 0.04);
   EXPECT_EQ(exact.frames, 2u);  // frames 0 and 8
   EXPECT_GT(exact.all.pixels, 2u * 128 * 64 * 8 / 10) << "the surface map should cover most rays";
   // Not 0: 1.5 cm Gaussians are sub-pixel on these 128-px frames beyond ~1 m, so a pixel
@@ -125,7 +140,7 @@ TEST(DepthEval, SurfaceMapScoresLowAndAScaleErrorShows) {
   // equator 5.6 %, the floor 1.5 %). A map off by 10 % in scale is told apart clearly.
   EXPECT_LT(exact.all.median, 0.04);
   o.scale = 1.1;
-  const splat::DepthErrorReport off = evaluate_map_depth(model, log, o);
+  const splat::DepthErrorReport off = evaluate_map_depth(model, log, o).expected;
   EXPECT_GT(off.all.median, 0.06);
   EXPECT_GT(off.all.median, exact.all.median + 0.03);
   // Bad input names what is wrong.

@@ -25,6 +25,19 @@ done
 f32=$(ls "$tmp/r"/*.depth.f32 | head -1)
 [ "$(stat -c %s "$f32")" -eq $((64 * 48 * 4)) ] || bad "$f32 is $(stat -c %s "$f32") bytes, want 64 x 48 x 4"
 grep -q '"depth": "z"' "${f32%.f32}.json" || bad "sidecar does not say z-depth"
+grep -q '"statistic": "median"' "${f32%.f32}.json" || bad "sidecar does not say the default median depth"
+grep -q '"depth_statistic": "median"' "$tmp/r/renders.json" || bad "renders.json does not say the depth statistic"
+# --depth-statistic expected: a different depth of the same views (the map's layers blend).
+"$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --pinhole 30 30 32 24 64 48 --depth \
+  --depth-statistic expected --depth-format f32 --out "$tmp/re" > "$tmp/render_e.txt" 2>&1 ||
+  bad "odgs render --depth-statistic expected failed: $(tail -3 "$tmp/render_e.txt")"
+grep -q '"statistic": "expected"' "$tmp/re/$(basename "${f32%.f32}").json" || bad "sidecar does not say expected depth"
+"$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --pinhole 30 30 32 24 64 48 --depth \
+  --depth-format f32 --out "$tmp/rm" > /dev/null 2>&1 || bad "odgs render --depth (range) failed"
+cmp -s "$tmp/rm/$(basename "$f32")" "$tmp/re/$(basename "$f32")" && bad "median and expected depth are byte-identical"
+out=$("$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --erp 64 --depth --depth-statistic mean \
+  --out "$tmp/rx" 2>&1) && bad "--depth-statistic mean accepted"
+echo "$out" | grep -q -- "--depth-statistic: 'mean' is not a depth statistic" || bad "unclear error for --depth-statistic mean: $out"
 grep -q '"width": 64' "${f32%.f32}.json" || bad "sidecar does not give the width"
 grep -q '"views": ' "$tmp/r/renders.json" || bad "renders.json lists no views"
 # 16-bit PNG: colour type 0 (grey) at bit depth 16 in the IHDR chunk (bytes 25 and 26).

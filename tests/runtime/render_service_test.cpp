@@ -151,6 +151,7 @@ TEST(RenderRequest, ParsesPinholeAndErp) {
   const RenderRequest r = parse_render_request(kGoodBody, limits);
   EXPECT_EQ(r.output, RenderOutputKind::kDepthPng16);
   EXPECT_EQ(r.depth_kind, DepthKind::kZ);
+  EXPECT_EQ(r.depth_statistic, splat::kNavigationDepth);
   EXPECT_EQ(r.camera->width(), 64);
   EXPECT_EQ(r.camera->type(), CameraType::kPinhole);
   const RenderRequest e = parse_render_request(
@@ -173,6 +174,12 @@ TEST(RenderRequest, ParsesPinholeAndErp) {
   EXPECT_EQ(pin.fy(), 41);
   EXPECT_EQ(pin.cy(), 24);
   EXPECT_EQ(p.camera->height(), 48);
+  EXPECT_EQ(parse_render_request(R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "depth_statistic": "expected"})", limits)
+                .depth_statistic,
+            splat::DepthStatistic::kExpected);
+  EXPECT_EQ(parse_render_request(R"({"pose": [0, 0, 0, 0, 0, 0, 1], "erp": 64, "depth_statistic": "median"})", limits)
+                .depth_statistic,
+            splat::DepthStatistic::kMedian);
   EXPECT_EQ(p.output, RenderOutputKind::kDepthF32);
 }
 
@@ -212,6 +219,8 @@ TEST(RenderRequest, RefusesEveryBadFieldWithItsName) {
       {"{" + pose + ", " + cam + R"(, "output": "jpeg"})", "output 'jpeg' is unknown"},
       {"{" + pose + ", " + cam + R"(, "depth": "z", "output": "depth32"})", "depth z needs a pinhole camera"},
       {"{" + pose + ", " + cam + R"(, "min_alpha": 0})", "min_alpha must be in (0, 1]"},
+      {"{" + pose + ", " + cam + R"(, "depth_statistic": "mean"})", "depth_statistic 'mean' is unknown"},
+      {"{" + pose + ", " + cam + R"(, "depth_statistic": 1})", "depth_statistic must be"},
       {"{" + pose + ", " + cam + R"(, "outptu": "rgb"})", "unknown key 'outptu'"},
       {"{" + pose + ", " + cam + ", \"pad\": \"" + std::string(70000, 'x') + "\"}", "request body over"},
   };

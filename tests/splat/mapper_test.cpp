@@ -147,6 +147,7 @@ FloorInsert insert_over_floor(bool floor_bound, bool hand_floor, double floor_an
   MapperOptions mo;
   mo.floor_bound = floor_bound;
   mo.coarse_depth_max_angle_deg = 60.0;  // reaches down from the upper hemisphere's points
+  mo.floor_reach = 0;  // the plane holds everywhere (the reach has its own test)
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
   MapperFrame f = keyframe_with_far_points("floor.png", 5, 7);  // 5..65 deg up
   // The floor, optionally tilted about x (a bad fit must still bound: the plane is the plane).
@@ -189,6 +190,7 @@ TEST(IncrementalMapper, FloorBoundKeepsInsertedGaussiansOnOrAboveTheFloor) {
 TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {
   MapperOptions mo;
   mo.coarse_depth_max_angle_deg = 60.0;
+  mo.floor_reach = 0;
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
   // 10 m away in every direction (-65..65 deg): most downward rays end under the floor.
   MapperFrame f = keyframe_with_far_points("a.png", -65, 14);
@@ -220,6 +222,59 @@ TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {
     ++checked;
   }
   EXPECT_EQ(checked, m.floor_moved());
+}
+
+// floor_reach: the floor holds only near where the robot has stood. Gaussians under the
+// floor whose ray meets it within the reach are moved onto it; the others (a lower level
+// seen past a step) stay where they are, and insertion past the reach is not clamped.
+TEST(IncrementalMapper, FloorRulesHoldOnlyWithinTheFloorReach) {
+  const double reach = 2.0;  // view heights: the camera is 1 m above the floor
+  const double min_depression = std::atan(1.0 / reach);  // rays steeper than this meet the floor within reach
+  MapperOptions mo;
+  mo.coarse_depth_max_angle_deg = 60.0;
+  mo.floor_reach = reach;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  MapperFrame f = keyframe_with_far_points("a.png", -65, 14);
+  m.add_frame(f);  // no floor yet: Gaussians 10 m away, many under the later floor
+  f.name = "b.png";
+  f.frame_index = 1;
+  f.floor_w = Eigen::Vector4d(0, -1, 0, 1.0);
+  m.add_frame(f);
+  EXPECT_GT(m.floor_moved(), 10u);
+  std::size_t kept_below = 0, steep = 0;
+  for (std::size_t i = 0; i < m.model().size(); ++i) {
+    const Eigen::Vector3d x(m.model().mean[3 * i], m.model().mean[3 * i + 1], m.model().mean[3 * i + 2]);
+    const double h = 1.0 - x.y(), depression = std::asin(x.y() / x.norm());  // y down
+    if (depression > min_depression + 0.02) {
+      ++steep;
+      EXPECT_GE(h, -mo.floor_tolerance - 1e-5) << "a steep ray's Gaussian left under the floor within reach";
+    } else if (depression < min_depression - 0.02 && h < -mo.floor_tolerance) {
+      ++kept_below;  // beyond the reach: not pulled up
+    }
+  }
+  EXPECT_GT(steep, 10u);
+  EXPECT_GT(kept_below, 10u) << "Gaussians past the reach should stay below the plane";
+  // Insertion: with the plane known from the first keyframe, rays meeting the floor past the
+  // reach keep their (coarse) depth below it; steeper ones end on the floor.
+  MapperOptions mi = mo;
+  IncrementalMapper ins(mi, trainer_options(), make_rasterizer("cpu"));
+  MapperFrame g = keyframe_with_far_points("c.png", 5, 7);  // points 5..65 deg up only
+  g.floor_w = Eigen::Vector4d(0, -1, 0, 1.0);
+  ins.add_frame(g);
+  std::size_t past_reach_below = 0;
+  for (std::size_t i = 0; i < ins.model().size(); ++i) {
+    const Eigen::Vector3d x(ins.model().mean[3 * i], ins.model().mean[3 * i + 1], ins.model().mean[3 * i + 2]);
+    const double depression = std::asin(x.y() / x.norm());
+    if (depression > min_depression + 0.02) {
+      EXPECT_LT(x.y(), 1.0 + 1e-4) << "inserted under the floor within reach";
+    } else if (x.y() > 1.0 + 1e-3) {
+      ++past_reach_below;
+    }
+  }
+  EXPECT_GT(past_reach_below, 10u);
+  MapperOptions bad = mo;
+  bad.floor_reach = -1;
+  EXPECT_THROW(bad.check(), InputError);
 }
 
 TEST(IncrementalMapper, ViewsStayWithinTheirBound) {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "odgs/capture/camera_model.h"
+#include "odgs/capture/error.h"
 #include "odgs/splat/loss.h"
 #include "odgs/splat/metrics.h"
 
@@ -126,4 +127,35 @@ TEST(TrainMetrics, PsnrAndWsPsnrOfKnownErrors) {
   // Values are clamped to [0, 1] like a saved PNG.
   std::vector<float> d(W * H * 3, 1.7f), e(W * H * 3, 1.0f);
   EXPECT_EQ(psnr(d.data(), e.data(), W, H), 100.0);
+}
+
+// Opacity sparsity (LossOptions::opacity_weight): value and logit gradient against central
+// differences; Gaussians the view does not see pay nothing; off means no term.
+TEST(TrainLoss, OpacitySparsityGradientMatchesFiniteDifferencesAndSkipsUnseen) {
+  const std::vector<float> logits = {-3.0f, -0.5f, 0.0f, 1.2f, 4.0f, 2.0f};
+  const std::vector<std::uint8_t> visible = {1, 1, 1, 1, 1, 0};
+  LossOptions o;
+  o.opacity_weight = 2.5f;
+  const std::size_t pixels = 1000;
+  std::vector<float> g(logits.size(), 0.5f);  // gradients are added to what is there
+  const double L = opacity_sparsity_loss(logits, visible, pixels, o, &g);
+  double want = 0;
+  for (std::size_t i = 0; i < logits.size(); ++i)
+    if (visible[i]) want += 1.0 / (1.0 + std::exp(-double(logits[i])));
+  EXPECT_NEAR(L, 2.5 * want / 1000.0, 1e-9);
+  for (std::size_t i = 0; i < logits.size(); ++i) {
+    std::vector<float> lp = logits, lm = logits, scratch(logits.size(), 0.0f);
+    const float h = 1e-2f;
+    lp[i] += h, lm[i] -= h;
+    const double fd = (opacity_sparsity_loss(lp, visible, pixels, o, &scratch) -
+                       opacity_sparsity_loss(lm, visible, pixels, o, &scratch)) / (2.0 * h);
+    EXPECT_NEAR(g[i] - 0.5f, fd, 1e-6 + 1e-3 * std::abs(fd)) << "Gaussian " << i;
+  }
+  EXPECT_EQ(g[5], 0.5f);  // unseen
+  o.opacity_weight = 0.0f;
+  std::vector<float> g0(logits.size(), 0.0f);
+  EXPECT_EQ(opacity_sparsity_loss(logits, visible, pixels, o, &g0), 0.0);
+  for (float x : g0) EXPECT_EQ(x, 0.0f);
+  o.opacity_weight = -1.0f;
+  EXPECT_THROW(o.check(), odgs::InputError);
 }

@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <tuple>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -199,6 +200,34 @@ TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
   const GaussianModel loaded = load_gaussian_ply(path);
   EXPECT_EQ(loaded.mean, trainer.model().mean);
   EXPECT_EQ(loaded.sh, trainer.model().sh);
+}
+
+// Opacity sparsity (loss.opacity_weight): the same 300 iterations end with far fewer Gaussians
+// (the ones that explain little drift transparent and are pruned) at a bounded loss cost.
+TEST(TrainTrainer, OpacitySparsityPrunesGaussiansThatExplainLittle) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  auto train = [&](float weight) {
+    TrainerOptions o = fast_options(300);
+    o.loss.opacity_weight = weight;
+    Trainer trainer(o, make_cpu_rasterizer());
+    for (const auto& v : ds.train) trainer.add_view(v);
+    trainer.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+    trainer.set_schedule_length(300);
+    double opacity_loss = 0;
+    for (int i = 0; i < 300; ++i) opacity_loss += trainer.step().opacity_loss;
+    const EvalResult e = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+    std::printf("  opacity_weight %.2f: %zu Gaussians, held-out loss %.4f PSNR %.2f dB, mean opacity term %.2e\n",
+                weight, trainer.model().size(), e.loss, e.psnr, opacity_loss / 300);
+    return std::make_tuple(trainer.model().size(), e.loss, opacity_loss);
+  };
+  const auto [n0, loss0, term0] = train(0.0f);
+  const auto [n1, loss1, term1] = train(1.0f);
+  EXPECT_EQ(term0, 0.0);
+  EXPECT_GT(term1, 0.0);
+  // Measured: 2645 -> 1466 Gaussians, held-out loss 0.132 -> 0.166 (19.4 -> 18.3 dB): fewer
+  // Gaussians for some quality, the trade the README's node runs measure at full size.
+  EXPECT_LT(double(n1), 0.7 * double(n0));
+  EXPECT_LT(loss1, 1.5 * loss0);
 }
 
 // Perspective renders of an ERP-trained model: the three eval_dilation modes give three

@@ -15,6 +15,9 @@ namespace odgs::splat::raster {
 constexpr double kAlphaMax = 0.99;
 constexpr double kAlphaMin = 1.0 / 255.0;
 constexpr double kTransmittanceMin = 1e-4;
+// Median depth: the depth of the entry whose blend takes the transmittance from >= this
+// to below it (alpha crosses 0.5 there), 0 where it never does.
+constexpr double kMedianTransmittance = 0.5;
 // Footprint of a Gaussian: the ellipse of Mahalanobis radius 3 (power >= -4.5), whose
 // bounding box is exactly the 3-sigma tile box, so what a pixel blends never depends on
 // where tile edges fall (with only the 1/255 alpha cut, opaque Gaussians reach 3.33 sigma
@@ -47,8 +50,8 @@ struct TileForwardArgs {
   int stride;          // image width
   T wrap_w;            // W for ERP (dx wrapped), 0 for pinhole
   T bg[3];
-  // Outputs at pixel (x, y): index y * stride + x. depth may be null.
-  T *rgb, *alpha, *depth;
+  // Outputs at pixel (x, y): index y * stride + x. depth and median_depth may be null.
+  T *rgb, *alpha, *depth, *median_depth;
   std::int32_t *n_contrib, *last;  // blended count; 1 + list index of the last blended entry
   T* final_T;
   std::int32_t* scratch;  // >= kBlendScratchPerEntry * n ints, for the SIMD kernels' row-block lists
@@ -88,7 +91,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
     for (int px = 0; px < a->tw; ++px) {
       const int x = a->x0 + px, y = a->y0 + py;
       const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
-      T Tr = 1, C[3] = {0, 0, 0}, D = 0;
+      T Tr = 1, C[3] = {0, 0, 0}, D = 0, M = 0;
       std::int32_t last = 0, cnt = 0;
       int j = 0;
       for (; j < L.n; ++j) {
@@ -106,6 +109,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
         const T w = alpha * Tr;
         C[0] += w * L.cr[kEntryStride * j], C[1] += w * L.cg[kEntryStride * j], C[2] += w * L.cbl[kEntryStride * j];
         D += w * L.depth[kEntryStride * j];
+        if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) M = L.depth[kEntryStride * j];
         Tr = test;
         last = j + 1;
         ++cnt;
@@ -115,6 +119,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
       for (int c = 0; c < 3; ++c) a->rgb[3 * i + c] = C[c] + Tr * a->bg[c];
       a->alpha[i] = T(1) - Tr;
       if (a->depth) a->depth[i] = D;
+      if (a->median_depth) a->median_depth[i] = M;
       a->n_contrib[i] = cnt;
       a->last[i] = last;
       a->final_T[i] = Tr;

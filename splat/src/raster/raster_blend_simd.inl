@@ -99,6 +99,9 @@ inline void row_range(float v, float e, int y0, int th, int* r0, int* r1) {
 
 constexpr int kMaxBlocks = (16 * 16 + VL - 1) / VL;
 
+// kMedian: also track the median depth (a template parameter so renders without it keep
+// their register allocation).
+template <bool kMedian>
 void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
   const int n = L.n;
   const bool wrapping = a->wrap_w > 0.0f;
@@ -137,7 +140,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
       const int nvalid = a->tw - bx < VL ? a->tw - bx : VL;
       const vf fx = pixel_x(a->x0 + bx);
       vi active = lanes < splati(nvalid);
-      vf Tr = one, Cr = zero, Cg = zero, Cb = zero, D = zero;
+      vf Tr = one, Cr = zero, Cg = zero, Cb = zero, D = zero, M = zero;
       vi last = splati(0), cnt = splati(0);
       const int b = py * bpr + bx / VL;
       const std::int32_t* idx = a->scratch + static_cast<std::size_t>(b) * n;
@@ -146,7 +149,8 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
 #if ODGS_VBYTES == 64
       // AVX-512: the same arithmetic with k-register masks (no mask <-> vector moves).
       {
-        __m512 Tr5 = (__m512)Tr, Cr5 = (__m512)Cr, Cg5 = (__m512)Cg, Cb5 = (__m512)Cb, D5 = (__m512)D;
+        __m512 Tr5 = (__m512)Tr, Cr5 = (__m512)Cr, Cg5 = (__m512)Cg, Cb5 = (__m512)Cb, D5 = (__m512)D, M5 = (__m512)M;
+        const __m512 tmed5 = _mm512_set1_ps(float(kMedianTransmittance));
         __m512i last5 = (__m512i)last, cnt5 = (__m512i)cnt;
         const __m512i one_i = _mm512_set1_epi32(1);
         const __m512 amax5 = (__m512)amax, amin5 = (__m512)amin, tmin5 = (__m512)tmin, one5 = (__m512)one;
@@ -175,6 +179,10 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
           Cg5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.cg[kEntryStride * j]), Cg5);
           Cb5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.cbl[kEntryStride * j]), Cb5);
           D5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.depth[kEntryStride * j]), D5);
+          if constexpr (kMedian) {
+            const __mmask16 cross = ok & _mm512_cmp_ps_mask(Tr5, tmed5, _CMP_GE_OQ) & _mm512_cmp_ps_mask(test, tmed5, _CMP_LT_OQ);
+            M5 = _mm512_mask_mov_ps(M5, cross, _mm512_set1_ps(L.depth[kEntryStride * j]));
+          }
           Tr5 = _mm512_mask_mov_ps(Tr5, ok, test);
           last5 = _mm512_mask_mov_epi32(last5, ok, _mm512_set1_epi32(j + 1));
           cnt5 = _mm512_mask_add_epi32(cnt5, ok, cnt5, one_i);
@@ -183,7 +191,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
             break;
           }
         }
-        Tr = (vf)Tr5, Cr = (vf)Cr5, Cg = (vf)Cg5, Cb = (vf)Cb5, D = (vf)D5, last = (vi)last5, cnt = (vi)cnt5;
+        Tr = (vf)Tr5, Cr = (vf)Cr5, Cg = (vf)Cg5, Cb = (vf)Cb5, D = (vf)D5, M = (vf)M5, last = (vi)last5, cnt = (vi)cnt5;
         (void)active;
       }
 #else
@@ -205,6 +213,11 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         Cg = fmadd(w, splat(L.cg[kEntryStride * j]), Cg);
         Cb = fmadd(w, splat(L.cbl[kEntryStride * j]), Cb);
         D = fmadd(w, splat(L.depth[kEntryStride * j]), D);
+        if constexpr (kMedian) {
+          const vf tmed = splat(float(kMedianTransmittance));
+          const vi cross = ok & (Tr >= tmed) & (test < tmed);
+          M = cross ? splat(L.depth[kEntryStride * j]) : M;
+        }
         Tr = ok ? test : Tr;
         last = ok ? splati(j + 1) : last;
         cnt -= ok;
@@ -214,6 +227,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         }
       }
 #endif
+      (void)M;
       pairs += static_cast<std::uint64_t>(t) * nvalid;
       const std::size_t i0 = static_cast<std::size_t>(y) * a->stride + a->x0 + bx;
       for (int k = 0; k < nvalid; ++k) {
@@ -223,6 +237,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         a->rgb[3 * i + 2] = Cb[k] + Tr[k] * a->bg[2];
         a->alpha[i] = 1.0f - Tr[k];
         if (a->depth) a->depth[i] = D[k];
+        if constexpr (kMedian) a->median_depth[i] = M[k];
         a->n_contrib[i] = cnt[k];
         a->last[i] = last[k];
         a->final_T[i] = Tr[k];

@@ -362,6 +362,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   n = g.n;
   sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
   with_depth = options.render_depth;
+  const bool with_median = options.render_median_depth;
   const T near = T(options.near);
   times = StageTimes{};
   Clock::time_point t0 = Clock::now();
@@ -508,6 +509,10 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     out->depth.resize(npix);
   else
     out->depth.clear();
+  if (with_median)
+    out->median_depth.resize(npix);
+  else
+    out->median_depth.clear();
   last.resize(npix), final_T.resize(npix);
   tile_pairs.assign(ntiles, 0);
   tile_kernel_ms.assign(ntiles, 0.0);
@@ -525,6 +530,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     a.wrap_w = tile_wrap(L, a.x0, a.tw, wrap_w);
     for (int c = 0; c < 3; ++c) a.bg[c] = T(opt.background[c]);
     a.rgb = out->rgb.data(), a.alpha = out->alpha.data(), a.depth = with_depth ? out->depth.data() : nullptr;
+    a.median_depth = with_median ? out->median_depth.data() : nullptr;
     a.n_contrib = out->n_contrib.data(), a.last = last.data(), a.final_T = final_T.data();
     s.idx.resize(std::max<std::size_t>(1, raster::kBlendScratchPerEntry * static_cast<std::size_t>(e - b)));
     a.scratch = s.idx.data();

@@ -24,6 +24,12 @@ struct LossOptions {
   // (D the rendered expected range, A the alpha, r the sample's range). 0 = off.
   float depth_weight = 0.0f;
   float depth_min_alpha = 0.5f;
+  // Opacity sparsity (CaRtGS-style L1 on opacity): opacity_weight x sum over the Gaussians the
+  // view sees of their opacity sigmoid(o), divided by the view's pixel count, so a Gaussian
+  // pays opacity_weight / (W H) per unit opacity, the photometric loss's price of that many
+  // pixels of unit error: one that explains little drifts to transparency and is pruned
+  // (densify.min_opacity). 0 = off.
+  float opacity_weight = 0.0f;
   void check() const;                // throws InputError naming the field
   bool uniform() const { return !cos_latitude_weighting && mask_top_fraction <= 0 && mask_bottom_fraction <= 0; }
 };
@@ -69,6 +75,12 @@ struct DepthLossValue {
 // dL/dD = k sign(e) / (r A), dL/dA = -k sign(e) D / (r A^2), k = depth_weight / used.
 DepthLossValue sparse_depth_loss(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
                                  std::size_t num_pixels, const LossOptions& options, float* dL_ddepth, float* dL_dalpha);
+
+// The opacity term (LossOptions::opacity_weight) over the Gaussians with visible[i] != 0:
+// returns its value and ADDS its gradient with respect to the opacity logits to
+// dL_dopacity (size N): opacity_weight sigmoid(o)(1 - sigmoid(o)) / num_pixels.
+double opacity_sparsity_loss(const std::vector<float>& opacity_logits, const std::vector<std::uint8_t>& visible,
+                             std::size_t num_pixels, const LossOptions& options, std::vector<float>* dL_dopacity);
 
 // SSIM map (H*W*3) and its weighted mean; the gradient of the mean SSIM with respect to
 // `x` is written to dmean_dx (H*W*3) when non-null. Exposed for metrics and tests.

@@ -59,6 +59,12 @@ struct MapperOptions {
   // size scaled with the range, so that view sees the same footprint). Checked at every
   // keyframe and after every densification round.
   double floor_tolerance = 0.25;
+  // Both rules hold only where the floor is known to be: within floor_reach x a view's height
+  // of that view's centre, measured along the floor (the disc around the path the robot has
+  // stood on). Farther out the floor may step down (a lower room, a stairwell, a pit), and
+  // a single plane would pull what lies below it up onto it; there the photometric fit and
+  // the front end's points decide. 0 = no limit (the plane holds everywhere).
+  double floor_reach = 1.0;
   std::size_t max_insert_per_keyframe = 60000;
   // Optimisation.
   int recent_views = 4;               // "newest" views
@@ -174,6 +180,9 @@ class IncrementalMapper {
   std::size_t floor_moved() const { return floor_moved_; }
   // Moves the Gaussians under the floor onto it (see floor_tolerance); returns how many.
   std::size_t move_gaussians_above_floor();
+  // Whether a point on the floor plane is within MapperOptions::floor_reach of a view
+  // centre (always true when floor_reach is 0). `extra_centre` counts as a view too.
+  bool floor_within_reach(const Eigen::Vector3d& floor_point, const Eigen::Vector3d* extra_centre = nullptr) const;
   const MapperOptions& options() const { return options_; }
 
  private:

@@ -44,6 +44,7 @@ template <typename T>
 struct RasterOutputT {
   int width = 0, height = 0;
   std::vector<T> rgb, alpha, depth;
+  std::vector<T> median_depth;  // empty unless RenderOptions::render_median_depth
   std::vector<std::int32_t> n_contrib;
   std::vector<float> radius_px, latitude;
   std::vector<std::uint8_t> visible;

@@ -25,6 +25,8 @@ struct RenderOptions {
   std::array<float, 3> background{0, 0, 0};  // RGB in [0, 1]
   int threads = 0;                          // 0 = hardware concurrency; results identical for any value
   bool render_depth = true;                 // false: depth output left empty (and no depth gradient)
+  // Also output median depth (RenderOutput::median_depth). Forward only: it has no gradient.
+  bool render_median_depth = false;
   // --- added by the rasterizer helper (additive) ---
   // Per-Gaussian tile cap as a fraction of the tile grid: a footprint covering more tiles
   // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
@@ -72,6 +74,11 @@ struct RenderOutput {
   std::vector<float> rgb;        // H*W*3, row-major, RGB in [0, 1] (background included)
   std::vector<float> alpha;      // H*W accumulated opacity
   std::vector<float> depth;      // H*W expected radial depth, sum_i w_i r_i (not divided by alpha)
+  // H*W median radial depth (RenderOptions::render_median_depth, else empty): the depth of the
+  // Gaussian whose blend takes the pixel's transmittance below 0.5, i.e. the first surface
+  // that makes the ray more opaque than not; 0 where alpha never exceeds 0.5. Unlike the
+  // expected depth it never mixes a semi-transparent front layer with the surface behind.
+  std::vector<float> median_depth;
   std::vector<std::int32_t> n_contrib;  // H*W number of Gaussians blended
   // Per Gaussian (size N): screen radius in pixels (0 = not visible), latitude of the
   // mean in this camera (radians, 0 for pinhole), visibility flag.
@@ -126,5 +133,24 @@ std::vector<std::string> rasterizer_backends();
 // Normalised (expected) radial depth depth / alpha per pixel; 0 where alpha < min_alpha.
 // (Added by the rasterizer helper; additive.)
 std::vector<float> normalised_depth(const RenderOutput& out, float min_alpha = 1e-3f);
+
+// Which per-pixel depth a navigation output reports.
+enum class DepthStatistic {
+  kExpected,  // depth / alpha: the blend-weighted mean depth
+  kMedian,    // median_depth: where transmittance crosses 0.5
+};
+const char* to_string(DepthStatistic s);  // "expected", "median"
+// What navigation outputs (odgs render / serve, the node's report "depth", odgs eval depth)
+// use unless told otherwise: the statistic with the lower error on the node's maps (README,
+// "Map geometry").
+constexpr DepthStatistic kNavigationDepth = DepthStatistic::kMedian;
+// "expected" or "median"; otherwise odgs::InputError naming `what` (the flag or field).
+DepthStatistic parse_depth_statistic(const std::string& text, const std::string& what);
+// RenderOptions that produce what `statistic` needs (render_depth / render_median_depth).
+void request_depth(DepthStatistic statistic, RenderOptions* options);
+// Per-pixel depth of `statistic`, 0 where alpha < min_alpha or the statistic is undefined
+// (median: alpha never crossed 0.5). Throws std::invalid_argument when the render lacks
+// the buffer the statistic needs.
+std::vector<float> view_depth(const RenderOutput& out, DepthStatistic statistic, float min_alpha);
 
 }  // namespace odgs::splat

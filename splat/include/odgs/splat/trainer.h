@@ -90,6 +90,7 @@ struct StepResult {
   // Sparse depth term (views with depth_points and loss.depth_weight > 0): its share of
   // `loss`, the mean relative range error at the samples used, and how many were used.
   double depth_loss = 0.0, depth_rel_error = 0.0;
+  double opacity_loss = 0.0;  // the opacity sparsity term's share of `loss` (loss.opacity_weight)
   std::size_t depth_samples = 0;
 };
 

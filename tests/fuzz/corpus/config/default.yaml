@@ -48,6 +48,7 @@ train:
     depth_weight: 0.0           # sparse range term on views that carry range samples (the mapping node's
                                 # keyframes: the front end's points): weight x mean |D/A - r| / r; 0 = off
     depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
+    opacity_weight: 0.0         # opacity sparsity: + weight x sum of the seen Gaussians' opacities / pixels (0 = off)
   render:
     backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
@@ -166,6 +167,8 @@ mapper:
   floor_min_depression_deg: 5.0  # ... for rays at least this far below the floor's horizon
   floor_tolerance: 0.25         # Gaussians under the floor by more than this share of the nearest view's height are moved
                                 # onto it along that view's ray (at every keyframe and after every densification round)
+  floor_reach: 1.0              # both rules only within this many view heights of a view centre, along the floor (0 = everywhere;
+                                # beyond, the floor may step down: README "Map geometry")
   max_insert_per_keyframe: 60000  # insertion cap per keyframe
   recent_views: 4               # the newest views ...
   recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)
