@@ -163,6 +163,7 @@ void densify_fields(V& v, O& o) {
   v("prune_max_screen_radius", o.densify.max_screen_radius);
   v("prune_max_world_size", o.densify.max_world_size);
   v("max_gaussians", o.densify.max_gaussians);
+  v("growth_fraction", o.densify.growth_fraction);
   v("explained_l1", o.densify.explained_l1);
   v("weight_prune_interval", o.weight_prune_interval);
   v("weight_prune_views", o.weight_prune_views);

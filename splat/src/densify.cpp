@@ -42,6 +42,7 @@ void DensifyOptions::check() const {
   if (max_screen_radius < 0) fail("max_screen_radius", "must be >= 0");
   if (max_world_size < 0) fail("max_world_size", "must be >= 0");
   if (explained_l1 < 0) fail("explained_l1", "must be >= 0");
+  if (!(growth_fraction >= 0 && growth_fraction <= 1)) fail("growth_fraction", "must be in [0, 1]");
 }
 
 float latitude_threshold(float latitude, const DensifyOptions& o) {

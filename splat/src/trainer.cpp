@@ -288,9 +288,22 @@ std::size_t Trainer::remove_nonfinite() {
   return bad;
 }
 
+std::size_t Trainer::budget_now() const {
+  const DensifyOptions& d = options_.densify;
+  if (d.max_gaussians == 0 || d.growth_fraction <= 0.0f) return d.max_gaussians;
+  const std::size_t base = growth_base_ ? std::min(*growth_base_, d.max_gaussians) : std::min(model_.size(), d.max_gaussians);
+  const long long start = scaled(d.start_iteration), stop = scaled(d.stop_iteration);
+  const double ramp = std::max(1.0, static_cast<double>(d.growth_fraction) * static_cast<double>(stop - start));
+  const double progress = std::clamp(static_cast<double>(iteration_ - start) / ramp, 0.0, 1.0);
+  return base + static_cast<std::size_t>(std::floor(progress * static_cast<double>(d.max_gaussians - base)));
+}
+
 DensifyResult Trainer::densify_and_prune(bool prune_big) {
   remove_nonfinite();
-  return splat::densify_and_prune(&model_, &adam_, &stats_, options_.densify, extent(), prune_big, &rng_);
+  if (!growth_base_) growth_base_ = model_.size();  // where the growth schedule starts
+  DensifyOptions d = options_.densify;
+  d.max_gaussians = budget_now();
+  return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
 }
 
 std::size_t Trainer::prune_by_blend_weight() {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "odgs/capture/error.h"
+#include "odgs/splat/raster_engine.h"
 #include "odgs/splat/rasterizer.h"
 
 namespace odgs::splat {
@@ -22,6 +23,21 @@ TEST(RasterFactory, BuildsTheListedBackends) {
   }
   // "auto" is the best built backend: the first listed.
   EXPECT_EQ(make_rasterizer("auto")->name().rfind(names.front(), 0), 0u);
+}
+
+// The name logs and reports print before any render is the one a default render uses (it
+// said "cpu-scalar" on an AVX-512 machine until the first forward).
+TEST(RasterFactory, NameBeforeTheFirstRenderIsTheKernelItWillUse) {
+  auto r = make_cpu_rasterizer();
+  const std::string before = r->name();
+  EXPECT_EQ(before, std::string("cpu-") + to_string(best_blend_kernel()));
+  GaussianModel m;
+  m.resize(1);
+  m.mean[2] = 2.0f;
+  m.quat[0] = 1.0f;
+  RenderOutput out;
+  r->forward(m, Equirectangular(32, 16), Pose(), RenderOptions{}, &out);
+  EXPECT_EQ(r->name(), before);
 }
 
 TEST(RasterFactory, UnknownNameListsTheValidOnes) {

@@ -202,6 +202,52 @@ TEST(TrainTrainer, FewHundredIterationsRaiseHeldOutPsnr) {
   EXPECT_EQ(loaded.sh, trainer.model().sh);
 }
 
+// Budget with a growth schedule (densify.max_gaussians + growth_fraction): never above the
+// cap at any iteration, the cap rising linearly from the first round's count to the budget
+// over the stated share of the densification window, and the budget reached.
+TEST(TrainTrainer, BudgetGrowsOnItsScheduleAndIsNeverExceeded) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  TrainerOptions o = fast_options(300);
+  const GaussianModel init = init_from_points(tiny_cloud(), InitOptions{});
+  o.densify.max_gaussians = init.size() + 600;
+  o.densify.growth_fraction = 0.5f;
+  o.weight_prune_interval = 0;
+  Trainer trainer(o, make_cpu_rasterizer());
+  for (const auto& v : ds.train) trainer.add_view(v);
+  trainer.set_model(init);
+  trainer.set_schedule_length(300);
+  const long long start = trainer.scaled(o.densify.start_iteration), stop = trainer.scaled(o.densify.stop_iteration);
+  const double ramp = 0.5 * double(stop - start);
+  std::size_t base = 0, peak = 0, at_half_ramp = 0;
+  for (int i = 0; i < 300; ++i) {
+    const StepResult r = trainer.step();
+    ASSERT_LE(r.num_gaussians, o.densify.max_gaussians) << "iteration " << r.iteration;
+    if (r.densified) {
+      if (base == 0) base = trainer.model().size() - r.densify.cloned - r.densify.split + r.densify.pruned;
+      const double progress = std::clamp(double(r.iteration - start) / ramp, 0.0, 1.0);
+      const std::size_t cap = base + std::size_t(std::floor(progress * double(o.densify.max_gaussians - base)));
+      EXPECT_EQ(trainer.budget_now(), cap) << "iteration " << r.iteration;
+      EXPECT_LE(trainer.model().size() + r.densify.pruned, cap) << "iteration " << r.iteration;
+      if (progress <= 0.5) at_half_ramp = std::max(at_half_ramp, trainer.model().size() + r.densify.pruned);
+    }
+    peak = std::max(peak, r.num_gaussians);
+  }
+  EXPECT_GT(base, 0u);
+  // Half way up the ramp the model holds at most half of the growth; by the end it used the budget.
+  EXPECT_LE(at_half_ramp, base + 300 + 1);
+  EXPECT_GE(peak, o.densify.max_gaussians - 60);
+  // Without the schedule the same budget is spent on the first rounds.
+  TrainerOptions all_at_once = o;
+  all_at_once.densify.growth_fraction = 0.0f;
+  Trainer eager(all_at_once, make_cpu_rasterizer());
+  for (const auto& v : ds.train) eager.add_view(v);
+  eager.set_model(init);
+  eager.set_schedule_length(300);
+  EXPECT_EQ(eager.budget_now(), o.densify.max_gaussians);
+  o.densify.growth_fraction = 1.5f;
+  EXPECT_THROW(o.densify.check(), odgs::InputError);
+}
+
 // Opacity sparsity (loss.opacity_weight): the same 300 iterations end with far fewer Gaussians
 // (the ones that explain little drift transparent and are pruned) at a bounded loss cost.
 TEST(TrainTrainer, OpacitySparsityPrunesGaussiansThatExplainLittle) {

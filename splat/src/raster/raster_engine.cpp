@@ -238,7 +238,9 @@ struct RasterEngine<T>::Impl {
   raster::ThreadPool pool;
   CameraParams<T> cam;
   RenderOptions opt;
-  BlendKernel kernel = BlendKernel::kScalar;
+  // What kAuto resolves to, so kernel_used() (and the rasterizer's name in logs and reports)
+  // is right before the first forward too.
+  BlendKernel kernel = std::is_same<T, float>::value ? best_blend_kernel() : BlendKernel::kScalar;
   int W = 0, H = 0, gx = 0, gy = 0, ntiles = 0;
   std::size_t n = 0;
   int sh_degree = 0;

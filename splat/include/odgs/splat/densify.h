@@ -31,6 +31,11 @@ struct DensifyOptions {
   float max_screen_radius = 20.0f;    // prune when the max screen radius (px) exceeds this; 0 = off
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   std::size_t max_gaussians = 0;      // budget (0 = unlimited); highest gradients densify first
+  // Growth schedule of the budget (Trainer): the cap rises linearly from the count at the first
+  // densification round to max_gaussians over this fraction of the densification window
+  // [start_iteration, stop_iteration], so the budget is spent over the run instead of on the
+  // first rounds' gradients. 0 = the whole budget from the first round.
+  float growth_fraction = 0.0f;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
   void check() const;                 // throws InputError naming the field
 };

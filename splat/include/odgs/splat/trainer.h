@@ -15,6 +15,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -149,6 +150,9 @@ class Trainer {
   long long schedule_length() const { return schedule_length_; }
   // An iteration number of the options scaled to the schedule length.
   long long scaled(long long reference_value) const;
+  // The Gaussian budget at the current iteration (densify.max_gaussians with its growth
+  // schedule, densify.growth_fraction); 0 = unlimited.
+  std::size_t budget_now() const;
 
   // One iteration on the next view of a shuffled order. Throws std::logic_error without
   // views or Gaussians.
@@ -213,6 +217,7 @@ class Trainer {
   long long schedule_length_ = 30000;
   float extent_override_ = -1.0f;
   std::size_t nonfinite_removed_ = 0;
+  std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
   TrainerTimings timings_;
 };
 
