@@ -22,6 +22,7 @@
 #include "odgs/splat/rasterizer.h"
 #include "odgs/splat/trainer.h"
 #include "stop_signal.h"
+#include "map_depth_eval.h"
 #include "training_report.h"
 #include "training_run.h"
 
@@ -187,9 +188,12 @@ int run_train(Args& a) {
   MetricsReportInfo info = metrics_report_info(ds, job.cfg.dataset.downscale);
   info.init = init_desc;
   info.train_seconds = run.seconds;
-  info.eval_seconds = seconds_since(t_eval);
   info.map_path = map_path;
   info.images = job.images;
+  if (ds.kind == "360vo")
+    info.depth = odgs::runtime::held_out_depth(trainer.model(), ds.source, job.cfg.dataset.hold_out_every,
+                                               job.cfg.dataset.trajectory, job.cfg.trainer.render.threads);
+  info.eval_seconds = seconds_since(t_eval);
   std::cout << write_metrics_report(job.out_dir, trainer, info, test, persp);
   return 0;
 }

@@ -90,4 +90,18 @@ splat::DepthErrorReports evaluate_map_depth(const splat::GaussianModel& model, c
   return acc.report();
 }
 
+std::optional<splat::DepthErrorReports> held_out_depth(const splat::GaussianModel& model, const std::string& log_dir,
+                                                       int every, const std::string& poses_tum, int threads) {
+  if (every <= 0 || model.empty()) return std::nullopt;
+  const Log360 log = read_log(log_dir);
+  for (std::size_t i = 0; i < log.frames.size(); i += static_cast<std::size_t>(every))
+    if (log.frames[i].depth_path.empty()) return std::nullopt;
+  MapDepthEvalOptions o;
+  o.every = every;
+  o.poses_tum = poses_tum;
+  o.threads = threads;
+  o.progress = false;
+  return evaluate_map_depth(model, log_dir, o);
+}
+
 }  // namespace odgs::runtime

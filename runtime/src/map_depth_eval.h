@@ -4,6 +4,7 @@
 // the poses of a TUM trajectory (a mapping node's trajectory.tum).
 #include <opencv2/core.hpp>
 
+#include <optional>
 #include <string>
 
 #include "odgs/splat/depth_eval.h"
@@ -35,5 +36,11 @@ cv::Mat depth_error_image(const std::vector<float>& range, const cv::Mat& gt_ran
 
 splat::DepthErrorReports evaluate_map_depth(const splat::GaussianModel& model, const std::string& log_dir,
                                            const MapDepthEvalOptions& options);
+
+// The trainer's figure (`odgs train` metrics.json "depth"): the map at the held-out frames of a
+// 360VO log (every `every`-th, at gt.txt's poses or `poses_tum`'s, metric: scale 1), or
+// nullopt when the log has no depth/ images (a log without ray-cast depth, or every == 0).
+std::optional<splat::DepthErrorReports> held_out_depth(const splat::GaussianModel& model, const std::string& log_dir,
+                                                       int every, const std::string& poses_tum, int threads);
 
 }  // namespace odgs::runtime

@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "depth_json.h"
 #include "json.h"
 #include "odgs/capture/log_io.h"
 
@@ -68,6 +69,9 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   j["seconds_per_iteration"] = number_or_null(info.train_seconds / it);
   j["eval_seconds"] = number_or_null(info.eval_seconds);
   j["num_gaussians"] = trainer.model().size();
+  j["depth"] = info.depth ? depth_reports_json(*info.depth, "held-out frames at the training poses (gt.txt or --trajectory, scale 1): rendered range "
+                                                            "(alpha >= 0.5) vs the log's ray-cast range")
+                          : Json(nullptr);
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["num_train_views"] = trainer.views().size();
   j["num_test_views"] = info.num_test_views;
@@ -94,6 +98,16 @@ std::string test_line(const EvalResult& test) {
          metric_text(test.loss);
 }
 
+std::string depth_line(const MetricsReportInfo& info) {
+  if (!info.depth) return "n/a (the log has no depth/)";
+  const splat::DepthErrorReport& d = info.depth->of(splat::kNavigationDepth);
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(2) << "median " << 100 * d.all.median << " %, p90 " << 100 * d.all.p90
+    << " %, below -30 deg " << 100 * d.below_30.median << " % (" << splat::to_string(splat::kNavigationDepth)
+    << " depth; expected depth " << 100 * info.depth->expected.all.median << " %)";
+  return s.str();
+}
+
 std::string summary_text(const Trainer& trainer, const MetricsReportInfo& info, const EvalResult& test,
                          const EvalResult& persp) {
   const double it = static_cast<double>(std::max<long long>(1, trainer.iteration()));
@@ -111,6 +125,7 @@ std::string summary_text(const Trainer& trainer, const MetricsReportInfo& info, 
     << "  perspective     "
     << (persp.empty() ? std::string("n/a") : "PSNR " + metric_text(persp.psnr) + " dB, SSIM " + metric_text(persp.ssim))
     << " (" << info.num_persp_views << " views, no fine-tuning)\n"
+    << "  depth           " << depth_line(info) << "\n"
     << "  LPIPS           not computed (no network weights offline)\n"
     << "  outputs         " << info.map_path << ", metrics.json, train_log.csv" << (info.images ? ", test/" : "")
     << "\n";

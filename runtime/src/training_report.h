@@ -6,6 +6,7 @@
 #include <string>
 
 #include "odgs/splat/dataset.h"
+#include "odgs/splat/depth_eval.h"
 #include "odgs/splat/trainer.h"
 
 namespace odgs::runtime {
@@ -26,6 +27,8 @@ struct MetricsReportInfo {
   std::size_t num_persp_views = 0;
   std::string map_path;            // the summary's "outputs" line
   bool images = true;              // test/ renders were written
+  // "depth": the map's range error at the held-out frames (logs with depth/; null otherwise).
+  std::optional<splat::DepthErrorReports> depth;
 };
 
 // The data-set fields of the report (dataset, kind, camera model, size, view counts).

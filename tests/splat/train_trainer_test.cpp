@@ -438,6 +438,8 @@ TEST(TrainCommand, WritesTheContractedOutputs) {
   for (const char* key : {"\"psnr\": ", "\"ssim\": ", "\"ws_psnr\": ", "\"persp_psnr\": ", "\"num_gaussians\": ",
                           "\"iterations\": 40,", "\"train_seconds\": ", "\"test_views\": ", "\"persp_views\": "})
     EXPECT_THAT(m, HasSubstr(key));
+  EXPECT_THAT(m, HasSubstr("\"depth\": null"));  // the tiny log has no depth/
+  EXPECT_THAT(slurp(out / "summary.txt"), HasSubstr("depth           n/a (the log has no depth/)"));
   EXPECT_EQ(load_gaussian_ply((out / "map.ply").string()).size() > 0, true);
   // The CSV has the Gaussian count over time.
   EXPECT_THAT(slurp(out / "train_log.csv"), HasSubstr("iteration,seconds,loss,psnr,num_gaussians\n10,"));
@@ -453,6 +455,26 @@ TEST(TrainCommand, WritesTheContractedOutputs) {
   const RunResult both = run("render --map " + (out / "map.ply").string() + " --pose 0 0 0 0 0 0 1 --erp 32 --pinhole 10 10 8 6 16 12 --out x.png");
   EXPECT_EQ(both.rc, 1);
   EXPECT_THAT(both.output, HasSubstr("exactly one of --erp"));
+}
+
+// A log with ray-cast depth: metrics.json carries the held-out depth figures (both
+// statistics, median the navigation one) and the summary prints them.
+TEST(TrainCommand, MetricsCarryTheHeldOutDepthWhenTheLogHasDepth) {
+  const fs::path log = test_root() / "log_depth";
+  odgs::synth::SynthOptions so = tiny_options();
+  so.depth = true;
+  so.persp_every = 0;
+  odgs::synth::write_synth_log(log.string(), so);
+  const fs::path out = test_root() / "cli_depth";
+  const RunResult r = run("train --log " + log.string() + " --out " + out.string() + " --init " + tiny_cloud_ply() +
+                          " --iterations 40 --threads 2 --no-images");
+  ASSERT_EQ(r.rc, 0) << r.output;
+  const std::string m = slurp(out / "metrics.json");
+  EXPECT_THAT(m, HasSubstr("\"statistic\": \"median\""));
+  EXPECT_THAT(m, HasSubstr("\"by_statistic\": "));
+  EXPECT_THAT(m, ::testing::ContainsRegex("\"median_rel_error\": [0-9]"));  // a number, not null
+  EXPECT_THAT(m, HasSubstr("\"frames\": 3,"));  // frames 0, 8, 16
+  EXPECT_THAT(r.output, HasSubstr("(median depth; expected depth "));
 }
 
 // Gaussian counts of train_log.csv (its last column).
