@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <tuple>
 #include <cstdio>
 #include <filesystem>
@@ -98,6 +99,17 @@ TrainerOptions fast_options(long long iterations) {
   o.reference_iterations = 30000;
   (void)iterations;
   return o;
+}
+
+// A trainer on every training view of `ds`, started from the tiny cloud (or `init`), with
+// its schedule laid out for `length` iterations.
+std::unique_ptr<Trainer> tiny_trainer(const Dataset& ds, const TrainerOptions& o, long long length,
+                                      const GaussianModel* init = nullptr) {
+  auto t = std::make_unique<Trainer>(o, make_cpu_rasterizer());
+  for (const auto& v : ds.train) t->add_view(v);
+  t->set_model(init ? *init : init_from_points(tiny_cloud(), InitOptions{}));
+  t->set_schedule_length(length);
+  return t;
 }
 
 // WS-PSNR written out from its definition (weights cos(latitude) of each row), colours
@@ -212,10 +224,8 @@ TEST(TrainTrainer, BudgetGrowsOnItsScheduleAndIsNeverExceeded) {
   o.densify.max_gaussians = init.size() + 600;
   o.densify.growth_fraction = 0.5f;
   o.weight_prune_interval = 0;
-  Trainer trainer(o, make_cpu_rasterizer());
-  for (const auto& v : ds.train) trainer.add_view(v);
-  trainer.set_model(init);
-  trainer.set_schedule_length(300);
+  const std::unique_ptr<Trainer> owned = tiny_trainer(ds, o, 300, &init);
+  Trainer& trainer = *owned;
   const long long start = trainer.scaled(o.densify.start_iteration), stop = trainer.scaled(o.densify.stop_iteration);
   const double ramp = 0.5 * double(stop - start);
   std::size_t base = 0, peak = 0, at_half_ramp = 0;
@@ -239,11 +249,7 @@ TEST(TrainTrainer, BudgetGrowsOnItsScheduleAndIsNeverExceeded) {
   // Without the schedule the same budget is spent on the first rounds.
   TrainerOptions all_at_once = o;
   all_at_once.densify.growth_fraction = 0.0f;
-  Trainer eager(all_at_once, make_cpu_rasterizer());
-  for (const auto& v : ds.train) eager.add_view(v);
-  eager.set_model(init);
-  eager.set_schedule_length(300);
-  EXPECT_EQ(eager.budget_now(), o.densify.max_gaussians);
+  EXPECT_EQ(tiny_trainer(ds, all_at_once, 300, &init)->budget_now(), o.densify.max_gaussians);
   o.densify.growth_fraction = 1.5f;
   EXPECT_THROW(o.densify.check(), odgs::InputError);
 }
@@ -255,10 +261,8 @@ TEST(TrainTrainer, OpacitySparsityPrunesGaussiansThatExplainLittle) {
   auto train = [&](float weight) {
     TrainerOptions o = fast_options(300);
     o.loss.opacity_weight = weight;
-    Trainer trainer(o, make_cpu_rasterizer());
-    for (const auto& v : ds.train) trainer.add_view(v);
-    trainer.set_model(init_from_points(tiny_cloud(), InitOptions{}));
-    trainer.set_schedule_length(300);
+    const std::unique_ptr<Trainer> owned = tiny_trainer(ds, o, 300);
+    Trainer& trainer = *owned;
     double opacity_loss = 0;
     for (int i = 0; i < 300; ++i) opacity_loss += trainer.step().opacity_loss;
     const EvalResult e = trainer.evaluate(ds.test, ds.mode, ds.face_size);
