@@ -53,6 +53,7 @@ int run_eval_depth(odgs::runtime::Args& a) {
   o.error_image_dir = a.get("error-images", "");
   o.error_image_max = a.get_double("error-max", o.error_image_max);
   a.finish();
+  o.check();  // before the map is read: a bad flag is named first
   const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
   const odgs::splat::DepthErrorReports rs = odgs::runtime::evaluate_map_depth(model, log_dir, o);
   const odgs::splat::DepthErrorReport &m = rs.median, &e = rs.expected;

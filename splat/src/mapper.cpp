@@ -40,6 +40,10 @@ void MapperOptions::check() const {
 namespace {
 TrainerOptions with_budget(TrainerOptions o, std::size_t max_gaussians) {
   if (max_gaussians > 0) o.densify.max_gaussians = max_gaussians;
+  // The map grows with the keyframes (insertion where it does not explain them), not on the
+  // offline trainer's schedule, whose window the mapper's open-ended iteration count does not
+  // have: its budget holds from the start.
+  o.densify.growth_fraction = 0.0f;
   return o;
 }
 }  // namespace

@@ -38,6 +38,8 @@ printf 'train:\n  typo_key: 1\n' > "$tmp/typo.yaml"
 expect_input_error "unknown option --bogus" devices --bogus
 expect_input_error "/nope.tum: cannot open file" eval ate --est "$tmp/nope.tum" --gt "$tmp/nope.txt"
 expect_input_error "cannot open PLY file" eval depth --map "$tmp/nope.ply" --log "$tmp/log"
+expect_input_error "--error-max must be finite and > 0" eval depth --map "$tmp/nope.ply" --log "$tmp/log" --error-max 0
+expect_input_error "--depth-statistic: 'mean' is not a depth statistic" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --depth --depth-statistic mean --out "$tmp/v.png"
 expect_input_error "expected a metric" eval bogus
 expect_input_error "/dev/video99: no such device" record --out "$tmp/rec" --device /dev/video99 --frames 3
 expect_input_error "cannot open PLY file" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --out "$tmp/v.png"

@@ -253,6 +253,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_THAT(text, HasSubstr("\n  \"resolution\": [32, 16],\n"));
   EXPECT_THAT(text, HasSubstr("\n  \"iterations\": 3,\n"));
   EXPECT_THAT(text, HasSubstr("\n  \"face_size\": null,\n"));
+  EXPECT_THAT(text, HasSubstr("\n  \"depth\": null,\n"));  // no depth figures were given
   EXPECT_THAT(text, HasSubstr("\"time_breakdown_s_per_it\": {\"render\": "));
   // tools/bench_lib.sh's reader: a top-level key on its own line, 2 spaces in.
   EXPECT_TRUE(std::regex_search(text, std::regex("\n  \"psnr\": [0-9.]+,\n")));
@@ -261,7 +262,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
-                                            "num_gaussians", "nonfinite_gaussians_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "num_gaussians", "depth", "nonfinite_gaussians_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));
