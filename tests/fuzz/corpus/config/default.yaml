@@ -86,8 +86,8 @@ train:
     prune_max_screen_radius: 20.0  # prune when the max screen radius exceeds this (pixels; 0 = off)
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     max_gaussians: 0            # Gaussian budget (0 = unlimited); strongest gradients densify first
-    growth_fraction: 0.5        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
-                                # (0 = all at once; README "Growth schedule": +0.6 / +1.6 dB at 20k / 50k on oa-ego-A)
+    growth_fraction: 0.0        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
+                                # (0 = all at once; README "Growth schedule": 0.5 wins at fixed iterations, not yet with a time budget)
     explained_l1: 0.0           # no densification of Gaussians whose views' mean L1 is below this (0 = off)
     weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
     weight_prune_views: 16      # training views rendered per sweep
