@@ -6,6 +6,8 @@
 #include <cmath>
 #include <set>
 
+#include "odgs/capture/error.h"
+
 namespace odgs::runtime {
 
 const char* to_string(RenderOutputKind kind) {
@@ -165,10 +167,11 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
   }
   if (j.contains("depth_statistic")) {
     if (!j["depth_statistic"].is_string()) bad("depth_statistic must be \"median\" or \"expected\"");
-    const std::string d = j["depth_statistic"].get<std::string>();
-    if (d == "median") r.depth_statistic = splat::DepthStatistic::kMedian;
-    else if (d == "expected") r.depth_statistic = splat::DepthStatistic::kExpected;
-    else bad("depth_statistic '" + d + "' is unknown (median or expected)");
+    try {  // the one parser of the names; its InputError becomes a 400
+      r.depth_statistic = splat::parse_depth_statistic(j["depth_statistic"].get<std::string>(), "depth_statistic");
+    } catch (const InputError& e) {
+      bad(e.what());
+    }
   }
   if (j.contains("min_alpha")) {
     const double a = finite_number(j["min_alpha"], "min_alpha");

@@ -219,7 +219,7 @@ TEST(RenderRequest, RefusesEveryBadFieldWithItsName) {
       {"{" + pose + ", " + cam + R"(, "output": "jpeg"})", "output 'jpeg' is unknown"},
       {"{" + pose + ", " + cam + R"(, "depth": "z", "output": "depth32"})", "depth z needs a pinhole camera"},
       {"{" + pose + ", " + cam + R"(, "min_alpha": 0})", "min_alpha must be in (0, 1]"},
-      {"{" + pose + ", " + cam + R"(, "depth_statistic": "mean"})", "depth_statistic 'mean' is unknown"},
+      {"{" + pose + ", " + cam + R"(, "depth_statistic": "mean"})", "depth_statistic: 'mean' is not a depth statistic"},
       {"{" + pose + ", " + cam + R"(, "depth_statistic": 1})", "depth_statistic must be"},
       {"{" + pose + ", " + cam + R"(, "outptu": "rgb"})", "unknown key 'outptu'"},
       {"{" + pose + ", " + cam + ", \"pad\": \"" + std::string(70000, 'x') + "\"}", "request body over"},
