@@ -109,6 +109,8 @@ void direct(benchmark::State& state, const CameraModel& camera, bool depth, bool
   o.threads = 0;
   o.depth = depth;
   o.depth_statistic = statistic;
+  // A fresh rasterizer's first render sizes its buffers (the service's is warm): not timed.
+  render_view(*raster, model, camera, bench::room_pose(), o);
   for (auto _ : state) {
     const ViewImages v = render_view(*raster, model, camera, bench::room_pose(), o);
     std::string encoded;

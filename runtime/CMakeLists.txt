@@ -11,5 +11,5 @@ target_compile_definitions(odgs_runtime PUBLIC ODGS_SOURCE_DIR="${PROJECT_SOURCE
 # straight into the executable, never through a static library.
 file(GLOB _command_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
 add_executable(odgs ${CMAKE_CURRENT_SOURCE_DIR}/src/main.cpp ${_command_srcs})
-target_link_libraries(odgs PRIVATE odgs_runtime)
+target_link_libraries(odgs PRIVATE odgs_runtime odgs_bench)
 set_target_properties(odgs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

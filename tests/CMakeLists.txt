@@ -16,6 +16,8 @@ odgs_add_test_suite(synth odgs_synth)
 odgs_add_test_suite(slam odgs_slam odgs_synth)
 odgs_add_test_suite(splat odgs_splat odgs_synth)
 odgs_add_test_suite(runtime odgs_runtime PkgConfig::HTTPLIB)
+odgs_add_test_suite(bench odgs_bench)
+target_include_directories(test_bench PRIVATE ${PROJECT_SOURCE_DIR}/bench/src)  # its internal headers
 
 # Parser fuzz targets; their seed corpora run in the default suite (label fuzz).
 add_subdirectory(fuzz)
@@ -66,6 +68,17 @@ if(Python3_FOUND)
 else()
   message(WARNING "python3 not found: the viewer page's browser test (tests/runtime/viewer_browser.py) is not run")
 endif()
+# odgs bench --quick on the bundled default scene (about 90 s alone): every section's files and
+# fields. Without the Google Benchmark programs the raster and serve sections cannot run: the
+# test says so and runs the others.
+if(TARGET bench_rasterizer AND TARGET bench_serve)
+  add_test(NAME odgs_bench_quick COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/bench_quick.sh $<TARGET_FILE:odgs>)
+else()
+  message(WARNING "Google Benchmark not built: odgs_bench_quick runs without the raster and serve sections")
+  add_test(NAME odgs_bench_quick COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/bench_quick.sh $<TARGET_FILE:odgs>
+           --only train,track,map,peer)
+endif()
+set_tests_properties(odgs_bench_quick PROPERTIES LABELS runtime TIMEOUT 600)
 # Every command's --help, exit code 1 with a one-line error for bad input, odgs map --poses track.
 add_test(NAME odgs_cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/cli_contract.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_cli_contract PROPERTIES LABELS runtime TIMEOUT 120)

@@ -10,6 +10,7 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libyaml-cpp-dev nlohmann-json3-dev libcpp-httplib-dev libceres-dev libopengv-dev
   libcamera-dev libv4l-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  gnuplot-nox  # odgs bench: the plots
   python3 chromium  # tests/runtime/viewer_browser.py: the viewer page in a headless browser
 )
 # Host tools of the VM test. The guest kernel, its headers and v4l2loopback-dkms are only

@@ -1,50 +1,28 @@
 // `odgs devices`: lists V4L2 devices and their formats (like v4l2-ctl --list-formats-ext).
 #include <cstdio>
 #include <cstdlib>
-#include <sstream>
 
 #include "command.h"
+#include "json.h"
 #include "odgs/capture/libcamera_source.h"
 #include "odgs/capture/raw_frame.h"
 #include "odgs/capture/v4l2_devices.h"
 
 namespace {
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) continue;
-    o += c;
-  }
-  return o;
-}
-
-std::string to_json(const std::vector<odgs::V4l2DeviceInfo>& devices) {
-  std::ostringstream os;
-  os << "{\"devices\": [";
-  for (std::size_t i = 0; i < devices.size(); ++i) {
-    const auto& d = devices[i];
-    os << (i ? ", " : "") << "{\"path\": \"" << json_escape(d.path) << "\", \"by_id\": [";
-    for (std::size_t k = 0; k < d.by_id.size(); ++k) os << (k ? ", " : "") << "\"" << json_escape(d.by_id[k]) << "\"";
-    os << "], \"card\": \"" << json_escape(d.card) << "\", \"driver\": \"" << json_escape(d.driver)
-       << "\", \"video_capture\": " << (d.video_capture ? "true" : "false") << ", \"error\": \"" << json_escape(d.error)
-       << "\", \"formats\": [";
-    for (std::size_t f = 0; f < d.formats.size(); ++f) {
-      const auto& fm = d.formats[f];
-      os << (f ? ", " : "") << "{\"fourcc\": \"" << odgs::fourcc_to_string(fm.pixel_format) << "\", \"sizes\": [";
-      for (std::size_t s = 0; s < fm.sizes.size(); ++s) {
-        os << (s ? ", " : "") << "{\"width\": " << fm.sizes[s].width << ", \"height\": " << fm.sizes[s].height
-           << ", \"fps\": [";
-        for (std::size_t r = 0; r < fm.sizes[s].fps.size(); ++r) os << (r ? ", " : "") << fm.sizes[s].fps[r];
-        os << "]}";
-      }
-      os << "]}";
+odgs::runtime::Json to_json(const std::vector<odgs::V4l2DeviceInfo>& devices) {
+  odgs::runtime::Json list = odgs::runtime::Json::array();
+  for (const auto& d : devices) {
+    odgs::runtime::Json formats = odgs::runtime::Json::array();
+    for (const auto& fm : d.formats) {
+      odgs::runtime::Json sizes = odgs::runtime::Json::array();
+      for (const auto& sz : fm.sizes) sizes.push_back({{"width", sz.width}, {"height", sz.height}, {"fps", sz.fps}});
+      formats.push_back({{"fourcc", odgs::fourcc_to_string(fm.pixel_format)}, {"sizes", sizes}});
     }
-    os << "]}";
+    list.push_back({{"path", d.path}, {"by_id", d.by_id}, {"card", d.card}, {"driver", d.driver},
+                    {"video_capture", d.video_capture}, {"error", d.error}, {"formats", formats}});
   }
-  os << "]}\n";
-  return os.str();
+  return {{"devices", list}};
 }
 
 int run_devices(odgs::runtime::Args& a) {
@@ -54,7 +32,7 @@ int run_devices(odgs::runtime::Args& a) {
   odgs::KernelV4l2Sys sys;
   const auto devices = odgs::list_v4l2_devices(sys, dev_dir);
   if (json) {
-    std::fputs(to_json(devices).c_str(), stdout);
+    std::fputs(odgs::runtime::json_text(to_json(devices)).c_str(), stdout);
   } else {
     std::fputs(odgs::format_device_list(devices, dev_dir).c_str(), stdout);
     if (odgs::libcamera_available()) {

@@ -159,7 +159,7 @@ int run_track(odgs::runtime::Args& a) {
   const std::string config_path = a.get("config", odgs::runtime::default_config_path());
   const long long max_frames = a.get_int("max-frames", 0, 0, 1000000000);
   const bool quiet = a.flag("quiet");
-  // Overrides for quick trade-off studies (tools/bench_track.sh).
+  // Overrides for quick trade-off studies (`odgs bench --only track`).
   const long long features = a.get_int("features", 0, 0, 1000000);
   const long long window = a.get_int("ba-window", 0, 0, 1000);
   const std::string detector = a.get("detector", "");

@@ -59,7 +59,7 @@ TrainJob parse_train_args(Args& a) {
   if (job.run.iterations < 1) throw odgs::InputError("odgs train: --iterations must be >= 1");
   // --schedule-iterations 30000 with --iterations 2000 stops a standard 3DGS run early
   // (OpenSplat's -n instead scales only its split stop and position LR decay, see
-  // tools/bench_peer.sh).
+  // `odgs bench --only peer`, bench/src/peer_section.cpp).
   job.run.schedule_iterations = a.get_int("schedule-iterations", 0, 0, 100000000);
   if (job.run.schedule_iterations < 0)
     throw odgs::InputError("odgs train: --schedule-iterations must be >= 1 (or 0 for the default)");

@@ -70,6 +70,28 @@ std::string Args::get(const std::string& name, const std::string& fallback) {
   return it->second[0];
 }
 
+std::vector<std::string> Args::get_list(const std::string& name, const std::vector<std::string>& fallback) {
+  used_.insert(name);
+  const auto it = values_.find(name);
+  if (it == values_.end()) {
+    if (flags_.count(name)) throw InputError("--" + name + " needs a value");
+    return fallback;
+  }
+  std::vector<std::string> out;
+  for (const std::string& v : it->second) {
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t comma = v.find(',', start);
+      const std::string item = v.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      if (item.empty()) throw InputError("--" + name + ": empty item in '" + v + "'");
+      out.push_back(item);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+  }
+  return out;
+}
+
 std::string Args::require(const std::string& name) {
   if (!has(name)) throw InputError("--" + name + " is required (see odgs " + command_ + " --help)");
   return get(name, "");

@@ -31,6 +31,9 @@ class Args {
   long long get_int(const std::string& name, long long fallback, long long lo, long long hi);
   // Values of an option that takes several numbers ("--pinhole fx fy cx cy w h").
   std::vector<double> get_doubles(const std::string& name, std::size_t count);
+  // Every value of a list option, given as separate words and/or comma-separated
+  // ("--budgets 60,120 300"); `fallback` when absent. Empty items are refused.
+  std::vector<std::string> get_list(const std::string& name, const std::vector<std::string>& fallback);
   const std::vector<std::string>& positional() const { return positional_; }
   // Removes and returns the first positional argument ("" when none), e.g. the metric of
   // `odgs eval ate`, so finish() does not reject it.

@@ -16,8 +16,7 @@ Json number_or_null(double v);
 
 // Text of a document: containers holding only scalars on one line ("resolution": [512, 256],
 // one per-frame record per line), the others one member per line, indented by 2; ends with
-// a newline. Readers with line tools (tools/bench_lib.sh) rely on top-level keys starting
-// their own line with 2 spaces of indentation.
+// a newline (readable in a diff; every reader of these files parses them as JSON).
 std::string json_text(const Json& j);
 
 // json_text(j) written atomically (odgs::write_file_atomic: temp file, fsync, rename).

@@ -5,6 +5,7 @@
 
 #include "odgs/capture/error.h"
 
+#include "json.h"
 #include "node_impl.h"
 #include "odgs/splat/map_checkpoint.h"
 
@@ -102,7 +103,7 @@ splat::MapCheckpoint MappingNode::Impl::make_checkpoint() const {
   c.metric_scale = mapper_scale;
   c.scale_is_metric = mapper_scale_metric;
   c.source = source_description;
-  c.metadata_json = "{\"mapped_keyframes\": " + std::to_string(mapped_keyframes) + "}";
+  c.metadata_json = Json{{"mapped_keyframes", mapped_keyframes}}.dump();
   return c;
 }
 

@@ -76,5 +76,11 @@ else
   bad "odgs map --poses track failed: $(tail -5 "$tmp/map_out.txt")"
 fi
 
+# odgs devices --json is JSON (nlohmann), here of a folder without cameras.
+mkdir -p "$tmp/nodev"
+"$odgs" devices --json --dev-dir "$tmp/nodev" > "$tmp/devices.json" || bad "odgs devices --json failed"
+python3 -c 'import json, sys; d = json.load(open(sys.argv[1])); assert d == {"devices": []}, d' "$tmp/devices.json" ||
+  bad "odgs devices --json is not {\"devices\": []}: $(cat "$tmp/devices.json")"
+
 [ "$fail" -eq 0 ] && echo "cli contract test passed"
 exit "$fail"

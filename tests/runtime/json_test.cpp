@@ -24,7 +24,7 @@ TEST(Json, NonFiniteNumbersAreNull) {
 }
 
 // Keys in insertion order; flat containers on one line, the rest one member per line; the
-// layout the line-based readers (tools/bench_lib.sh, tests/runtime/map_smoke.sh) rely on.
+// layout a reader of a diff sees.
 TEST(Json, LayoutKeepsOrderAndInlinesFlatContainers) {
   Json j;
   j["zeta"] = "a \"quoted\"\nname";

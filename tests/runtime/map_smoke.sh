@@ -17,7 +17,7 @@ grep -q '"gaussians"' "$tmp/map/report.json"
 grep -q '"num_gaussians"' "$tmp/train/metrics.json"
 # Evaluating the saved map without training reproduces the metrics of the run that made it.
 "$odgs" train --log "$tmp/log" --init "$tmp/train/map.ply" --eval-only --out "$tmp/eval" --quiet --no-images
-psnr_of() { sed -n 's/^  "psnr": \([^,]*\),$/\1/p' "$1"; }
+psnr_of() { python3 -c 'import json, sys; v = json.load(open(sys.argv[1]))["psnr"]; assert isinstance(v, float), v; print(repr(v))' "$1"; }
 test -n "$(psnr_of "$tmp/train/metrics.json")"
 test "$(psnr_of "$tmp/train/metrics.json")" = "$(psnr_of "$tmp/eval/metrics.json")"
 "$odgs" render --map "$tmp/map/map.ply" --pose 0 0 1 0 0 0 1 --erp 64 --out "$tmp/view.png"

@@ -255,7 +255,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_THAT(text, HasSubstr("\n  \"face_size\": null,\n"));
   EXPECT_THAT(text, HasSubstr("\n  \"depth\": null,\n"));  // no depth figures were given
   EXPECT_THAT(text, HasSubstr("\"time_breakdown_s_per_it\": {\"render\": "));
-  // tools/bench_lib.sh's reader: a top-level key on its own line, 2 spaces in.
+  // A top-level key on its own line, 2 spaces in (json_text's layout).
   EXPECT_TRUE(std::regex_search(text, std::regex("\n  \"psnr\": [0-9.]+,\n")));
   const Json j = Json::parse(text);
   std::vector<std::string> keys;

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "odgs/capture/error.h"
@@ -70,11 +71,11 @@ void write_ring_scene(const std::string& dir, const RingSceneOptions& o, const P
   const std::vector<Pose> poses = ring_poses(o);
   const double f = o.focal_factor * o.width;
   const Pinhole camera(f, f, o.width / 2.0, o.height / 2.0, o.width, o.height);
-  std::ostringstream js;
-  js << "{\n  \"camera_model\": \"OPENCV\",\n  \"fl_x\": " << fmt(f) << ",\n  \"fl_y\": " << fmt(f)
-     << ",\n  \"cx\": " << fmt(o.width / 2.0) << ",\n  \"cy\": " << fmt(o.height / 2.0) << ",\n  \"w\": " << o.width
-     << ",\n  \"h\": " << o.height << ",\n  \"k1\": 0,\n  \"k2\": 0,\n  \"p1\": 0,\n  \"p2\": 0,\n"
-     << "  \"ply_file_path\": \"points.ply\",\n  \"frames\": [\n";
+  // nerfstudio / OpenSplat transforms.json (OPENCV model without distortion).
+  nlohmann::ordered_json js = {{"camera_model", "OPENCV"}, {"fl_x", f}, {"fl_y", f}, {"cx", o.width / 2.0},
+                               {"cy", o.height / 2.0}, {"w", o.width}, {"h", o.height}, {"k1", 0}, {"k2", 0},
+                               {"p1", 0}, {"p2", 0}, {"ply_file_path", "points.ply"}};
+  nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   const Eigen::Matrix3d cv_to_gl = Eigen::Vector3d(1, -1, -1).asDiagonal();
   for (int k = 0; k < o.cameras; ++k) {
     cv::Mat bgr;
@@ -86,19 +87,16 @@ void write_ring_scene(const std::string& dir, const RingSceneOptions& o, const P
     write_file_atomic((images / name).string(), std::string(png.begin(), png.end()));
     const Eigen::Matrix3d R = poses[k].rotation() * cv_to_gl;
     const Eigen::Vector3d& t = poses[k].t;
-    js << "    {\"file_path\": \"images/" << name << "\", \"transform_matrix\": [";
+    nlohmann::ordered_json m = nlohmann::ordered_json::array();
     for (int r = 0; r < 4; ++r) {
-      js << (r ? ", [" : "[");
-      for (int c = 0; c < 4; ++c) {
-        const double v = r == 3 ? (c == 3 ? 1.0 : 0.0) : (c == 3 ? t[r] : R(r, c));
-        js << (c ? ", " : "") << fmt(v);
-      }
-      js << "]";
+      nlohmann::ordered_json row = nlohmann::ordered_json::array();
+      for (int c = 0; c < 4; ++c) row.push_back(r == 3 ? (c == 3 ? 1.0 : 0.0) : (c == 3 ? t[r] : R(r, c)));
+      m.push_back(row);
     }
-    js << "]}" << (k + 1 < o.cameras ? "," : "") << "\n";
+    frames.push_back({{"file_path", std::string("images/") + name}, {"transform_matrix", m}});
     if (progress) progress(k + 1, o.cameras);
   }
-  js << "  ]\n}\n";
+  js["frames"] = frames;
   // Surface samples with +-1 cm jitter (the peer generator's points.ply), ASCII PLY.
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector3f> rgb;
@@ -115,7 +113,7 @@ void write_ring_scene(const std::string& dir, const RingSceneOptions& o, const P
       ply << static_cast<int>(std::lround(std::clamp(rgb[i][k], 0.0f, 1.0f) * 255.0f)) << (k < 2 ? ' ' : '\n');
   }
   write_file_atomic((fs::path(dir) / "points.ply").string(), ply.str());
-  write_file_atomic((fs::path(dir) / "transforms.json").string(), js.str());
+  write_file_atomic((fs::path(dir) / "transforms.json").string(), js.dump(2) + "\n");
 }
 
 }  // namespace odgs::synth

@@ -6,6 +6,8 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/synth/synth.h"
+
+#include <nlohmann/json.hpp>
 #include "option_error.h"
 #include "procedural_scene.h"
 
@@ -132,15 +134,22 @@ void write_synth_log(const std::string& dir, const SynthOptions& options, const 
   }
 
   // What produced the log (for humans and cache checks).
-  std::ostringstream s;
-  s << "{\n  \"generator\": \"odgs synth\",\n  \"scene\": \"" << options.scene << "\",\n  \"trajectory\": \""
-    << (poses_in.empty() ? options.trajectory : std::string("custom")) << "\",\n  \"seed\": " << options.seed
-    << ",\n  \"width\": " << options.width << ",\n  \"height\": " << options.width / 2 << ",\n  \"frames\": " << total
-    << ",\n  \"fps\": " << options.fps << ",\n  \"samples_per_axis\": " << options.samples_per_axis
-    << ",\n  \"depth\": " << (options.depth ? "true" : "false") << ",\n  \"persp_every\": " << options.persp_every
-    << ",\n  \"persp_size\": " << options.persp_size << ",\n  \"views\": " << views
-    << ",\n  \"sparse_points\": " << (want_points ? points.size() : 0) << "\n}\n";
-  write_file_atomic((fs::path(dir) / "synth.json").string(), s.str());
+  nlohmann::ordered_json s;
+  s["generator"] = "odgs synth";
+  s["scene"] = options.scene;
+  s["trajectory"] = poses_in.empty() ? options.trajectory : std::string("custom");
+  s["seed"] = options.seed;
+  s["width"] = options.width;
+  s["height"] = options.width / 2;
+  s["frames"] = total;
+  s["fps"] = options.fps;
+  s["samples_per_axis"] = options.samples_per_axis;
+  s["depth"] = options.depth;
+  s["persp_every"] = options.persp_every;
+  s["persp_size"] = options.persp_size;
+  s["views"] = views;
+  s["sparse_points"] = want_points ? points.size() : 0;
+  write_file_atomic((fs::path(dir) / "synth.json").string(), s.dump(2) + "\n");
 }
 
 }  // namespace odgs::synth

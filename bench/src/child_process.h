@@ -1,0 +1,27 @@
+#pragma once
+// Child processes of `odgs bench`: one measured run of a command, its stdout and stderr into
+// a log file, so a failed run can be named and read afterwards.
+#include <string>
+#include <vector>
+
+namespace odgs::bench {
+
+struct ChildResult {
+  int exit_code = -1;   // the child's exit status; 128 + N when signal N ended it
+  double wall_s = 0.0;  // from start to exit
+};
+
+// Runs argv[0] (a path, not searched in PATH) with argv, stdout and stderr appended to
+// log_path (created). Throws std::runtime_error when the process cannot be started.
+ChildResult run_child(const std::vector<std::string>& argv, const std::string& log_path);
+
+// The last `lines` non-empty lines of a text file ("" when it cannot be read).
+std::string tail_of_file(const std::string& path, int lines);
+
+// The running executable's path (/proc/self/exe).
+std::string self_executable();
+
+// Output of a shell command (popen), trailing newline removed; "" when it fails.
+std::string command_output(const std::string& shell_command);
+
+}  // namespace odgs::bench

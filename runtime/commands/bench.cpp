@@ -1,0 +1,141 @@
+// odgs bench: speed against error in one command. The work is odgs::bench::run_bench
+// (bench/include/odgs/bench/bench_suite.h); this file parses flags and prints.
+#include <cerrno>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "command.h"
+#include "default_data.h"
+#include "odgs/bench/bench_suite.h"
+#include "odgs/capture/error.h"
+#include "stop_signal.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<double> doubles_of(const std::string& flag, const std::vector<std::string>& items) {
+  std::vector<double> v;
+  for (const std::string& s : items) {
+    char* end = nullptr;
+    const double d = std::strtod(s.c_str(), &end);
+    if (end == s.c_str() || *end != '\0') throw odgs::InputError("--" + flag + ": '" + s + "' is not a number");
+    v.push_back(d);
+  }
+  return v;
+}
+
+std::vector<long long> ints_of(const std::string& flag, const std::vector<std::string>& items) {
+  std::vector<long long> v;
+  for (const std::string& s : items) {
+    char* end = nullptr;
+    errno = 0;
+    const long long i = std::strtoll(s.c_str(), &end, 10);
+    if (end == s.c_str() || *end != '\0' || errno == ERANGE) throw odgs::InputError("--" + flag + ": '" + s + "' is not an integer");
+    v.push_back(i);
+  }
+  return v;
+}
+
+// The benchmark logs of a development checkout (../shared/data next to the source tree).
+std::vector<std::string> shared_logs() {
+  std::vector<std::string> logs;
+  const fs::path data = fs::path(ODGS_SOURCE_DIR) / ".." / "shared" / "data";
+  for (const char* name : {"oa-roam-A", "oa-ego-A", "oa-roam-A-1k"})
+    if (fs::is_directory(data / name / "images")) logs.push_back(fs::weakly_canonical(data / name).string());
+  return logs;
+}
+
+int run_bench_command(odgs::runtime::Args& a) {
+  odgs::bench::BenchOptions o;
+  const bool quick = a.flag("quick");
+  if (quick) o.apply_quick();
+  o.logs = a.get_list("data", {});
+  o.out_dir = a.get("out", o.out_dir);
+  std::vector<std::string> budgets;
+  for (double b : o.budgets_s) budgets.push_back(std::to_string(b));
+  o.budgets_s = doubles_of("budgets", a.get_list("budgets", budgets));
+  o.train_modes = a.get_list("modes", o.train_modes);
+  std::vector<std::string> caps;
+  for (long long c : o.max_gaussians) caps.push_back(std::to_string(c));
+  o.max_gaussians = ints_of("max-gaussians", a.get_list("max-gaussians", caps));
+  o.caps_budget_s = a.get_double("caps-budget", o.caps_budget_s);
+  std::vector<std::string> speeds;
+  for (double s : o.realtime_speeds) speeds.push_back(std::to_string(s));
+  o.realtime_speeds = doubles_of("speeds", a.get_list("speeds", speeds));
+  o.repeats = static_cast<int>(a.get_int("repeats", o.repeats, 1, 1000));
+  o.threads = static_cast<int>(a.get_int("threads", 0, 0, 1024));
+  o.peer_iterations = static_cast<int>(a.get_int("peer-iterations", o.peer_iterations, 1, 100000000));
+  std::vector<std::string> views;
+  for (int v : o.peer_views) views.push_back(std::to_string(v));
+  o.peer_views.clear();
+  for (long long v : ints_of("peer-views", a.get_list("peer-views", views))) {
+    if (v < 0 || v > 1000000) throw odgs::InputError("--peer-views: '" + std::to_string(v) + "' is not a camera index");
+    o.peer_views.push_back(static_cast<int>(v));
+  }
+  const std::vector<std::string> only = a.get_list("only", {});
+  if (!only.empty()) o.only = std::set<std::string>(only.begin(), only.end());
+  o.config = a.get("config", "");
+  o.allow_debug = a.flag("allow-debug");
+  o.plots = !a.flag("no-plots");
+  a.finish();
+  o.odgs_exe = fs::canonical("/proc/self/exe").string();
+  o.bench_programs_dir = (fs::path(o.odgs_exe).parent_path() / "bench").string();
+  if (o.logs.empty()) {
+    if (!quick) o.logs = shared_logs();
+    if (o.logs.empty()) {
+      std::cout << "bench: " << (quick ? "--quick" : "no --data and no ../shared/data logs") << ": the bundled default scene\n";
+      o.logs = {odgs::runtime::ensure_default_log(true)};
+    }
+  }
+  o.check();
+  odgs::runtime::SignalStopGuard guard;
+  int failures = 0;
+  const odgs::bench::Json doc = odgs::bench::run_bench(o, std::cout, guard.token(), &failures);
+  std::cout << "bench: wrote " << (fs::path(o.out_dir) / "bench.json").string() << ", bench.md and "
+            << doc["plots"].size() << " plots in " << static_cast<int>(doc["seconds"].get<double>()) << " s\n";
+  if (doc["interrupted"].get<bool>()) {
+    std::cout << "bench: interrupted; the reports hold the runs that finished\n";
+    return 130;
+  }
+  if (failures > 0) {
+    std::cerr << "bench: " << failures << " run(s) failed (see bench.md and each run's run.log)\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
+ODGS_COMMAND(odgs::runtime::Command{
+    "bench", "speed against error: train, track, map, rasterizer and render-service benchmarks, tables and plots",
+    "odgs bench [--data DIR...] [--out DIR=bench_out] [--quick] [--budgets 60,120,300,600]\n"
+    "           [--only train,track,map,raster,serve,peer] [--modes erp,cubemap] [--max-gaussians 20000,50000,100000]\n"
+    "           [--caps-budget 120] [--speeds 1] [--repeats 3] [--peer-iterations 2000] [--peer-views 16,8]\n"
+    "           [--threads N] [--config YAML]\n"
+    "           [--allow-debug] [--no-plots]\n"
+    "  Runs on each log (default: the benchmark logs in ../shared/data when present, else the\n"
+    "  bundled default scene):\n"
+    "    train   odgs train at each --budgets (seconds) for ODGS (erp) and the cube-face 3DGS\n"
+    "            baseline (cubemap), and ODGS at each --max-gaussians cap for --caps-budget s;\n"
+    "    track   odgs track at 7 front-end settings (features, BA window, detector), --repeats\n"
+    "            times each after a warm-up: median timings, ATE against gt.txt;\n"
+    "    map     odgs map deterministic and real time at each --speeds: ATE, held-out PSNR,\n"
+    "            depth error, drops, per-stage latency, real-time factor;\n"
+    "    raster  build/bench/bench_rasterizer, serve  build/bench/bench_serve (Google Benchmark,\n"
+    "            medians of max(3, --repeats) repetitions after a 0.2 s warm-up);\n"
+    "    peer    once, not per log: OpenSplat's comparison scene (odgs synth --scene spheres), trained\n"
+    "            --peer-iterations with OpenSplat's -n N schedule at 160x120, each --peer-views camera\n"
+    "            held out in turn: held-out loss, PSNR, Gaussians, seconds (README has OpenSplat's).\n"
+    "  Writes OUT/bench.json (every figure with its settings, the machine, build, git revision,\n"
+    "  load average before and after each section), OUT/bench.md (tables), OUT/plots/*.png\n"
+    "  (gnuplot: PSNR vs training time, PSNR vs Gaussians, ATE vs tracking FPS, node PSNR and ATE\n"
+    "  vs real-time factor, per-stage and rasterizer latency bars) and OUT/runs/ (every run's\n"
+    "  outputs and run.log). A failed run is recorded and the others go on; exit 1 then.\n"
+    "  --quick: the bundled default scene (unless --data), budgets 4 and 8 s, caps 3000 and\n"
+    "  10000, 2 tracker settings, the node on 30 frames, small micro-benchmarks, 1000 peer\n"
+    "  iterations on camera 16: about a minute and a half.\n"
+    "  Refuses a non-Release build unless --allow-debug. Lists take commas or spaces.\n"
+    "  Numbers vary with the machine's load: run it alone (the load average is recorded).",
+    run_bench_command});
