@@ -8,6 +8,7 @@
 
 #include "json.h"
 #include "machine.h"
+#include "output_dir.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "plots.h"
@@ -96,7 +97,7 @@ Json options_json(const BenchOptions& o) {
 
 Json run_bench(const BenchOptions& options, std::ostream& progress, const runtime::StopToken& stop, int* failures) {
   options.check();
-  fs::create_directories(options.out_dir);
+  runtime::prepare_output_dir(options.out_dir);  // fails now, naming the folder, not after an hour of runs
   Runner runner(options, progress, stop);
   Json doc;
   doc["format"] = "odgs bench 1";
@@ -126,10 +127,29 @@ Json run_bench(const BenchOptions& options, std::ostream& progress, const runtim
   int plot_failures = 0;
   doc["plots"] = options.plots ? draw_plots(doc, options.out_dir, progress, &plot_failures) : Json::array();
   doc["failures"] = runner.failures() + plot_failures;
+  doc["run_failures"] = runner.failures();
   runtime::write_json_atomic((fs::path(options.out_dir) / "bench.json").string(), doc);
   write_file_atomic((fs::path(options.out_dir) / "bench.md").string(), bench_markdown(doc));
   if (failures) *failures = runner.failures() + plot_failures;
   return doc;
+}
+
+int rewrite_reports(const std::string& out_dir, std::ostream& progress) {
+  const fs::path path = fs::path(out_dir) / "bench.json";
+  Json doc;
+  try {
+    doc = read_json_file(path.string());
+  } catch (const std::exception& e) {
+    throw InputError(std::string("odgs bench --report-only: ") + e.what());
+  }
+  if (doc.value("format", "") != "odgs bench 1" || !doc.contains("sections") || !doc.contains("machine"))
+    throw InputError(path.string(), 0, "--report-only: not a bench.json written by odgs bench (no \"format\": \"odgs bench 1\")");
+  int plot_failures = 0;
+  doc["plots"] = draw_plots(doc, out_dir, progress, &plot_failures);
+  doc["failures"] = doc.value("run_failures", 0) + plot_failures;
+  runtime::write_json_atomic(path.string(), doc);
+  write_file_atomic((fs::path(out_dir) / "bench.md").string(), bench_markdown(doc));
+  return plot_failures;
 }
 
 }  // namespace odgs::bench

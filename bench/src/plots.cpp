@@ -213,7 +213,7 @@ void draw_raster_plot(PlotWriter& w, const Json& raster) {
   }
   w.draw_bars("raster_latency", "CPU rasterizer: time per call (median ms)",
               "set key off\nset ylabel 'ms per call'\nset xtics rotate by -45 font ',8'\nset logscale y\n"
-              "set bmargin 10",
+              "set bmargin 14\nset rmargin 12",
               {"real time"}, bars);
 }
 

@@ -145,6 +145,7 @@ std::string bench_markdown(const Json& b) {
     md << "### Per-stage latency (medians)\n\n";
     table(md, rows_of(b, "map"),
           {{"log", "log", -1}, {"mode", "mode", -1}, {"tracking ms", "tracking_ms_median", 1},
+           {"online FPS", "online_fps", 2},
            {"mapping ms / frame", "mapping_frame_ms_median", 1}, {"mapping ms / keyframe", "mapping_keyframe_ms_median", 1},
            {"refine (s)", "refine_s", 1}, {"held-out pose refine (s)", "pose_refine_held_out_s", 1},
            {"eval (s)", "eval_s", 1}, {"peak RSS (MB)", "peak_rss_mb", 0}},

@@ -30,8 +30,10 @@ Json train_once(Runner& runner, const std::string& log, const std::string& mode,
   row["max_gaussians"] = cap;  // 0: the config's cap
   const std::string tag = mode + "_" + seconds_tag(budget) + (cap > 0 ? "_cap" + std::to_string(cap) : "");
   const fs::path dir = runner.run_dir("train", name, tag);
+  std::ostringstream budget_text;
+  budget_text << budget;  // "30", not std::to_string's "30.000000"
   std::vector<std::string> args = {"train", "--log", log, "--out", dir.string(), "--budget-seconds",
-                                   std::to_string(budget), "--camera-model", mode, "--no-images", "--quiet"};
+                                   budget_text.str(), "--camera-model", mode, "--no-images", "--quiet"};
   const fs::path init = fs::path(log) / "points3d.ply";
   const bool has_init = fs::exists(init);
   row["init"] = has_init ? init.string() : "none (the trainer's own initialisation)";

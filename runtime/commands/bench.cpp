@@ -47,7 +47,20 @@ std::vector<std::string> shared_logs() {
   return logs;
 }
 
+// --report-only: bench.md and the plots again from OUT/bench.json; no other flag applies.
+int rewrite_reports_command(odgs::runtime::Args& a) {
+  for (const char* run_flag : {"data", "quick", "budgets", "modes", "max-gaussians", "caps-budget", "speeds", "repeats",
+                               "threads", "only", "config", "allow-debug", "no-plots", "peer-iterations", "peer-views"})
+    if (a.has(run_flag)) throw odgs::InputError(std::string("odgs bench: --report-only takes only --out, not --") + run_flag);
+  const std::string out = a.get("out", "bench_out");
+  a.finish();
+  const int failed = odgs::bench::rewrite_reports(out, std::cout);
+  std::cout << "bench: rewrote " << (fs::path(out) / "bench.md").string() << " and the plots from bench.json\n";
+  return failed > 0 ? 1 : 0;
+}
+
 int run_bench_command(odgs::runtime::Args& a) {
+  if (a.flag("report-only")) return rewrite_reports_command(a);
   odgs::bench::BenchOptions o;
   const bool quick = a.flag("quick");
   if (quick) o.apply_quick();
@@ -115,6 +128,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "           [--caps-budget 120] [--speeds 1] [--repeats 3] [--peer-iterations 2000] [--peer-views 16,8]\n"
     "           [--threads N] [--config YAML]\n"
     "           [--allow-debug] [--no-plots]\n"
+    "odgs bench --report-only [--out DIR=bench_out]   bench.md and the plots again from OUT/bench.json\n"
     "  Runs on each log (default: the benchmark logs in ../shared/data when present, else the\n"
     "  bundled default scene):\n"
     "    train   odgs train at each --budgets (seconds) for ODGS (erp) and the cube-face 3DGS\n"

@@ -235,3 +235,18 @@ TEST(BenchPlots, DrawsAPngPerPlotWithData) {
   }
   fs::remove_all(root);
 }
+
+TEST(RewriteReports, RefusesAFolderWithoutABenchDocument) {
+  const fs::path root = scratch("rewrite");
+  std::ostringstream progress;
+  EXPECT_THROW(odgs::bench::rewrite_reports(root.string(), progress), odgs::InputError);  // no bench.json
+  std::ofstream(root / "bench.json") << R"({"psnr": 30})";
+  try {
+    odgs::bench::rewrite_reports(root.string(), progress);
+    ADD_FAILURE() << "accepted a JSON file that is not a bench document";
+  } catch (const odgs::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a bench.json written by odgs bench"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(root / "bench.md"));
+  fs::remove_all(root);
+}

@@ -34,7 +34,7 @@ required = {
               "tracking_fps_median", "fps_including_mapping", "tracked_fraction_after_init", "keyframes"],
     "map": ["frames_read", "ate_percent_of_path", "psnr", "ssim", "persp_psnr", "depth_median_rel_error", "gaussians",
             "tracking_ms_median", "mapping_keyframe_ms_median", "online_wall_s", "total_wall_s", "realtime_factor",
-            "online_realtime_factor", "log_duration_s", "mapper_queue_drops"],
+            "online_realtime_factor", "log_duration_s", "mapper_queue_drops", "tracking_fps_median", "online_fps"],
     "raster": ["real_time_ms", "cpu_time_ms", "repetitions"],
     "serve": ["real_time_ms", "cpu_time_ms", "repetitions"],
     "peer": ["num_gaussians", "loss", "psnr", "ssim", "train_seconds", "num_train_views"],
@@ -79,6 +79,13 @@ if errors:
     sys.exit(1)
 print(f"bench quick test passed ({b['seconds']:.0f} s, sections {', '.join(sections)})")
 PY
+# --report-only writes bench.md and the plots again from bench.json alone.
+rm -f "$tmp/bench/bench.md" "$tmp/bench/plots/"*.png
+"$odgs" bench --report-only --out "$tmp/bench" > "$tmp/report.log" 2>&1 || bad "--report-only failed: $(tail -3 "$tmp/report.log")"
+grep -q "## Front end" "$tmp/bench/bench.md" || bad "--report-only wrote no bench.md tables"
+ls "$tmp/bench/plots/"*.png > /dev/null 2>&1 || bad "--report-only drew no plots"
+if "$odgs" bench --report-only --quick --out "$tmp/bench" 2> "$tmp/err0.txt"; then bad "--report-only accepted --quick"; fi
+grep -q "takes only --out, not --quick" "$tmp/err0.txt" || bad "no clear error for --report-only --quick: $(cat "$tmp/err0.txt")"
 # Bad input is refused before any run, naming the flag.
 if "$odgs" bench --only train,bogus --out "$tmp/bad" 2> "$tmp/err.txt"; then bad "odgs bench accepted --only bogus"; fi
 grep -q "unknown section 'bogus'" "$tmp/err.txt" || bad "no clear error for --only bogus: $(cat "$tmp/err.txt")"

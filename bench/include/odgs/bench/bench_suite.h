@@ -61,4 +61,9 @@ Json machine_description(const std::string& source_dir);
 // then says "interrupted": true).
 Json run_bench(const BenchOptions& options, std::ostream& progress, const runtime::StopToken& stop, int* failures);
 
+// Re-reads OUT/bench.json and writes bench.md and the plots again (new styling or tables
+// without re-running anything); returns the number of plots that failed. Throws InputError
+// when OUT/bench.json is missing or not a bench document.
+int rewrite_reports(const std::string& out_dir, std::ostream& progress);
+
 }  // namespace odgs::bench
