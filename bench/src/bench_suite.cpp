@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 
 #include "json.h"
@@ -93,6 +94,20 @@ Json options_json(const BenchOptions& o) {
   return j;
 }
 
+// Warm-up for every section: reads each log's files once, so the first timed run does not
+// pay for the disk (the page cache holds them afterwards). Returns the bytes read.
+std::uintmax_t warm_page_cache(const std::vector<std::string>& logs) {
+  std::uintmax_t bytes = 0;
+  std::vector<char> buf(1 << 20);
+  for (const std::string& log : logs)
+    for (const auto& e : fs::recursive_directory_iterator(log, fs::directory_options::skip_permission_denied)) {
+      if (!e.is_regular_file()) continue;
+      std::ifstream in(e.path(), std::ios::binary);
+      while (in.read(buf.data(), static_cast<std::streamsize>(buf.size())) || in.gcount() > 0) bytes += in.gcount();
+    }
+  return bytes;
+}
+
 }  // namespace
 
 Json run_bench(const BenchOptions& options, std::ostream& progress, const runtime::StopToken& stop, int* failures) {
@@ -104,6 +119,12 @@ Json run_bench(const BenchOptions& options, std::ostream& progress, const runtim
   doc["machine"] = machine_description(ODGS_SOURCE_DIR);
   doc["options"] = options_json(options);
   doc["load_average_before"] = load_average();
+  progress << "bench: warm-up: reading the logs once (page cache) ..." << std::flush;
+  const auto tw = std::chrono::steady_clock::now();
+  doc["warmup"] = {{"page_cache_bytes", warm_page_cache(options.logs)},
+                   {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count()},
+                   {"also", "track: one discarded 10-frame run per log; raster/serve: Google Benchmark's 0.2 s warm-up"}};
+  progress << ' ' << doc["warmup"]["page_cache_bytes"].get<std::uintmax_t>() / (1 << 20) << " MB\n";
   const std::map<std::string, std::function<Json(Runner&)>> sections = {
       {"train", run_train_section}, {"track", run_track_section}, {"map", run_map_section},
       {"raster", run_raster_section}, {"serve", run_serve_section}, {"peer", run_peer_section}};

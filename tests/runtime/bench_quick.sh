@@ -26,6 +26,7 @@ for k in ["cpu_model", "hardware_threads", "rasterizer_isa", "date_utc", "git_re
 need(b["machine"]["build_type"] in ("Release", "RelWithDebInfo"), "not a Release build")
 for k in ["load_average_before", "load_average_after"]:
     need(isinstance(b.get(k), dict) and all(math.isfinite(v) for v in b[k].values()), f"{k} missing")
+need(b.get("warmup", {}).get("page_cache_bytes", 0) > 0, "no page-cache warm-up recorded")
 need(b["failures"] == 0 and not b["interrupted"], f"failures {b['failures']}, interrupted {b['interrupted']}")
 required = {
     "train": ["budget_s", "iterations", "seconds_per_iteration", "train_seconds", "num_gaussians", "psnr", "ssim",
