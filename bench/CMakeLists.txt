@@ -1,7 +1,7 @@
 # bench: `odgs bench` (library odgs_bench: bench/src, bench/include/odgs/bench) and the Google
 # Benchmark programs bench/<name>.cpp -> build/bench/bench_<name> (not run by the tests).
 odgs_add_library(odgs_bench ${CMAKE_CURRENT_SOURCE_DIR})
-odgs_link(odgs_bench PUBLIC odgs_runtime nlohmann_json::nlohmann_json)
+odgs_link(odgs_bench PUBLIC odgs_runtime nlohmann_json::nlohmann_json PRIVATE PkgConfig::HTTPLIB)
 target_compile_definitions(odgs_bench PRIVATE ODGS_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 
 if(ODGS_BUILD_BENCH)

@@ -34,6 +34,7 @@ void BenchOptions::apply_quick() {
   repeats = 1;
   peer_iterations = 1000;  // the least with OpenSplat's schedule: densification starts at 500 and stops at N/2
   peer_views = {16};
+  serve_clients = {1};
 }
 
 void BenchOptions::check() const {
@@ -64,6 +65,8 @@ void BenchOptions::check() const {
     for (int v : peer_views)
       if (v < 0) throw InputError("odgs bench: --peer-views: camera indices are >= 0");
   }
+  for (int c : serve_clients)
+    if (c < 0 || c > 64) throw InputError("odgs bench: --serve-clients: each count must be in [0, 64]");
   if (repeats < 1) throw InputError("odgs bench: --repeats must be >= 1");
   if (threads < 0) throw InputError("odgs bench: --threads must be >= 0");
   if (odgs_exe.empty() || !fs::exists(odgs_exe)) throw InputError("odgs bench: the odgs executable '" + odgs_exe + "' is missing");
@@ -87,6 +90,7 @@ Json options_json(const BenchOptions& o) {
   j["map_realtime_speeds"] = o.realtime_speeds;
   j["peer_iterations"] = o.peer_iterations;
   j["peer_views"] = o.peer_views;
+  j["serve_clients"] = o.serve_clients;
   j["repeats"] = o.repeats;
   j["threads"] = o.threads > 0 ? Json(o.threads) : Json("the commands' default (all hardware threads)");
   j["config"] = o.config.empty() ? "config/default.yaml" : o.config;

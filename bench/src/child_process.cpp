@@ -15,14 +15,17 @@
 
 namespace odgs::bench {
 
-ChildResult run_child(const std::vector<std::string>& argv, const std::string& log_path) {
+double wall_now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+int start_child(const std::vector<std::string>& argv, const std::string& log_path) {
   if (argv.empty()) throw std::runtime_error("run_child: no command");
   const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error(log_path + ": cannot open the run log: " + std::strerror(errno));
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
-  const auto t0 = std::chrono::steady_clock::now();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fd);
@@ -38,14 +41,40 @@ ChildResult run_child(const std::vector<std::string>& argv, const std::string& l
     ::_exit(127);
   }
   ::close(fd);
+  return pid;
+}
+
+namespace {
+
+ChildResult result_of(int status, double started_wall_s) {
+  ChildResult r;
+  r.wall_s = wall_now_s() - started_wall_s;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return r;
+}
+
+}  // namespace
+
+ChildResult wait_child(int pid, double started_wall_s) {
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) throw std::runtime_error(std::string("waitpid failed: ") + std::strerror(errno));
   }
-  ChildResult r;
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  return r;
+  return result_of(status, started_wall_s);
+}
+
+bool child_exited(int pid, double started_wall_s, ChildResult* result) {
+  int status = 0;
+  const pid_t r = ::waitpid(pid, &status, WNOHANG);
+  if (r == 0) return false;
+  if (r < 0) throw std::runtime_error(std::string("waitpid failed: ") + std::strerror(errno));
+  *result = result_of(status, started_wall_s);
+  return true;
+}
+
+ChildResult run_child(const std::vector<std::string>& argv, const std::string& log_path) {
+  const double t0 = wall_now_s();
+  return wait_child(start_child(argv, log_path), t0);
 }
 
 std::string tail_of_file(const std::string& path, int lines) {

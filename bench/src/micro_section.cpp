@@ -114,8 +114,10 @@ Json run_raster_section(Runner& runner) {
 
 Json run_serve_section(Runner& runner) {
   const bool quick = runner.options().quick;
-  return run_benchmark_program(runner, "serve", "bench_serve",
-                               quick ? "BM_(Direct|Post)_Pinhole320x240_Depth32/" : "", quick);
+  Json rows = run_benchmark_program(runner, "serve", "bench_serve",
+                                    quick ? "BM_(Direct|Post)_Pinhole320x240_Depth32/" : "", quick);
+  for (Json& r : run_served_node_runs(runner)) rows.push_back(std::move(r));
+  return rows;
 }
 
 }  // namespace odgs::bench

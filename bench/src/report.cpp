@@ -157,7 +157,22 @@ std::string bench_markdown(const Json& b) {
   }
   if (has(b, "serve")) {
     md << "## Render service latency (`bench_serve`, median of repetitions)\n\n";
-    micro_table(md, rows_of(b, "serve"), {{"render_ms", 2}, {"answer_bytes", 0}, {"items_per_second", 1}});
+    Json micro = Json::array(), served = Json::array();
+    for (const Json& r : rows_of(b, "serve")) (r.value("kind", "") == "node_with_clients" ? served : micro).push_back(r);
+    micro_table(md, micro, {{"render_ms", 2}, {"answer_bytes", 0}, {"items_per_second", 1}});
+    if (!served.empty()) {
+      md << "### The node in real time while clients render (`odgs map --realtime --serve`)\n\n"
+         << "Each client asks for 320x240 pinhole depth16 views nonstop; the node's figures come from its "
+            "report.json.\n\n";
+      table(md, served,
+            {{"log", "log", -1}, {"clients", "clients", 0}, {"answered", "requests_answered", 0},
+             {"errors", "request_errors", 0}, {"503 before the first map", "answers_503_before_first_map", 0},
+             {"request ms (median)", "request_ms_median", 1}, {"renders / s", "renders_per_s", 1},
+             {"tracking ms (median)", "tracking_ms_median", 1}, {"tracking ms (p90)", "tracking_ms_p90", 1},
+             {"queue drops", "mapper_queue_drops", 0}, {"mailbox overwrites", "source_mailbox_overwrites", 0},
+             {"mapper iterations", "mapper_iterations", 0}, {"held-out PSNR", "psnr", 2}},
+            [](const Json&) { return true; });
+    }
   }
   if (has(b, "peer")) {
     md << "## Against OpenSplat's CPU trainer (the spheres ring, OpenSplat's -n N schedule, 160x120)\n\n"

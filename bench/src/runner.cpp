@@ -56,8 +56,7 @@ fs::path Runner::run_dir(const std::string& section, const std::string& log, con
   return fs::path(options_.out_dir) / "runs" / section / log / tag;
 }
 
-bool Runner::run_odgs(const std::string& label, std::vector<std::string> args, const fs::path& dir, bool pass_threads,
-                      Json& row) {
+std::vector<std::string> Runner::odgs_argv(std::vector<std::string> args, bool pass_threads) const {
   if (pass_threads && options_.threads > 0) {
     args.push_back("--threads");
     args.push_back(std::to_string(options_.threads));
@@ -67,11 +66,15 @@ bool Runner::run_odgs(const std::string& label, std::vector<std::string> args, c
     args.push_back(options_.config);
   }
   args.insert(args.begin(), options_.odgs_exe);
-  return run_program(label, args, dir, row);
+  return args;
 }
 
-bool Runner::run_program(const std::string& label, const std::vector<std::string>& argv, const fs::path& dir,
-                         Json& row) {
+bool Runner::run_odgs(const std::string& label, std::vector<std::string> args, const fs::path& dir, bool pass_threads,
+                      Json& row) {
+  return run_program(label, odgs_argv(std::move(args), pass_threads), dir, row);
+}
+
+std::string Runner::begin_run(const std::string& label, const std::vector<std::string>& argv, const fs::path& dir) {
   std::error_code ec;
   fs::remove_all(dir, ec);
   fs::create_directories(dir);
@@ -83,18 +86,28 @@ bool Runner::run_program(const std::string& label, const std::vector<std::string
     cmd << '\n';
   }
   progress_ << "bench: " << label << " ..." << std::flush;
-  const ChildResult r = run_child(argv, log);
-  row["wall_s"] = r.wall_s;
+  return log;
+}
+
+bool Runner::end_run(const std::string& label, int exit_code, double wall_s, const fs::path& dir, Json& row) {
+  row["wall_s"] = wall_s;
   row["run_dir"] = dir.string();
-  if (r.exit_code != 0) {
+  if (exit_code != 0) {
     progress_ << '\n';
-    fail(label, "exit code " + std::to_string(r.exit_code) + ": " + tail_of_file(log, 1), row);
+    fail(label, "exit code " + std::to_string(exit_code) + ": " + tail_of_file((dir / "run.log").string(), 1), row);
     return false;
   }
   char buf[32];
-  std::snprintf(buf, sizeof buf, " %.1f s\n", r.wall_s);
+  std::snprintf(buf, sizeof buf, " %.1f s\n", wall_s);
   progress_ << buf << std::flush;
   return true;
+}
+
+bool Runner::run_program(const std::string& label, const std::vector<std::string>& argv, const fs::path& dir,
+                         Json& row) {
+  const std::string log = begin_run(label, argv, dir);
+  const ChildResult r = run_child(argv, log);
+  return end_run(label, r.exit_code, r.wall_s, dir, row);
 }
 
 void Runner::fail(const std::string& label, const std::string& what, Json& row) {

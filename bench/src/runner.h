@@ -38,6 +38,14 @@ class Runner {
   // The same for any program (argv[0] a path: a Google Benchmark binary), nothing added.
   bool run_program(const std::string& label, const std::vector<std::string>& argv, const std::filesystem::path& dir,
                    Json& row);
+  // The two halves of run_program, for a child that runs while the caller works (see
+  // serve_clients.cpp): begin_run empties `dir`, writes the command line to its run.log,
+  // prints the label and returns the log's path; end_run records the result like run_program.
+  std::string begin_run(const std::string& label, const std::vector<std::string>& argv,
+                        const std::filesystem::path& dir);
+  bool end_run(const std::string& label, int exit_code, double wall_s, const std::filesystem::path& dir, Json& row);
+  // odgs's argv for `args` (the executable first; --config as run_odgs adds it).
+  std::vector<std::string> odgs_argv(std::vector<std::string> args, bool pass_threads) const;
   // Records a failure that is not a child's exit (unreadable output, missing program).
   void fail(const std::string& label, const std::string& what, Json& row);
   // OUT/runs/<section>/<log name>/<tag>
@@ -57,6 +65,8 @@ Json run_map_section(Runner& runner);
 Json run_raster_section(Runner& runner);
 Json run_serve_section(Runner& runner);
 Json run_peer_section(Runner& runner);
+// The serve section's second part: the node in real time with render-service clients.
+Json run_served_node_runs(Runner& runner);
 
 // Rows of a Google Benchmark JSON output (--benchmark_format=json): one per benchmark, from
 // its "median" aggregate (or its single run without repetitions): name, real_time_ms,

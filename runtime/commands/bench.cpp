@@ -50,7 +50,8 @@ std::vector<std::string> shared_logs() {
 // --report-only: bench.md and the plots again from OUT/bench.json; no other flag applies.
 int rewrite_reports_command(odgs::runtime::Args& a) {
   for (const char* run_flag : {"data", "quick", "budgets", "modes", "max-gaussians", "caps-budget", "speeds", "repeats",
-                               "threads", "only", "config", "allow-debug", "no-plots", "peer-iterations", "peer-views"})
+                               "threads", "only", "config", "allow-debug", "no-plots", "peer-iterations", "peer-views",
+                               "serve-clients"})
     if (a.has(run_flag)) throw odgs::InputError(std::string("odgs bench: --report-only takes only --out, not --") + run_flag);
   const std::string out = a.get("out", "bench_out");
   a.finish();
@@ -86,6 +87,13 @@ int run_bench_command(odgs::runtime::Args& a) {
   for (long long v : ints_of("peer-views", a.get_list("peer-views", views))) {
     if (v < 0 || v > 1000000) throw odgs::InputError("--peer-views: '" + std::to_string(v) + "' is not a camera index");
     o.peer_views.push_back(static_cast<int>(v));
+  }
+  std::vector<std::string> clients;
+  for (int c : o.serve_clients) clients.push_back(std::to_string(c));
+  o.serve_clients.clear();
+  for (long long c : ints_of("serve-clients", a.get_list("serve-clients", clients))) {
+    if (c < 0 || c > 64) throw odgs::InputError("--serve-clients: '" + std::to_string(c) + "' is not in [0, 64]");
+    o.serve_clients.push_back(static_cast<int>(c));
   }
   const std::vector<std::string> only = a.get_list("only", {});
   if (!only.empty()) o.only = std::set<std::string>(only.begin(), only.end());
@@ -126,7 +134,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "odgs bench [--data DIR...] [--out DIR=bench_out] [--quick] [--budgets 60,120,300,600]\n"
     "           [--only train,track,map,raster,serve,peer] [--modes erp,cubemap] [--max-gaussians 20000,50000,100000]\n"
     "           [--caps-budget 120] [--speeds 1] [--repeats 3] [--peer-iterations 2000] [--peer-views 16,8]\n"
-    "           [--threads N] [--config YAML]\n"
+    "           [--serve-clients 0,2] [--threads N] [--config YAML]\n"
     "           [--allow-debug] [--no-plots]\n"
     "odgs bench --report-only [--out DIR=bench_out]   bench.md and the plots again from OUT/bench.json\n"
     "  Runs on each log (default: the benchmark logs in ../shared/data when present, else the\n"
@@ -138,7 +146,10 @@ ODGS_COMMAND(odgs::runtime::Command{
     "    map     odgs map deterministic and real time at each --speeds: ATE, held-out PSNR,\n"
     "            depth error, drops, per-stage latency, real-time factor;\n"
     "    raster  build/bench/bench_rasterizer, serve  build/bench/bench_serve (Google Benchmark,\n"
-    "            medians of max(3, --repeats) repetitions after a 0.2 s warm-up);\n"
+    "            medians of max(3, --repeats) repetitions after a 0.2 s warm-up); serve also runs\n"
+    "            odgs map --realtime --serve with each --serve-clients count of clients asking for\n"
+    "            320x240 depth views nonstop: the node's tracking latency, drops, PSNR, and the\n"
+    "            clients' answers, errors and latency;\n"
     "    peer    once, not per log: OpenSplat's comparison scene (odgs synth --scene spheres), trained\n"
     "            --peer-iterations with OpenSplat's -n N schedule at 160x120, each --peer-views camera\n"
     "            held out in turn: held-out loss, PSNR, Gaussians, seconds (README has OpenSplat's).\n"

@@ -30,6 +30,7 @@ void NodeOptions::check() const {
   if (serve_port < -1 || serve_port > 65535) throw InputError("node.serve_port must be -1 (off), 0 (any) or a port");
   if (!(serve_publish_interval_s > 0)) throw InputError("node.serve_publish_interval_s must be > 0");
   if (serve_render_threads < 0) throw InputError("node.serve_render_threads must be >= 0");
+  if (serve_nice < 0 || serve_nice > 19) throw InputError("node.serve_nice must be in [0, 19]");
   pose_refine.check();
 }
 
@@ -129,6 +130,7 @@ NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
     so.bind = n.opt.serve_bind;
     so.backend = n.backend;
     so.render_threads = n.opt.serve_render_threads;
+    so.handler_nice = n.opt.serve_nice;
     so.max_concurrent_renders = 1;
     so.quiet = n.opt.quiet;
     so.status = [&n] { return progress_json(n); };

@@ -68,6 +68,10 @@ struct NodeOptions {
   std::string serve_bind = "127.0.0.1";
   double serve_publish_interval_s = 1.0;
   int serve_render_threads = 1;      // rasterizer threads per request: leave the cores to mapping
+  // Niceness of the threads that answer requests (0..19; RenderServiceOptions::handler_nice):
+  // measured on oa-roam-A in real time with 2 clients nonstop, 10 kept tracking's median at
+  // 18.1 ms (17.8 without clients) where 0 let it rise to 25.6 ms (README "Render service").
+  int serve_nice = 10;
   void check() const;                // throws InputError naming the field
 };
 

@@ -1,6 +1,11 @@
 // The map's render service: see render_service.h.
 #include "render_service.h"
 
+#include <sys/resource.h>
+#include <cerrno>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <sys/socket.h>
 
 #include <atomic>
@@ -21,11 +26,28 @@
 
 namespace odgs::runtime {
 
+namespace {
+
+// Raises this thread's niceness to `nice` once (Linux: setpriority on a thread id is per
+// thread); never lowers it (a service started under `nice -n 19` stays there).
+void lower_this_thread(int nice) {
+  thread_local bool done = false;
+  if (nice <= 0 || done) return;
+  done = true;
+  const id_t tid = static_cast<id_t>(::syscall(SYS_gettid));
+  errno = 0;
+  const int now = ::getpriority(PRIO_PROCESS, tid);
+  if (errno == 0 && now < nice) ::setpriority(PRIO_PROCESS, tid, nice);
+}
+
+}  // namespace
+
 void RenderServiceOptions::check() const {
   if (port < 0 || port > 65535) throw InputError("port must be in [0, 65535] (0 = any free port)");
   if (bind.empty()) throw InputError("bind address is empty");
   if (render_threads < 0) throw InputError("render threads must be >= 0");
   if (max_concurrent_renders < 1) throw InputError("max concurrent renders must be >= 1");
+  if (handler_nice < 0 || handler_nice > 19) throw InputError("handler nice must be in [0, 19]");
   if (http_threads < 1) throw InputError("http threads must be >= 1");
   if (limits.max_side < 1 || limits.max_pixels < 1 || limits.max_body_bytes < 64)
     throw InputError("request limits must be positive (body at least 64 bytes)");
@@ -194,6 +216,11 @@ struct RenderService::Impl {
     server.set_socket_options([](socket_t sock) {
       int yes = 1;
       setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+    });
+    // Every request first lowers its HTTP thread to handler_nice (once per thread).
+    server.set_pre_routing_handler([nice = opt.handler_nice](const httplib::Request&, httplib::Response&) {
+      lower_this_thread(nice);
+      return httplib::Server::HandlerResponse::Unhandled;
     });
     server.Get("/", [](const httplib::Request&, httplib::Response& res) {
       res.set_content(viewer_page_html(), "text/html; charset=utf-8");

@@ -32,6 +32,10 @@ struct RenderServiceOptions {
   int render_threads = 0;           // rasterizer threads per render (0 = all cores)
   int max_concurrent_renders = 2;   // more requests wait (bounds memory: one large view is ~100 MB)
   int http_threads = 8;             // connections handled at once
+  // Niceness (0..19) the HTTP threads take on before they answer (Linux: per thread), so a
+  // busy service yields the cores to the threads that must keep up (the node's tracking);
+  // 0 = unchanged. Renders on extra rasterizer threads (render_threads > 1) are not lowered.
+  int handler_nice = 0;
   RequestLimits limits;
   bool quiet = false;               // no line on stderr per request
   // The writer's progress for GET /status (frames, tracking state, FPS, ...); called on an

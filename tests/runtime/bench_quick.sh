@@ -39,6 +39,8 @@ required = {
     "raster": ["real_time_ms", "cpu_time_ms", "repetitions"],
     "serve": ["real_time_ms", "cpu_time_ms", "repetitions"],
     "peer": ["num_gaussians", "loss", "psnr", "ssim", "train_seconds", "num_train_views"],
+    "node_with_clients": ["clients", "requests_answered", "request_errors", "request_ms_median", "renders_per_s",
+                          "tracking_ms_median", "tracking_ms_p90", "mapper_queue_drops", "psnr", "frames_read"],
 }
 for s in sections:
     need(s in b["sections"], f"section {s} missing")
@@ -49,13 +51,18 @@ for s in sections:
     need(len(sec["rows"]) > 0, f"{s}: no rows")
     for i, r in enumerate(sec["rows"]):
         need("error" not in r, f"{s}[{i}] failed: {r.get('error')}")
-        for k in required[s]:
+        kind = r.get("kind", s)
+        for k in required[kind]:
             finite(r, k, f"{s}[{i}]")
 if "train" in sections:
     series = {r["series"] for r in b["sections"]["train"]["rows"]}
     need(series == {"time_budget", "gaussian_budget"}, f"train series {series}")
     trainers = {r["camera_model"] for r in b["sections"]["train"]["rows"]}
     need(trainers == {"erp", "cubemap"}, f"trainers {trainers}")
+if "serve" in sections:
+    served = [r for r in b["sections"]["serve"]["rows"] if r.get("kind") == "node_with_clients"]
+    need(len(served) == 1 and served[0].get("requests_answered", 0) > 0 and served[0].get("request_errors") == 0,
+         f"the node with a client: {served}")
 if "map" in sections:
     modes = [r["mode"] for r in b["sections"]["map"]["rows"]]
     need(modes == ["deterministic", "realtime"], f"map modes {modes}")

@@ -3,6 +3,9 @@
 // request, served bytes equal to a direct render, and answers from one consistent snapshot.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -341,6 +344,32 @@ TEST(RenderService, ServesTheMapAndRendersWhatARenderGives) {
   EXPECT_EQ(static_cast<unsigned char>(res->body[at + 2]), centre[0]);
   EXPECT_NE(centre[0], centre[2]);  // the wall is orange: the order is tested
   EXPECT_EQ(res->get_header_value("X-Odgs-Depth"), "z");
+}
+
+// The HTTP threads lower themselves to handler_nice before they answer, so a busy service
+// yields the cores to the node's tracking; 0 leaves them as they are.
+TEST(RenderService, AnsweringThreadsTakeTheirNiceness) {
+  for (const int nice : {0, 7}) {
+    std::atomic<int> seen{-100};
+    RenderServiceOptions o;
+    o.port = 0;
+    o.quiet = true;
+    o.handler_nice = nice;
+    o.status = [&seen] {
+      seen = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)));
+      return Json{{"mode", "test"}};
+    };
+    const int base = ::getpriority(PRIO_PROCESS, 0);
+    auto maps = std::make_shared<MapPublisher>();
+    RenderService service(maps, o);
+    httplib::Client client("127.0.0.1", service.start());
+    auto res = client.Get("/status");
+    ASSERT_TRUE(res && res->status == 200);
+    EXPECT_EQ(seen.load(), nice > 0 ? std::max(base, nice) : base) << "handler_nice " << nice;
+  }
+  RenderServiceOptions bad;
+  bad.handler_nice = 20;
+  EXPECT_THROW(bad.check(), odgs::InputError);
 }
 
 TEST(RenderService, BadRequestsGetFourHundredsWithOneLine) {

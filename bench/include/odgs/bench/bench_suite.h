@@ -33,6 +33,9 @@ struct BenchOptions {
   std::vector<long long> max_gaussians = {20000, 50000, 100000};  // train: ODGS at these caps ...
   double caps_budget_s = 120;          // ... each with this budget
   std::vector<double> realtime_speeds = {1.0};  // map: real-time replays at these speeds
+  // serve: the node in real time (1x) with this many render-service clients, each (0 clients =
+  // the map section's real-time run).
+  std::vector<int> serve_clients = {0, 2};
   int repeats = 3;                     // track and micro-benchmarks: medians over this many runs
   int peer_iterations = 2000;          // peer: OpenSplat's -n N on the spheres ring ...
   std::vector<int> peer_views = {16, 8};  // ... once per held-out camera
