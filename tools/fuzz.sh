@@ -22,7 +22,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request)
+all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request transforms)
 ((${#targets[@]})) || targets=("${all[@]}")
 tools/setup.sh --with-fuzz --no-build
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }
@@ -32,8 +32,7 @@ if [ ! -f build-fuzz/CMakeCache.txt ]; then
 fi
 cmake --build build-fuzz -j "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
 status=0
-report="{\n  \"seconds_per_target\": $seconds,\n  \"targets\": {"
-sep=""
+rows=()  # "target executions corpus_files findings exit_code", one per target, for the JSON report
 for t in "${targets[@]}"; do
   corpus=build-fuzz/corpus/$t
   findings=build-fuzz/findings/$t
@@ -56,8 +55,14 @@ for t in "${targets[@]}"; do
     echo "fuzz.sh: $t: FINDING (exit $rc, $found files in $findings); log $log" >&2
     grep -m3 -E "ERROR|fuzz $t|runtime error" "$log" >&2 || true
   fi
-  report+="$sep\n    \"$t\": {\"executions\": ${runs:-0}, \"corpus_files\": $(find "$corpus" -type f | wc -l), \"findings\": $found, \"exit_code\": $rc}"
-  sep=","
+  rows+=("$t ${runs:-0} $(find "$corpus" -type f | wc -l) $found $rc")
 done
-printf "%b\n  }\n}\n" "$report" | tee build-fuzz/fuzz_report.json
+# The report through a JSON library (python3's json), not by hand.
+python3 - "$seconds" "${rows[@]}" > build-fuzz/fuzz_report.json <<'PY'
+import json, sys
+seconds, rows = float(sys.argv[1]), [r.split() for r in sys.argv[2:]]
+targets = {t: {"executions": int(e), "corpus_files": int(c), "findings": int(f), "exit_code": int(x)} for t, e, c, f, x in rows}
+print(json.dumps({"seconds_per_target": seconds, "targets": targets}, indent=2))
+PY
+cat build-fuzz/fuzz_report.json
 exit $status

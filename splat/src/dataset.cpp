@@ -227,6 +227,22 @@ YAML::Node lookup(const YAML::Node& frame, const YAML::Node& root, const std::st
   return root[key];
 }
 
+// A string field (a path, a model name); a list or a mapping where a string belongs is an error.
+std::string json_string(const YAML::Node& n, const std::string& file, const std::string& field) {
+  if (!n.IsScalar()) throw InputError(file, n.Mark().line + 1, "field '" + field + "' must be a string");
+  return n.as<std::string>();
+}
+
+// An image size field: a whole number in [1, 65535] (the cast to int must not overflow).
+int json_size(const YAML::Node& n, const std::string& file, const std::string& field) {
+  const double v = json_double(n, file, field);
+  if (!(v >= 1 && v <= 65535) || v != std::floor(v))
+    throw InputError(file, n.Mark().line + 1, "field '" + field + "' must be a whole number of pixels in [1, 65535]");
+  return static_cast<int>(v);
+}
+
+Dataset load_transforms_document(const std::string& path, const YAML::Node& root, const DatasetOptions& options);
+
 Dataset load_transforms(const std::string& path, const DatasetOptions& options) {
   YAML::Node root;
   try {
@@ -236,6 +252,16 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
   } catch (const YAML::Exception& e) {
     throw InputError(path, e.mark.line + 1, std::string("JSON syntax error: ") + e.msg);
   }
+  if (!root.IsMap()) throw InputError(path, 0, "transforms.json must be a JSON object with a 'frames' list");
+  try {
+    return load_transforms_document(path, root, options);
+  } catch (const YAML::Exception& e) {
+    // A node of the wrong kind where the loader expected a scalar, list or mapping.
+    throw InputError(path, e.mark.line + 1, std::string("unexpected structure: ") + e.msg);
+  }
+}
+
+Dataset load_transforms_document(const std::string& path, const YAML::Node& root, const DatasetOptions& options) {
   const YAML::Node frames = root["frames"];
   if (!frames || !frames.IsSequence() || frames.size() == 0) throw InputError(path, 0, "field 'frames' is missing or empty");
   const fs::path base = fs::path(path).parent_path();
@@ -244,13 +270,15 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
   ds.kind = "transforms.json";
   ds.mode = options.camera_mode;
   ds.num_frames = frames.size();
-  if (root["ply_file_path"]) ds.init_ply = (base / root["ply_file_path"].as<std::string>()).string();
+  if (root["ply_file_path"]) ds.init_ply = (base / json_string(root["ply_file_path"], path, "ply_file_path")).string();
   const Eigen::Matrix3d gl_to_cv = Eigen::Vector3d(1, -1, -1).asDiagonal();
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const YAML::Node f = frames[i];
     const std::string where = "frames[" + std::to_string(i) + "]";
+    if (!f.IsMap()) throw InputError(path, f.Mark().line + 1, where + " must be an object");
     if (!f["file_path"]) throw InputError(path, f.Mark().line + 1, where + ".file_path is missing");
-    const std::string model_name = lookup(f, root, "camera_model") ? lookup(f, root, "camera_model").as<std::string>() : "OPENCV";
+    const std::string model_name =
+        lookup(f, root, "camera_model") ? json_string(lookup(f, root, "camera_model"), path, "camera_model") : "OPENCV";
     auto num = [&](const std::string& key, bool required) {
       const YAML::Node n = lookup(f, root, key);
       if (!n) {
@@ -262,10 +290,10 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
     for (const char* k : {"k1", "k2", "k3", "k4", "p1", "p2"})
       if (num(k, false) != 0.0)
         throw InputError(path, f.Mark().line + 1, where + ": distortion '" + std::string(k) + "' is not supported (undistort first)");
-    const std::string image_path = (base / f["file_path"].as<std::string>()).string();
+    const std::string image_path = (base / json_string(f["file_path"], path, where + ".file_path")).string();
     const cv::Mat full = read_image_checked(image_path);
-    const int w_full = static_cast<int>(num("w", false) > 0 ? num("w", false) : full.cols);
-    const int h_full = static_cast<int>(num("h", false) > 0 ? num("h", false) : full.rows);
+    const int w_full = lookup(f, root, "w") ? json_size(lookup(f, root, "w"), path, "w") : full.cols;
+    const int h_full = lookup(f, root, "h") ? json_size(lookup(f, root, "h"), path, "h") : full.rows;
     if (w_full != full.cols || h_full != full.rows)
       throw InputError(image_path, 0, "image is " + std::to_string(full.cols) + "x" + std::to_string(full.rows) +
                                           " but transforms.json says " + std::to_string(w_full) + "x" + std::to_string(h_full));
@@ -276,13 +304,21 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
     v.name = fs::path(image_path).filename().string();
     v.frame = static_cast<int>(i);
     if (model_name == "EQUIRECTANGULAR") {
-      v.camera = std::make_shared<Equirectangular>(w, h);
+      try {
+        v.camera = std::make_shared<Equirectangular>(w, h);
+      } catch (const InputError& e) {
+        throw InputError(image_path, 0, e.what());
+      }
     } else if (model_name == "PINHOLE" || model_name == "OPENCV" || model_name == "SIMPLE_PINHOLE") {
       if (options.camera_mode == CameraMode::kCubemap)
         throw InputError(path, 0, "--camera-model cubemap needs EQUIRECTANGULAR frames, this data set is " + model_name);
       const double fx = num("fl_x", true);
       const double fy = lookup(f, root, "fl_y") ? num("fl_y", true) : fx;
-      v.camera = std::make_shared<Pinhole>(fx * scale, fy * scale, num("cx", true) * scale, num("cy", true) * scale, w, h);
+      try {
+        v.camera = std::make_shared<Pinhole>(fx * scale, fy * scale, num("cx", true) * scale, num("cy", true) * scale, w, h);
+      } catch (const InputError& e) {
+        throw InputError(path, f.Mark().line + 1, where + ": " + e.what());
+      }
     } else {
       throw InputError(path, f.Mark().line + 1, where + ": camera_model '" + model_name +
                                                    "' is not supported (PINHOLE, OPENCV without distortion, EQUIRECTANGULAR)");
@@ -299,8 +335,12 @@ Dataset load_transforms(const std::string& path, const DatasetOptions& options) 
     // OpenGL/Blender camera (x right, y up, z back) -> OpenCV (x right, y down, z forward).
     Eigen::Matrix3d R = T.block<3, 3>(0, 0) * gl_to_cv;
     const double det = R.determinant();
-    if (!(std::abs(det - 1.0) < 1e-3))
-      throw InputError(path, tm.Mark().line + 1, where + ".transform_matrix rotation is not orthonormal (det " + std::to_string(det) + ")");
+    const double off_orthonormal = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    if (!(std::abs(det - 1.0) < 1e-3) || !(off_orthonormal < 1e-3))
+      throw InputError(path, tm.Mark().line + 1, where + ".transform_matrix rotation is not orthonormal (det " +
+                                                   std::to_string(det) + ", |R^T R - I| " + std::to_string(off_orthonormal) + ")");
+    if (!T.block<3, 1>(0, 3).allFinite())
+      throw InputError(path, tm.Mark().line + 1, where + ".transform_matrix translation is not finite");
     v.T_wc = Pose(Eigen::Quaterniond(R), T.block<3, 1>(0, 3));
     if (i == 0) {
       ds.width = w, ds.height = h;

@@ -184,6 +184,33 @@ void render_request_seeds() {
   put("render_request", "nested.json", std::string(2000, '[') + std::string(2000, ']'));
 }
 
+// transforms.json next to the fuzz target's images/0000.png (8x4): valid pinhole and ERP
+// documents, and the structures a loader might take for granted.
+void transforms_seeds() {
+  const std::string m = R"([[1, 0, 0, 0.5], [0, 1, 0, 0], [0, 0, 1, 2], [0, 0, 0, 1]])";
+  const std::string frames2 = R"("frames": [{"file_path": "images/0000.png", "transform_matrix": )" + m +
+                              R"(}, {"file_path": "images/0000.png", "transform_matrix": )" + m + "}]";
+  put("transforms", "pinhole.json",
+      R"({"camera_model": "OPENCV", "fl_x": 6, "fl_y": 6, "cx": 4, "cy": 2, "w": 8, "h": 4, "k1": 0, )" + frames2 + "}");
+  put("transforms", "erp.json", R"({"camera_model": "EQUIRECTANGULAR", )" + frames2 + "}");
+  put("transforms", "per_frame_intrinsics.json",
+      R"({"frames": [{"file_path": "images/0000.png", "fl_x": 5, "cx": 4, "cy": 2, "transform_matrix": )" + m + "}]}");
+  put("transforms", "not_an_object.json", "[1, 2, 3]");
+  put("transforms", "frames_of_numbers.json", R"({"frames": [1, 2]})");
+  put("transforms", "file_path_list.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": ["a"], "transform_matrix": )" + m + "}]}");
+  put("transforms", "ply_path_map.json", R"({"ply_file_path": {"a": 1}, "camera_model": "EQUIRECTANGULAR", )" + frames2 + "}");
+  put("transforms", "model_list.json", R"({"camera_model": ["PINHOLE"], )" + frames2 + "}");
+  put("transforms", "huge_size.json", R"({"camera_model": "EQUIRECTANGULAR", "w": 1e300, "h": 4, )" + frames2 + "}");
+  put("transforms", "nan_focal.json", R"({"camera_model": "PINHOLE", "fl_x": .nan, "cx": 4, "cy": 2, )" + frames2 + "}");
+  put("transforms", "shear_rotation.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "images/0000.png", )"
+                                           R"("transform_matrix": [[1, 0.5, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]}]})");
+  put("transforms", "inf_translation.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "images/0000.png", )"
+                                            R"("transform_matrix": [[1, 0, 0, .inf], [0, 1, 0, 0], [0, 0, 1, 0]]}]})");
+  put("transforms", "row_of_maps.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "images/0000.png", )"
+                                        R"("transform_matrix": [{"a": 1}, [0, 1, 0, 0], [0, 0, 1, 0]]}]})");
+  put("transforms", "missing_image.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "images/9.png", "transform_matrix": )" + m + "}]}");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -199,6 +226,7 @@ int main(int argc, char** argv) {
   jpeg_seeds();
   checkpoint_seeds();
   render_request_seeds();
+  transforms_seeds();
   std::printf("seeds written under %s\n", root.c_str());
   return 0;
 }

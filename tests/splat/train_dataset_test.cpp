@@ -148,6 +148,40 @@ TEST(TrainDataset, EquirectangularTransformsAndBadPaths) {
   EXPECT_THAT(input_error_message([] { parse_camera_mode("fisheye"); }), HasSubstr("not one of: erp, cubemap"));
 }
 
+// Hostile transforms.json documents are InputErrors naming the file, line and field, never
+// yaml-cpp's own exceptions, a silently wrong rotation or a non-finite pose.
+TEST(TrainDataset, TransformsJsonRefusesWrongStructuresAndNonRigidPoses) {
+  const fs::path d = fresh_dir("ns_bad");
+  cv::imwrite((d / "e0.png").string(), cv::Mat(8, 16, CV_8UC3, cv::Scalar(0, 255, 0)));
+  DatasetOptions o;
+  o.hold_out_every = 0;
+  const std::string frame = R"({"file_path": "e0.png", "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]})";
+  const auto error_of = [&](const std::string& name, const std::string& text) {
+    std::ofstream(d / name) << text;
+    return input_error_message([&] { load_dataset((d / name).string(), o); });
+  };
+  EXPECT_THAT(error_of("a.json", "[1, 2]"), HasSubstr("must be a JSON object with a 'frames' list"));
+  EXPECT_THAT(error_of("b.json", R"({"frames": [1]})"), HasSubstr("frames[0] must be an object"));
+  EXPECT_THAT(error_of("c.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": ["e0.png"]}]})"),
+              HasSubstr("'frames[0].file_path' must be a string"));
+  EXPECT_THAT(error_of("d.json", R"({"camera_model": ["EQUIRECTANGULAR"], "frames": [)" + frame + "]}"),
+              HasSubstr("'camera_model' must be a string"));
+  EXPECT_THAT(error_of("e.json", R"({"ply_file_path": {"a": 1}, "camera_model": "EQUIRECTANGULAR", "frames": [)" + frame + "]}"),
+              HasSubstr("'ply_file_path' must be a string"));
+  EXPECT_THAT(error_of("f.json", R"({"camera_model": "EQUIRECTANGULAR", "w": 1e300, "frames": [)" + frame + "]}"),
+              HasSubstr("'w' must be a whole number of pixels"));
+  EXPECT_THAT(error_of("g.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "e0.png",
+    "transform_matrix": [[1,0.5,0,0],[0,1,0,0],[0,0,1,0]]}]})"), HasSubstr("rotation is not orthonormal"));
+  EXPECT_THAT(error_of("h.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "e0.png",
+    "transform_matrix": [[1,0,0,.inf],[0,1,0,0],[0,0,1,0]]}]})"), HasSubstr("translation is not finite"));
+  EXPECT_THAT(error_of("i.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "e0.png",
+    "transform_matrix": [{"a": 1},[0,1,0,0],[0,0,1,0]]}]})"), HasSubstr("row 0 must have 4 numbers"));
+  EXPECT_THAT(error_of("j.json", R"({"camera_model": "PINHOLE", "fl_x": 0, "cx": 8, "cy": 4, "frames": [)" + frame + "]}"),
+              HasSubstr("frames[0]: pinhole camera needs fx, fy > 0"));
+  EXPECT_THAT(error_of("k.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "e0.png", "w": 16, "h": 9,
+    "transform_matrix": [[1,0,0,0],[0,1,0,0],[0,0,1,0]]}]})"), HasSubstr("transforms.json says 16x9"));
+}
+
 // The pinhole ring of the peer comparison loads back with its poses, and --downscale
 // reduces images by area averaging with intrinsics scaled to the same rays.
 TEST(TrainDataset, RingTransformsJsonLoadsAndDownscales) {
