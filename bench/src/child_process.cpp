@@ -91,13 +91,6 @@ std::string tail_of_file(const std::string& path, int lines) {
   return out;
 }
 
-std::string self_executable() {
-  std::array<char, 4096> buf{};
-  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) throw std::runtime_error("cannot read /proc/self/exe (the odgs executable's path)");
-  return std::string(buf.data(), static_cast<std::size_t>(n));
-}
-
 std::string command_output(const std::string& shell_command) {
   FILE* p = ::popen(shell_command.c_str(), "r");
   if (!p) return "";

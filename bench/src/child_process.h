@@ -26,9 +26,6 @@ double wall_now_s();  // steady clock, seconds
 // The last `lines` non-empty lines of a text file ("" when it cannot be read).
 std::string tail_of_file(const std::string& path, int lines);
 
-// The running executable's path (/proc/self/exe).
-std::string self_executable();
-
 // Output of a shell command (popen), trailing newline removed; "" when it fails.
 std::string command_output(const std::string& shell_command);
 

@@ -26,7 +26,7 @@ double frame_interval_s(const std::string& log) {
 }
 
 void add_report(const Json& r, double frame_dt, Json& row) {
-  static const std::pair<const char*, const char*> kFields[] = {
+  static const NumberFields kFields = {
       {"frames_read", "frames.read"},
       {"frames_posed", "frames.posed"},
       {"keyframes", "frames.keyframes"},
@@ -54,7 +54,7 @@ void add_report(const Json& r, double frame_dt, Json& row) {
       {"total_wall_s", "stages.total_wall_s"},
       {"peak_rss_mb", "stages.peak_rss_mb"},
   };
-  for (const auto& [key, path] : kFields) row[key] = number_field(r, path);
+  copy_numbers(r, kFields, row);
   const double duration = number_at(r, "frames.read") * frame_dt;
   row["log_duration_s"] = runtime::number_or_null(duration);
   row["realtime_factor"] = runtime::number_or_null(duration / number_at(r, "stages.total_wall_s"));

@@ -90,20 +90,17 @@ Json run_peer_section(Runner& runner) {
     try {
       const int n = write_held_out_view(scene, view, data);
       // --config is the peer schedule (written above from the options' config).
-      std::vector<std::string> args = {"train", "--log", data.string(), "--out", dir.string(), "--iterations",
+      const std::vector<std::string> argv = {o.odgs_exe, "train", "--log", data.string(), "--out", dir.string(), "--iterations",
                                        std::to_string(iterations), "--schedule-iterations", "30000", "--downscale", "4",
                                        "--hold-out-every", std::to_string(n), "--config", cfg.string(), "--no-images",
                                        "--quiet"};
-      if (!runner.run_program(label, [&] {
-            args.insert(args.begin(), o.odgs_exe);
-            return args;
-          }(), dir, row)) {
+      if (!runner.run_program(label, argv, dir, row)) {
         rows.push_back(row);
         continue;
       }
       const Json m = read_json_file((dir / "metrics.json").string());
-      for (const char* k : {"num_train_views", "num_gaussians", "loss", "psnr", "ssim", "train_seconds"})
-        row[k] = number_field(m, k);
+      copy_numbers(m, std::vector<std::string>{"num_train_views", "num_gaussians", "loss", "psnr", "ssim", "train_seconds"},
+                   row);
     } catch (const std::exception& e) {
       runner.fail(label, e.what(), row);
     }

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "child_process.h"
+#include "runner.h"
 
 namespace fs = std::filesystem;
 
@@ -22,15 +23,7 @@ struct Point {
 };
 using Series = std::map<std::string, std::vector<Point>>;  // title -> points
 
-bool finite_number(const Json& row, const std::string& key) {
-  return row.contains(key) && row[key].is_number() && std::isfinite(row[key].get<double>());
-}
-
-const Json& rows_of(const Json& bench, const std::string& section) {
-  static const Json none = Json::array();
-  if (!bench.contains("sections") || !bench["sections"].contains(section)) return none;
-  return bench["sections"][section]["rows"];
-}
+bool finite_number(const Json& row, const std::string& key) { return std::isfinite(number_at(row, key)); }
 
 Series collect(const Json& rows, const std::string& xkey, const std::string& ykey,
                const std::function<std::string(const Json&)>& series_of,
@@ -139,10 +132,6 @@ class PlotWriter {
   Json list_ = Json::array();
 };
 
-double number_or_nan(const Json& row, const std::string& key) {
-  return finite_number(row, key) ? row[key].get<double>() : std::nan("");
-}
-
 std::string map_label(const Json& r) {
   std::ostringstream l;
   l << r["mode"].get<std::string>();
@@ -193,8 +182,8 @@ void draw_map_plots(PlotWriter& w, const Json& map) {
   for (const Json& r : map)
     if (!r.contains("error") && finite_number(r, "tracking_ms_median"))
       stages.push_back({r["log"].get<std::string>() + " " + map_label(r),
-                        {number_or_nan(r, "tracking_ms_median"), number_or_nan(r, "mapping_frame_ms_median"),
-                         number_or_nan(r, "mapping_keyframe_ms_median")}});
+                        {number_at(r, "tracking_ms_median"), number_at(r, "mapping_frame_ms_median"),
+                         number_at(r, "mapping_keyframe_ms_median")}});
   w.draw_bars("map_stage_latency", "Mapping node: per-stage latency (median ms)",
               "set style histogram clustered gap 1\nset ylabel 'median latency (ms)'\nset xtics rotate by -20\n"
               "set yrange [0:*]",
@@ -228,10 +217,10 @@ Json draw_plots(const Json& bench, const std::string& out_dir, std::ostream& pro
     return Json::array();
   }
   PlotWriter w(out_dir, gnuplot, progress, failures);
-  draw_train_plots(w, rows_of(bench, "train"));
-  draw_track_plot(w, rows_of(bench, "track"));
-  draw_map_plots(w, rows_of(bench, "map"));
-  draw_raster_plot(w, rows_of(bench, "raster"));
+  draw_train_plots(w, section_rows(bench, "train"));
+  draw_track_plot(w, section_rows(bench, "track"));
+  draw_map_plots(w, section_rows(bench, "map"));
+  draw_raster_plot(w, section_rows(bench, "raster"));
   return w.drawn();
 }
 

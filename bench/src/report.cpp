@@ -6,6 +6,8 @@
 #include <functional>
 #include <sstream>
 
+#include "runner.h"
+
 namespace odgs::bench {
 
 namespace {
@@ -44,13 +46,7 @@ void table(std::ostringstream& md, const Json& rows, const std::vector<Column>& 
   md << '\n';
 }
 
-const Json& rows_of(const Json& bench, const std::string& section) {
-  static const Json none = Json::array();
-  if (!bench.contains("sections") || !bench["sections"].contains(section)) return none;
-  return bench["sections"][section]["rows"];
-}
-
-bool has(const Json& bench, const std::string& section) { return !rows_of(bench, section).empty(); }
+bool has(const Json& bench, const std::string& section) { return !section_rows(bench, section).empty(); }
 
 std::string counter_cell(const Json& row, const std::string& counter, int decimals) {
   if (!row.contains("counters")) return "-";
@@ -107,14 +103,14 @@ std::string bench_markdown(const Json& b) {
   md << "\n\n";
   if (has(b, "train")) {
     md << "## Trainer: held-out quality against training time (`odgs train --budget-seconds`)\n\n";
-    table(md, rows_of(b, "train"),
+    table(md, section_rows(b, "train"),
           {{"log", "log", -1}, {"trainer", "trainer", -1}, {"budget (s)", "budget_s", 0}, {"iterations", "iterations", 0},
            {"s/it", "seconds_per_iteration", 3}, {"Gaussians", "num_gaussians", 0}, {"PSNR", "psnr", 2},
            {"SSIM", "ssim", 4}, {"WS-PSNR", "ws_psnr", 2}, {"persp PSNR", "persp_psnr", 2},
            {"depth median rel. error", "depth_median_rel_error", 4}},
           [](const Json& r) { return r.value("series", "") == "time_budget"; });
     md << "## Trainer: held-out quality against the Gaussian budget (ODGS, `--max-gaussians`)\n\n";
-    table(md, rows_of(b, "train"),
+    table(md, section_rows(b, "train"),
           {{"log", "log", -1}, {"cap", "max_gaussians", 0}, {"budget (s)", "budget_s", 0},
            {"iterations", "iterations", 0}, {"Gaussians", "num_gaussians", 0}, {"PSNR", "psnr", 2}, {"SSIM", "ssim", 4},
            {"persp PSNR", "persp_psnr", 2}},
@@ -122,7 +118,7 @@ std::string bench_markdown(const Json& b) {
   }
   if (has(b, "track")) {
     md << "## Front end: ATE against tracking speed (`odgs track`, medians over repeats)\n\n";
-    table(md, rows_of(b, "track"),
+    table(md, section_rows(b, "track"),
           {{"log", "log", -1}, {"setting", "setting", -1}, {"ATE (m)", "ate_rmse_m", 4},
            {"ATE (% of path)", "ate_percent_of_path", 3}, {"tracked after init", "tracked_fraction_after_init", 3},
            {"track ms", "tracking_ms_median", 1}, {"CPU ms", "tracking_cpu_ms_median", 1},
@@ -135,7 +131,7 @@ std::string bench_markdown(const Json& b) {
        << "Real-time factor: the log's duration over the node's whole wall time (refinement and evaluation "
           "included); online: over the streaming part alone.\n\n";
     const auto all = [](const Json&) { return true; };
-    table(md, rows_of(b, "map"),
+    table(md, section_rows(b, "map"),
           {{"log", "log", -1}, {"mode", "mode", -1}, {"speed", "speed", 1}, {"frames", "frames_read", 0},
            {"ATE (% of path)", "ate_percent_of_path", 3}, {"PSNR", "psnr", 2}, {"SSIM", "ssim", 4},
            {"persp PSNR", "persp_psnr", 2}, {"depth median", "depth_median_rel_error", 4},
@@ -143,7 +139,7 @@ std::string bench_markdown(const Json& b) {
            {"real-time factor", "realtime_factor", 3}, {"online RTF", "online_realtime_factor", 3}},
           all);
     md << "### Per-stage latency (medians)\n\n";
-    table(md, rows_of(b, "map"),
+    table(md, section_rows(b, "map"),
           {{"log", "log", -1}, {"mode", "mode", -1}, {"tracking ms", "tracking_ms_median", 1},
            {"online FPS", "online_fps", 2},
            {"mapping ms / frame", "mapping_frame_ms_median", 1}, {"mapping ms / keyframe", "mapping_keyframe_ms_median", 1},
@@ -153,12 +149,12 @@ std::string bench_markdown(const Json& b) {
   }
   if (has(b, "raster")) {
     md << "## Rasterizer micro-benchmarks (`bench_rasterizer`, median of repetitions)\n\n";
-    micro_table(md, rows_of(b, "raster"), {{"visible", 0}, {"pairs_per_call", 0}, {"peak_rss_MB", 0}});
+    micro_table(md, section_rows(b, "raster"), {{"visible", 0}, {"pairs_per_call", 0}, {"peak_rss_MB", 0}});
   }
   if (has(b, "serve")) {
     md << "## Render service latency (`bench_serve`, median of repetitions)\n\n";
     Json micro = Json::array(), served = Json::array();
-    for (const Json& r : rows_of(b, "serve")) (r.value("kind", "") == "node_with_clients" ? served : micro).push_back(r);
+    for (const Json& r : section_rows(b, "serve")) (r.value("kind", "") == "node_with_clients" ? served : micro).push_back(r);
     micro_table(md, micro, {{"render_ms", 2}, {"answer_bytes", 0}, {"items_per_second", 1}});
     if (!served.empty()) {
       md << "### The node in real time while clients render (`odgs map --realtime --serve`)\n\n"
@@ -178,7 +174,7 @@ std::string bench_markdown(const Json& b) {
     md << "## Against OpenSplat's CPU trainer (the spheres ring, OpenSplat's -n N schedule, 160x120)\n\n"
        << "Held-out loss = 0.8 L1 + 0.2 D-SSIM (OpenSplat's validation loss); OpenSplat's own figures on "
           "this scene are in README.md.\n\n";
-    table(md, rows_of(b, "peer"),
+    table(md, section_rows(b, "peer"),
           {{"held-out camera", "held_out_camera", 0}, {"iterations", "iterations", 0},
            {"train views", "num_train_views", 0}, {"Gaussians", "num_gaussians", 0}, {"held-out loss", "loss", 4},
            {"PSNR", "psnr", 2}, {"SSIM", "ssim", 4}, {"seconds", "train_seconds", 1}},

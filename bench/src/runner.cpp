@@ -28,12 +28,26 @@ Json number_field(const Json& j, const std::string& dotted_path) {
   return runtime::number_or_null(number_at(j, dotted_path));
 }
 
+void copy_numbers(const Json& from, const NumberFields& fields, Json& row) {
+  for (const auto& [key, path] : fields) row[key] = number_field(from, path);
+}
+
+void copy_numbers(const Json& from, const std::vector<std::string>& keys, Json& row) {
+  for (const std::string& key : keys) row[key] = number_field(from, key);
+}
+
 double median_of(std::vector<double> values) {
   values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }), values.end());
   if (values.empty()) return std::nan("");
   std::sort(values.begin(), values.end());
   const std::size_t n = values.size();
   return n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+}
+
+const Json& section_rows(const Json& bench, const std::string& section) {
+  static const Json none = Json::array();
+  if (!bench.contains("sections") || !bench["sections"].contains(section)) return none;
+  return bench["sections"][section]["rows"];
 }
 
 Json read_json_file(const std::string& path) {

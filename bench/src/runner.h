@@ -15,8 +15,15 @@ namespace odgs::bench {
 double number_at(const Json& j, const std::string& dotted_path);
 // The same as a JSON number, null when NaN.
 Json number_field(const Json& j, const std::string& dotted_path);
+// row[key] = number_field(from, path) for each (key, path); the second form for keys named
+// as in `from`.
+using NumberFields = std::vector<std::pair<std::string, std::string>>;
+void copy_numbers(const Json& from, const NumberFields& fields, Json& row);
+void copy_numbers(const Json& from, const std::vector<std::string>& keys, Json& row);
 // Median of the finite values (NaN when there is none).
 double median_of(std::vector<double> values);
+// The rows of a section of a bench.json document (an empty array when it did not run).
+const Json& section_rows(const Json& bench, const std::string& section);
 // Reads a JSON file; throws std::runtime_error naming the file.
 Json read_json_file(const std::string& path);
 

@@ -116,16 +116,16 @@ Json served_node_once(Runner& runner, const std::string& log, int clients) {
     row["renders_per_s"] = runtime::number_or_null(tally.answered / std::max(1e-9, r.wall_s));
     if (!runner.end_run(label, r.exit_code, r.wall_s, dir, row)) return row;
     const Json rep = read_json_file((dir / "report.json").string());
-    for (const auto& [key, path] : std::vector<std::pair<std::string, std::string>>{
-             {"tracking_ms_median", "stages.tracking.median_ms"},
-             {"tracking_ms_p90", "stages.tracking.p90_ms"},
-             {"mapper_queue_drops", "drops.mapper_queue_drops"},
-             {"source_mailbox_overwrites", "drops.source_mailbox_overwrites"},
-             {"frames_read", "frames.read"},
-             {"psnr", "held_out.psnr"},
-             {"ate_percent_of_path", "trajectory.ate_rmse_percent_of_path"},
-             {"mapper_iterations", "map.mapper_iterations"}})
-      row[key] = number_field(rep, path);
+    copy_numbers(rep,
+                 NumberFields{{"tracking_ms_median", "stages.tracking.median_ms"},
+                  {"tracking_ms_p90", "stages.tracking.p90_ms"},
+                  {"mapper_queue_drops", "drops.mapper_queue_drops"},
+                  {"source_mailbox_overwrites", "drops.source_mailbox_overwrites"},
+                  {"frames_read", "frames.read"},
+                  {"psnr", "held_out.psnr"},
+                  {"ate_percent_of_path", "trajectory.ate_rmse_percent_of_path"},
+                  {"mapper_iterations", "map.mapper_iterations"}},
+                 row);
     if (tally.errors > 0) runner.fail(label, "request errors: " + tally.first_error, row);
   } catch (const std::exception& e) {
     runner.fail(label, e.what(), row);

@@ -95,9 +95,7 @@ Json track_setting(Runner& runner, const std::string& log, const TrackSetting& s
   row["tracking_fps_median"] = runtime::number_or_null(median_of(fps));
   row["fps_including_mapping"] = runtime::number_or_null(median_of(with_mapping));
   row["wall_s_median"] = runtime::number_or_null(median_of(wall));
-  row["tracked_fraction_after_init"] = number_field(last, "tracked_fraction_after_init");
-  row["keyframes"] = number_field(last, "keyframes");
-  row["map_points"] = number_field(last, "map_points");
+  copy_numbers(last, std::vector<std::string>{"tracked_fraction_after_init", "keyframes", "map_points"}, row);
   try {
     add_ate(dir, log, row);  // the last repeat's trajectory (the tracker is deterministic)
   } catch (const std::exception& e) {

@@ -44,9 +44,9 @@ Json train_once(Runner& runner, const std::string& log, const std::string& mode,
   if (!runner.run_odgs(label, args, dir, true, row)) return row;
   try {
     const Json m = read_json_file((dir / "metrics.json").string());
-    for (const char* k : {"iterations", "seconds_per_iteration", "train_seconds", "num_gaussians", "psnr", "ssim",
-                          "ws_psnr", "persp_psnr", "persp_ssim"})
-      row[k] = number_field(m, k);
+    copy_numbers(m, std::vector<std::string>{"iterations", "seconds_per_iteration", "train_seconds", "num_gaussians",
+                                             "psnr", "ssim", "ws_psnr", "persp_psnr", "persp_ssim"},
+                 row);
     row["depth_median_rel_error"] = number_field(m, "depth.all.median_rel_error");
   } catch (const std::exception& e) {
     runner.fail(label, e.what(), row);

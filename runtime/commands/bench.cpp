@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 #include "command.h"
 #include "default_data.h"
@@ -15,9 +16,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<double> doubles_of(const std::string& flag, const std::vector<std::string>& items) {
+// A list flag of numbers ("--budgets 60,120 300"); `fallback` when absent. Meaning (> 0, a
+// known section ...) is BenchOptions::check()'s; here only that each item is a number.
+std::vector<double> double_list(odgs::runtime::Args& a, const std::string& flag, const std::vector<double>& fallback) {
+  if (!a.has(flag)) return fallback;
   std::vector<double> v;
-  for (const std::string& s : items) {
+  for (const std::string& s : a.get_list(flag, {})) {
     char* end = nullptr;
     const double d = std::strtod(s.c_str(), &end);
     if (end == s.c_str() || *end != '\0') throw odgs::InputError("--" + flag + ": '" + s + "' is not a number");
@@ -26,14 +30,19 @@ std::vector<double> doubles_of(const std::string& flag, const std::vector<std::s
   return v;
 }
 
-std::vector<long long> ints_of(const std::string& flag, const std::vector<std::string>& items) {
-  std::vector<long long> v;
-  for (const std::string& s : items) {
+// The same for integers, each within T's range.
+template <class T>
+std::vector<T> int_list(odgs::runtime::Args& a, const std::string& flag, const std::vector<T>& fallback) {
+  if (!a.has(flag)) return fallback;
+  std::vector<T> v;
+  for (const std::string& s : a.get_list(flag, {})) {
     char* end = nullptr;
     errno = 0;
     const long long i = std::strtoll(s.c_str(), &end, 10);
-    if (end == s.c_str() || *end != '\0' || errno == ERANGE) throw odgs::InputError("--" + flag + ": '" + s + "' is not an integer");
-    v.push_back(i);
+    if (end == s.c_str() || *end != '\0' || errno == ERANGE || i < std::numeric_limits<T>::min() ||
+        i > std::numeric_limits<T>::max())
+      throw odgs::InputError("--" + flag + ": '" + s + "' is not an integer in range");
+    v.push_back(static_cast<T>(i));
   }
   return v;
 }
@@ -67,34 +76,16 @@ int run_bench_command(odgs::runtime::Args& a) {
   if (quick) o.apply_quick();
   o.logs = a.get_list("data", {});
   o.out_dir = a.get("out", o.out_dir);
-  std::vector<std::string> budgets;
-  for (double b : o.budgets_s) budgets.push_back(std::to_string(b));
-  o.budgets_s = doubles_of("budgets", a.get_list("budgets", budgets));
+  o.budgets_s = double_list(a, "budgets", o.budgets_s);
   o.train_modes = a.get_list("modes", o.train_modes);
-  std::vector<std::string> caps;
-  for (long long c : o.max_gaussians) caps.push_back(std::to_string(c));
-  o.max_gaussians = ints_of("max-gaussians", a.get_list("max-gaussians", caps));
+  o.max_gaussians = int_list(a, "max-gaussians", o.max_gaussians);
   o.caps_budget_s = a.get_double("caps-budget", o.caps_budget_s);
-  std::vector<std::string> speeds;
-  for (double s : o.realtime_speeds) speeds.push_back(std::to_string(s));
-  o.realtime_speeds = doubles_of("speeds", a.get_list("speeds", speeds));
+  o.realtime_speeds = double_list(a, "speeds", o.realtime_speeds);
   o.repeats = static_cast<int>(a.get_int("repeats", o.repeats, 1, 1000));
   o.threads = static_cast<int>(a.get_int("threads", 0, 0, 1024));
   o.peer_iterations = static_cast<int>(a.get_int("peer-iterations", o.peer_iterations, 1, 100000000));
-  std::vector<std::string> views;
-  for (int v : o.peer_views) views.push_back(std::to_string(v));
-  o.peer_views.clear();
-  for (long long v : ints_of("peer-views", a.get_list("peer-views", views))) {
-    if (v < 0 || v > 1000000) throw odgs::InputError("--peer-views: '" + std::to_string(v) + "' is not a camera index");
-    o.peer_views.push_back(static_cast<int>(v));
-  }
-  std::vector<std::string> clients;
-  for (int c : o.serve_clients) clients.push_back(std::to_string(c));
-  o.serve_clients.clear();
-  for (long long c : ints_of("serve-clients", a.get_list("serve-clients", clients))) {
-    if (c < 0 || c > 64) throw odgs::InputError("--serve-clients: '" + std::to_string(c) + "' is not in [0, 64]");
-    o.serve_clients.push_back(static_cast<int>(c));
-  }
+  o.peer_views = int_list(a, "peer-views", o.peer_views);
+  o.serve_clients = int_list(a, "serve-clients", o.serve_clients);
   const std::vector<std::string> only = a.get_list("only", {});
   if (!only.empty()) o.only = std::set<std::string>(only.begin(), only.end());
   o.config = a.get("config", "");
@@ -110,8 +101,7 @@ int run_bench_command(odgs::runtime::Args& a) {
       o.logs = {odgs::runtime::ensure_default_log(true)};
     }
   }
-  o.check();
-  odgs::runtime::SignalStopGuard guard;
+  odgs::runtime::SignalStopGuard guard;  // run_bench checks the options before any run
   int failures = 0;
   const odgs::bench::Json doc = odgs::bench::run_bench(o, std::cout, guard.token(), &failures);
   std::cout << "bench: wrote " << (fs::path(o.out_dir) / "bench.json").string() << ", bench.md and "

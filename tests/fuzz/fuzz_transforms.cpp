@@ -16,7 +16,7 @@ namespace {
 // A per-process folder with images/0000.png (8x4, grey).
 const fs::path& scratch_dir() {
   static const fs::path dir = [] {
-    const fs::path d = fs::path(odgs::fuzz::write_input(nullptr, 0, "_transforms_dir")).string() + ".d";
+    const fs::path d = odgs::fuzz::scratch_path("_transforms.d");
     fs::create_directories(d / "images");
     cv::imwrite((d / "images" / "0000.png").string(), cv::Mat(4, 8, CV_8UC3, cv::Scalar(90, 120, 150)));
     return d;

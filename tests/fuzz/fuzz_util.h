@@ -19,14 +19,19 @@
 
 namespace odgs::fuzz {
 
-// Writes the input to a per-process scratch file with extension `ext` and returns its path
-// (the loaders under test read files).
-inline std::string write_input(const std::uint8_t* data, std::size_t size, const char* ext) {
+// A per-process scratch path ending in `ext`, under $TMPDIR (or /tmp).
+inline std::string scratch_path(const char* ext) {
   static const std::string dir = [] {
     const char* t = std::getenv("TMPDIR");
     return std::string(t && *t ? t : "/tmp");
   }();
-  const std::string path = dir + "/odgs_fuzz_" + std::to_string(::getpid()) + ext;
+  return dir + "/odgs_fuzz_" + std::to_string(::getpid()) + ext;
+}
+
+// Writes the input to a per-process scratch file with extension `ext` and returns its path
+// (the loaders under test read files).
+inline std::string write_input(const std::uint8_t* data, std::size_t size, const char* ext) {
+  const std::string path = scratch_path(ext);
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   f.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   return path;

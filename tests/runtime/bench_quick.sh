@@ -7,6 +7,8 @@ set -euo pipefail
 odgs=$1
 shift
 source "$(dirname "$0")/script_lib.sh"
+# Said, not silent: without the Google Benchmark programs CMake passes --only without raster, serve.
+(($#)) && echo "bench quick test: raster and serve are not run (Google Benchmark programs not built): $*"
 "$odgs" bench --quick --out "$tmp/bench" "$@" > "$tmp/bench.log" 2>&1 || { cat "$tmp/bench.log"; echo "FAIL: odgs bench --quick exited $?" >&2; exit 1; }
 python3 - "$tmp/bench" "$@" <<'PY' || { tail -n 30 "$tmp/bench.log"; exit 1; }
 import json, math, os, sys
