@@ -51,6 +51,7 @@ MappingNode::~MappingNode() = default;
 
 void MappingNode::resume(const splat::MapCheckpoint& c) {
   Impl& n = *impl_;
+  n.restore_checkpoint_metadata(c.metadata_json);
   n.mapper->restore(c);
   n.fast_forward_until = c.frames_consumed;
   n.last_mapped_index = c.frames_consumed - 1;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "bounded_queue.h"
+#include "json.h"
 #include "map_publisher.h"
 #include "node.h"
 #include "odgs/capture/trajectory_io.h"
@@ -22,9 +23,13 @@ namespace odgs::runtime {
 // Tracking -> mapping.
 struct MapperMsg {
   enum class Kind { kFrame, kPoses, kScale } kind = Kind::kFrame;
+  // Position in the stream of messages the tracking thread makes (deterministic for a replay):
+  // a checkpoint records how many the map has consumed, and a resumed run sends the rest.
+  std::int64_t seq = -1;
   splat::MapperFrame frame;                              // kFrame
   std::vector<std::pair<std::int64_t, Pose>> poses;      // kPoses: front-end poses by stream index
-  double scale = 1.0;                                    // kScale
+  double scale = 1.0;                                    // kScale: the front end's total scale (absolute,
+                                                         // so that applying it twice changes nothing)
   bool droppable() const { return kind == Kind::kFrame && !frame.keyframe; }
 };
 
@@ -57,6 +62,7 @@ struct MappingNode::Impl {
 
   // tracking helpers (node_tracking.cpp)
   void send(MapperMsg msg);
+  bool number_and_check_consumed(MapperMsg& msg);
   void track_frame(Frame frame, std::int64_t index);
   void send_posed_pending();
   void send_pose_updates();
@@ -65,9 +71,13 @@ struct MappingNode::Impl {
   void frontend_points_and_keyframes(slam::Points3d* X, std::vector<Pose>* poses) const;
   splat::MapperFrame mapper_frame(const Frame& frame, std::int64_t index, const Pose& T_wc) const;
   // mapping helpers (node_mapping.cpp)
-  void handle(MapperMsg& msg, bool fixed_schedule);
+  void handle(MapperMsg& msg, bool fixed_schedule, bool optimise = true);
   void save_checkpoint();
   splat::MapCheckpoint make_checkpoint() const;
+  // The node's own state in a checkpoint (its META section): where the message stream stands
+  // and the report's history, so that a resumed run continues as the uninterrupted one.
+  Json checkpoint_metadata() const;
+  void restore_checkpoint_metadata(const std::string& json_text);
   // Render service (NodeOptions::serve_port): a snapshot of the map for its readers, when due.
   void publish_map(bool force, bool final = false);
 
@@ -98,6 +108,9 @@ struct MappingNode::Impl {
   std::size_t unposed_dropped = 0;
   std::int64_t current_index = 0;       // stream index of the frame being tracked
   std::int64_t fast_forward_until = 0;  // resume: frames below this are not sent to the mapper
+  std::int64_t messages_made = 0;       // every message the stream has made so far (sent or not)
+  std::int64_t resume_messages = -1;    // resume: the checkpoint consumed this many (-1: an older
+                                        // checkpoint without the count: fall back to fast_forward_until)
   std::size_t resumed_views = 0;
   double resumed_scale = 0.0;           // metric scale of the checkpoint resumed from
   bool gt_seeded = false;
@@ -112,6 +125,7 @@ struct MappingNode::Impl {
   std::vector<std::pair<std::int64_t, std::size_t>> gaussians_over_time;  // (frame index, count)
   long long iterations_since_keyframe = 0;
   int mapped_keyframes = 0;
+  std::int64_t messages_consumed = 0;   // the prefix of the message stream the map has consumed
   std::int64_t last_mapped_index = -1;
   double mapper_scale = 1.0;
   bool mapper_scale_metric = false;

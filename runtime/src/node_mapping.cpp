@@ -17,11 +17,13 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-void MappingNode::Impl::handle(MapperMsg& msg, bool fixed_schedule) {
+void MappingNode::Impl::handle(MapperMsg& msg, bool fixed_schedule, bool optimise) {
+  if (msg.seq >= 0) messages_consumed = msg.seq + 1;  // before a checkpoint this message may trigger
   switch (msg.kind) {
     case MapperMsg::Kind::kScale:
-      mapper->apply_scale(msg.scale);
-      mapper_scale *= msg.scale;
+      // The front end's total scale: the map follows by the ratio (a repeat changes nothing).
+      if (msg.scale != mapper_scale) mapper->apply_scale(msg.scale / mapper_scale);
+      mapper_scale = msg.scale;
       mapper_scale_metric = true;
       return;
     case MapperMsg::Kind::kPoses:
@@ -36,7 +38,7 @@ void MappingNode::Impl::handle(MapperMsg& msg, bool fixed_schedule) {
   if (keyframe) iterations_since_keyframe = 0, ++mapped_keyframes;
   mapper->add_frame(std::move(msg.frame));
   const long long before = mapper->iterations();
-  if (fixed_schedule) mapper->optimise(keyframe ? opt.iterations_per_keyframe : opt.iterations_per_frame);
+  if (fixed_schedule && optimise) mapper->optimise(keyframe ? opt.iterations_per_keyframe : opt.iterations_per_frame);
   iterations_since_keyframe += mapper->iterations() - before;
   (keyframe ? keyframe_map_ms : frame_map_ms).push_back(ms_since(t0));
   last_mapped_index = index;
@@ -85,10 +87,10 @@ void MappingNode::Impl::mapping_loop(const StopToken& stop) {
         publish_map(false);
       }
     }
-    // Stopped: frames still queued are not mapped, but scale and pose updates are applied
-    // so the map and the front end agree in what is saved.
-    while (std::optional<MapperMsg> rest = queue.pop(0.0))
-      if (rest->kind != MapperMsg::Kind::kFrame) handle(*rest, fixed);
+    // Stopped: what is still queued goes into the map in order, without iterations, so that the
+    // map and the front end agree in what is saved (scale, pose updates) and a checkpoint
+    // holds a whole prefix of the message stream (a resume sends exactly the rest).
+    while (std::optional<MapperMsg> rest = queue.pop(0.0)) handle(*rest, fixed, /*optimise=*/false);
   } catch (...) {
     fail(std::current_exception());
     queue.close();
@@ -103,8 +105,40 @@ splat::MapCheckpoint MappingNode::Impl::make_checkpoint() const {
   c.metric_scale = mapper_scale;
   c.scale_is_metric = mapper_scale_metric;
   c.source = source_description;
-  c.metadata_json = Json{{"mapped_keyframes", mapped_keyframes}}.dump();
+  c.metadata_json = checkpoint_metadata().dump();
   return c;
+}
+
+Json MappingNode::Impl::checkpoint_metadata() const {
+  Json over_time = Json::array();
+  for (const auto& [index, count] : gaussians_over_time) over_time.push_back(Json::array({index, count}));
+  return Json{{"messages_consumed", messages_consumed},
+              {"mapped_keyframes", mapped_keyframes},
+              {"iterations_since_keyframe", iterations_since_keyframe},
+              {"iterations_per_keyframe", iterations_per_keyframe},
+              {"gaussians_over_time", over_time}};
+}
+
+void MappingNode::Impl::restore_checkpoint_metadata(const std::string& text) {
+  if (text.empty()) return;  // a checkpoint written without node state
+  try {
+    const Json j = Json::parse(text);
+    if (!j.is_object()) throw InputError("checkpoint: the node's metadata is not a JSON object");
+    const std::int64_t consumed = j.value("messages_consumed", std::int64_t{-1});
+    if (consumed < -1) throw InputError("checkpoint: messages_consumed must be >= 0");
+    resume_messages = consumed;
+    messages_consumed = std::max<std::int64_t>(consumed, 0);
+    mapped_keyframes = j.value("mapped_keyframes", 0);
+    iterations_since_keyframe = j.value("iterations_since_keyframe", 0LL);
+    iterations_per_keyframe = j.value("iterations_per_keyframe", std::vector<int>());
+    gaussians_over_time.clear();
+    for (const Json& p : j.value("gaussians_over_time", Json::array()))
+      gaussians_over_time.emplace_back(p.at(0).get<std::int64_t>(), p.at(1).get<std::size_t>());
+    if (mapped_keyframes < 0 || iterations_since_keyframe < 0)
+      throw InputError("checkpoint: the node's metadata has negative counters");
+  } catch (const Json::exception& e) {
+    throw InputError(std::string("checkpoint: the node's metadata is malformed: ") + e.what());
+  }
 }
 
 void MappingNode::Impl::save_checkpoint() {

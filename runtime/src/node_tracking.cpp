@@ -15,8 +15,16 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
+// Gives `msg` its place in the message stream; true when the checkpoint resumed from has
+// consumed it already (the front end replays the frames before it, the mapper skips them).
+bool MappingNode::Impl::number_and_check_consumed(MapperMsg& msg) {
+  msg.seq = messages_made++;
+  if (resume_messages >= 0) return msg.seq < resume_messages;
+  return current_index < fast_forward_until;
+}
+
 void MappingNode::Impl::send(MapperMsg msg) {
-  if (current_index < fast_forward_until) return;  // resume: the mapper has these already
+  if (number_and_check_consumed(msg)) return;  // resume: the mapper has these already
   if (opt.realtime) {
     const bool poses = msg.kind == MapperMsg::Kind::kPoses;
     queue.push_drop_oldest(
@@ -112,8 +120,8 @@ void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
                  e.scale, scale.scale, opt.camera_height, kfs, e.num_inliers);
   MapperMsg m;
   m.kind = MapperMsg::Kind::kScale;
-  m.scale = e.scale;
-  if (current_index >= fast_forward_until) queue.push_wait(std::move(m));  // never dropped: the mapper must follow the front end's scale
+  m.scale = scale.scale;
+  if (!number_and_check_consumed(m)) queue.push_wait(std::move(m));  // never dropped: the mapper must follow the front end's scale
 }
 
 // The floor under the keyframes, fitted to the front end's points (slam::estimate_ground_plane,
@@ -231,15 +239,14 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   }
 }
 
-// Resume: the front end's metric scale may have been re-estimated after the checkpoint was
-// taken (messages queued behind it were lost with the process): bring the map along.
+// Resume from a checkpoint without a message count (older files): the front end's metric
+// scale may have been re-estimated after the checkpoint was taken (messages queued behind it
+// were lost with the process): bring the map along. Outside the numbered stream.
 void MappingNode::Impl::rescale_after_resume() {
-  if (!scale.applied || !(resumed_scale > 0)) return;
-  const double ratio = scale.scale / resumed_scale;
-  if (std::abs(ratio - 1.0) < 1e-12) return;
+  if (resume_messages >= 0 || !scale.applied || !(resumed_scale > 0) || std::abs(scale.scale / resumed_scale - 1.0) < 1e-12) return;
   MapperMsg m;
   m.kind = MapperMsg::Kind::kScale;
-  m.scale = ratio;
+  m.scale = scale.scale;
   queue.push_wait(std::move(m));
 }
 

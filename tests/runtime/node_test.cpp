@@ -15,6 +15,7 @@
 #include "json.h"
 #include "map_publisher.h"
 #include "node.h"
+#include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/replay_source.h"
 #include "odgs/splat/map_checkpoint.h"
@@ -92,6 +93,16 @@ std::string file_bytes(const fs::path& p) {
   return s.str();
 }
 
+// Equality of two files, described by size and first differing byte (not dumped) when not.
+::testing::AssertionResult same_bytes(const fs::path& a, const fs::path& b) {
+  const std::string x = file_bytes(a), y = file_bytes(b);
+  if (x == y) return ::testing::AssertionSuccess();
+  std::size_t i = 0;
+  while (i < x.size() && i < y.size() && x[i] == y[i]) ++i;
+  return ::testing::AssertionFailure() << a << " (" << x.size() << " bytes) and " << b << " (" << y.size()
+                                       << " bytes) differ from byte " << i;
+}
+
 NodeResult run_node(const std::string& log, const NodeOptions& o, const splat::MapperOptions& m = {}) {
   ReplayOptions ro;
   ro.verbose = false;
@@ -109,8 +120,8 @@ TEST(MappingNode, DeterministicEndToEndOnAGeneratedLog) {
   ASSERT_EQ(run_node(log, node_options(a)).exit_code, 0);
   ASSERT_EQ(run_node(log, node_options(b)).exit_code, 0);
   // Same input and seed: the same map, byte for byte, and the same trajectory.
-  EXPECT_EQ(file_bytes(a / "map.ply"), file_bytes(b / "map.ply"));
-  EXPECT_EQ(file_bytes(a / "trajectory.tum"), file_bytes(b / "trajectory.tum"));
+  EXPECT_TRUE(same_bytes(a / "map.ply", b / "map.ply"));
+  EXPECT_TRUE(same_bytes(a / "trajectory.tum", b / "trajectory.tum"));
   const Json r = read_json(a / "report.json");
   EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
   // Every frame posed (the tracker initialises within the first frames and back-fills them).
@@ -209,6 +220,7 @@ TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeConti
   NodeOptions o = node_options(out);
   o.checkpoint_every_keyframes = 1;
   o.write_images = false;
+  o.camera_height = 1.0;  // metric scale messages in the stream too (first fix and re-estimates)
   const pid_t child = fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
@@ -240,6 +252,36 @@ TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeConti
   EXPECT_EQ(r["frames"]["read"].get<int>(), 40);
   EXPECT_EQ(r["map"]["views"].get<int>(), 35);  // every frame but the 5 held out
   EXPECT_GT(r["held_out"]["psnr"].get<double>(), 16.0);
+  // Wherever the kill fell, the resumed run ends with the uninterrupted run's map and
+  // trajectory, byte for byte (the checkpoint holds a whole prefix of the tracking thread's
+  // message stream; the replayed front end sends exactly the rest).
+  const fs::path ref = out_dir("kill_reference");
+  NodeOptions ro2 = o;
+  ro2.out_dir = ref.string();
+  ASSERT_EQ(run_node(log, ro2).exit_code, 0);
+  EXPECT_TRUE(same_bytes(out / "map.ply", ref / "map.ply")) << "resumed from frame " << c.frames_consumed;
+  EXPECT_TRUE(same_bytes(out / "trajectory.tum", ref / "trajectory.tum"));
+  const Json rr = read_json(ref / "report.json");
+  EXPECT_TRUE(rr["scale"]["metric"].get<bool>());
+  std::cerr << "resumed from frame " << c.frames_consumed << " of 40, scale updates " << rr["scale"].dump() << "\n";
+  EXPECT_EQ(r["map"]["iterations_per_keyframe_median"], rr["map"]["iterations_per_keyframe_median"]);
+  EXPECT_EQ(r["map"]["gaussians_over_time"], rr["map"]["gaussians_over_time"]);
+}
+
+TEST(MappingNode, ResumeRefusesMalformedNodeStateInTheCheckpoint) {
+  NodeOptions o = node_options(out_dir("bad_meta"));
+  for (const char* meta : {"[1, 2]", "{\"messages_consumed\": \"seven\"}", "{\"messages_consumed\": -5}",
+                           "{\"gaussians_over_time\": [[1]]}", "{\"mapped_keyframes\": -1}", "{not json"}) {
+    MappingNode node(o, tracker_options(), {}, trainer_options(), "cpu");
+    splat::MapCheckpoint c;
+    c.metadata_json = meta;
+    try {
+      node.resume(c);
+      ADD_FAILURE() << "accepted node metadata " << meta;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("checkpoint"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
