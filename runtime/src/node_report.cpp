@@ -4,10 +4,12 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "odgs/capture/log_io.h"
+#include "odgs/splat/ply.h"
 
 namespace odgs::runtime {
 
@@ -128,6 +130,9 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   j["stages"] = stages;
   Json map;
   map["gaussians"] = m.model().size();
+  map["bytes_per_gaussian"] = splat::gaussian_ply_row_bytes(m.model().max_sh_degree);
+  const std::filesystem::path map_file = std::filesystem::path(n.opt.out_dir) / "map.ply";
+  map["file_bytes"] = std::filesystem::exists(map_file) ? Json(std::filesystem::file_size(map_file)) : Json(nullptr);
   map["views"] = m.num_views();
   map["views_removed"] = m.views_removed();
   map["nonfinite_gaussians_removed"] = m.trainer().nonfinite_removed();
@@ -188,6 +193,9 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
      << j["frames"]["mapped"] << " |\n";
   md << "| keyframes | " << j["frames"]["keyframes"] << " |\n";
   md << "| Gaussians | " << j["map"]["gaussians"] << " |\n";
+  if (!j["map"]["file_bytes"].is_null())
+    md << "| map.ply | " << j["map"]["file_bytes"].get<double>() / 1e6 << " MB (" << j["map"]["bytes_per_gaussian"]
+       << " B per Gaussian) |\n";
   md << "| mapper iterations | " << j["map"]["mapper_iterations"] << " |\n";
   md << "| held-out ERP PSNR / SSIM (final poses) | " << fmt(rep.test.psnr) << " dB / " << fmt(rep.test.ssim, 4) << " |\n";
   md << "| held-out ERP PSNR at front-end poses | " << fmt(rep.test_frontend.psnr) << " dB |\n";

@@ -9,6 +9,7 @@
 #include "depth_json.h"
 #include "json.h"
 #include "odgs/capture/log_io.h"
+#include "odgs/splat/ply.h"
 
 namespace odgs::runtime {
 
@@ -69,6 +70,10 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   j["seconds_per_iteration"] = number_or_null(info.train_seconds / it);
   j["eval_seconds"] = number_or_null(info.eval_seconds);
   j["num_gaussians"] = trainer.model().size();
+  j["bytes_per_gaussian"] = splat::gaussian_ply_row_bytes(trainer.model().max_sh_degree);
+  j["map_file_bytes"] = !info.map_path.empty() && std::filesystem::exists(info.map_path)
+                            ? Json(std::filesystem::file_size(info.map_path))
+                            : Json(nullptr);
   j["depth"] = info.depth ? depth_reports_json(*info.depth, "held-out frames at the training poses (gt.txt or --trajectory, scale 1): rendered range "
                                                             "(alpha >= 0.5) vs the log's ray-cast range")
                           : Json(nullptr);

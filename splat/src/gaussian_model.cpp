@@ -1,7 +1,9 @@
 #include "odgs/splat/gaussian_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace odgs::splat {
 
@@ -63,6 +65,17 @@ void GaussianModel::set_rgb(std::size_t i, float r, float g, float b) {
   s[0] = rgb_to_sh_dc(r);
   s[1] = rgb_to_sh_dc(g);
   s[2] = rgb_to_sh_dc(b);
+}
+
+void reduce_sh_degree(GaussianModel& m, int degree) {
+  if (degree < 0 || degree > kMaxShDegree)
+    throw std::invalid_argument("reduce_sh_degree: degree must be in [0, " + std::to_string(kMaxShDegree) + "], got " +
+                                std::to_string(degree));
+  const int kept = (degree + 1) * (degree + 1) * 3;  // floats per Gaussian of the bands kept
+  for (std::size_t i = 0; i < m.size(); ++i)
+    std::fill(m.sh.begin() + i * kShFloats + kept, m.sh.begin() + (i + 1) * kShFloats, 0.0f);
+  m.max_sh_degree = std::min(m.max_sh_degree, degree);
+  m.active_sh_degree = std::min(m.active_sh_degree, m.max_sh_degree);
 }
 
 float sigmoid(float x) { return 1.0f / (1.0f + std::exp(-x)); }

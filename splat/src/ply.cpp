@@ -263,6 +263,11 @@ std::string first_nonfinite(const GaussianModel& m) {
   return "";
 }
 
+std::size_t gaussian_ply_row_bytes(int sh_degree) {
+  const int coeffs = (sh_degree + 1) * (sh_degree + 1);
+  return (9 + (coeffs - 1) * 3 + 8) * sizeof(float);  // x y z n(3) dc(3), f_rest, opacity scale(3) rot(4)
+}
+
 std::string encode_gaussian_ply(const GaussianModel& model) {
   if (!model.consistent()) throw std::invalid_argument("encode_gaussian_ply: inconsistent model buffers");
   if (const std::string bad = first_nonfinite(model); !bad.empty())
@@ -278,7 +283,7 @@ std::string encode_gaussian_ply(const GaussianModel& model) {
     h << "property float " << n << "\n";
   h << "end_header\n";
   std::string out = h.str();
-  const std::size_t row_floats = 9 + rest + 8;
+  const std::size_t row_floats = gaussian_ply_row_bytes(deg) / sizeof(float);
   std::vector<float> row(row_floats);
   const std::size_t header = out.size();
   out.resize(header + model.size() * row_floats * 4);

@@ -45,6 +45,9 @@ expect_input_error "/dev/video99: no such device" record --out "$tmp/rec" --devi
 expect_input_error "cannot open PLY file" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --out "$tmp/v.png"
 expect_input_error "--depth z needs --pinhole" render --map "$tmp/nope.ply" --pose 0 0 0 0 0 0 1 --erp 64 --depth z --out "$tmp/v.png"
 expect_input_error "give exactly one of --pose" render --map "$tmp/nope.ply" --erp 64 --out "$tmp/v.png"
+expect_input_error "cannot open PLY file" export --map "$tmp/nope.ply" --out "$tmp/small.ply"
+expect_input_error "--sh-degree" export --map "$tmp/nope.ply" --out "$tmp/small.ply" --sh-degree 4
+expect_input_error "--out is the input map" export --map "$tmp/nan.ply" --out "$tmp/nan.ply"
 expect_input_error "cannot open PLY file" serve --map "$tmp/nope.ply" --port 0
 expect_input_error "--port" serve --map "$tmp/nope.ply" --port 70000
 expect_input_error "--serve takes a port" map --log "$tmp/log" --out "$tmp/m4" --serve 99999

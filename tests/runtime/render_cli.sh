@@ -89,5 +89,23 @@ bg_pid=""
 [ "$rc" -eq 0 ] || bad "odgs serve exited $rc after Ctrl-C (want 0)"
 grep -q "stopped after 4 requests (1 refused)" "$tmp/serve.txt" || bad "odgs serve summary: $(tail -1 "$tmp/serve.txt")"
 
+# --- export: a smaller copy, still a map every command reads --------------------------------
+"$odgs" export --map "$tmp/m/map.ply" --out "$tmp/small.ply" --sh-degree 1 --json "$tmp/export.json" > "$tmp/export.txt" ||
+  bad "odgs export failed: $(tail -2 "$tmp/export.txt")"
+python3 - "$tmp/export.json" "$tmp/small.ply" <<'PY' || bad "export.json / small.ply disagree"
+import json, os, sys
+j = json.load(open(sys.argv[1]))
+assert j["sh_degree_in"] == 3 and j["sh_degree_out"] == 1, j
+assert j["bytes_per_gaussian_in"] == 248 and j["bytes_per_gaussian_out"] == 104, j
+assert j["bytes_out"] == os.path.getsize(sys.argv[2]), j
+header = open(sys.argv[2], "rb").read(4096).split(b"end_header\n")[0] + b"end_header\n"
+assert j["bytes_out"] - len(header) == 104 * j["gaussians"], (j, len(header))
+assert j["bytes_out"] < 0.45 * j["bytes_in"], j
+PY
+grep -q "f_rest_8$" <(head -c 2000 "$tmp/small.ply" | tr -d '\r') || bad "small.ply: not 9 f_rest properties"
+grep -q "f_rest_9$" <(head -c 2000 "$tmp/small.ply") && bad "small.ply: more than SH degree 1"
+"$odgs" render --map "$tmp/small.ply" --pose 0 0 0 0 0 0 1 --erp 64 --out "$tmp/small.png" > /dev/null ||
+  bad "odgs render cannot read the export"
+
 [ "$fail" -eq 0 ] && echo "render cli test passed"
 exit "$fail"

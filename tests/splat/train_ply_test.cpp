@@ -66,6 +66,38 @@ TEST(TrainPly, RoundTripIsBitExact) {
   }
 }
 
+TEST(TrainPly, ReducedShDegreeKeepsTheLowerBandsAndShrinksTheFile) {
+  const GaussianModel full = random_model(40, 3, 21);
+  const std::size_t expected_row[] = {68, 104, 164, 248};  // 17 + 3 x ((d + 1)^2 - 1) floats
+  for (int d = 0; d <= 3; ++d) {
+    GaussianModel r = full;
+    reduce_sh_degree(r, d);
+    EXPECT_EQ(r.max_sh_degree, d);
+    EXPECT_EQ(r.active_sh_degree, d);
+    const int kept = (d + 1) * (d + 1) * 3;
+    for (std::size_t i = 0; i < r.size(); ++i)
+      for (int k = 0; k < kShFloats; ++k) {
+        const float want = k < kept ? full.sh[i * kShFloats + k] : 0.0f;
+        ASSERT_EQ(std::memcmp(&r.sh[i * kShFloats + k], &want, sizeof(float)), 0) << "degree " << d << " coefficient " << k;
+      }
+    for (const Param p : {Param::kMean, Param::kLogScale, Param::kQuat, Param::kOpacity})
+      EXPECT_TRUE(bit_equal(r.buffer(p), full.buffer(p)));
+    EXPECT_EQ(gaussian_ply_row_bytes(d), expected_row[d]);
+    const std::string bytes = encode_gaussian_ply(r);
+    EXPECT_EQ(bytes.size() - bytes.find("end_header\n") - 11, r.size() * expected_row[d]);
+    const std::string path = (temp_dir() / ("reduced" + std::to_string(d) + ".ply")).string();
+    save_gaussian_ply(path, r);
+    const GaussianModel back = load_gaussian_ply(path);
+    EXPECT_EQ(back.max_sh_degree, d);
+    EXPECT_TRUE(bit_equal(back.sh, r.sh));
+  }
+  GaussianModel low = random_model(3, 1, 2);  // never raised: degree 1 stays 1
+  reduce_sh_degree(low, 3);
+  EXPECT_EQ(low.max_sh_degree, 1);
+  EXPECT_THROW(reduce_sh_degree(low, 4), std::invalid_argument);
+  EXPECT_THROW(reduce_sh_degree(low, -1), std::invalid_argument);
+}
+
 TEST(TrainPly, HeaderFollowsInriaLayout) {
   GaussianModel m = random_model(2, 3, 5);
   const std::string data = encode_gaussian_ply(m);

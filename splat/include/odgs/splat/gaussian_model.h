@@ -49,6 +49,12 @@ struct GaussianModel {
   void set_rgb(std::size_t i, float r, float g, float b);
 };
 
+// Keeps the spherical-harmonics bands up to `degree` (the coefficients above become 0,
+// max_sh_degree and active_sh_degree at most `degree`): a smaller map file (the PLY writer
+// stores max_sh_degree's bands) that loses the view-dependent colour of the bands dropped.
+// Throws std::invalid_argument for a degree outside [0, kMaxShDegree].
+void reduce_sh_degree(GaussianModel& model, int degree);
+
 // Activation helpers shared by rasterizers and the trainer.
 float sigmoid(float x);
 float inverse_sigmoid(float y);

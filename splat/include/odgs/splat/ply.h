@@ -17,6 +17,8 @@ std::string first_nonfinite(const GaussianModel& model);
 // load_gaussian_ply(save) reproduces every float. Throws std::invalid_argument for a model
 // with a non-finite parameter (a map is never written with NaN or Inf in it).
 std::string encode_gaussian_ply(const GaussianModel& model);
+// Bytes per Gaussian of encode_gaussian_ply at an SH degree: 248 at degree 3, 68 at 0.
+std::size_t gaussian_ply_row_bytes(int sh_degree);
 // Atomic write (temp file + fsync + rename).
 void save_gaussian_ply(const std::string& path, const GaussianModel& model);
 // Throws InputError naming the file and the problem (missing property, truncated, a
