@@ -213,6 +213,16 @@ TEST(ConfigBind, CheckedLoadRejectsBadValuesInEverySection) {
   EXPECT_NO_THROW(load_checked_config(default_config_path()));
 }
 
+// Every configuration the project ships loads and passes its checks (config/refit_sh1.yaml:
+// the refit of an `odgs export --sh-degree 1` map, README "Compact maps").
+TEST(ConfigBind, ShippedConfigurationsLoad) {
+  const std::filesystem::path dir = std::filesystem::path(default_config_path()).parent_path();
+  EXPECT_NO_THROW(load_checked_config((dir / "refit_sh1.yaml").string()));
+  const TrainConfig refit = bind_train(load_config((dir / "refit_sh1.yaml").string()));
+  EXPECT_EQ(refit.trainer.sh_degree, 1);
+  EXPECT_GT(refit.trainer.densify.start_iteration, 100000);
+}
+
 TEST(ConfigBind, TrainHonoursLogQuatOrder) {
   EXPECT_EQ(bind_train(load_config(write_yaml("q0.yaml", ""))).dataset.quat_order, odgs::QuatOrder::kXYZW);
   const ConfigSection root = load_config(write_yaml("q1.yaml", "log:\n  quat_order: wxyz\n"));

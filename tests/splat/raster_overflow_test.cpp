@@ -47,11 +47,16 @@ double rel_diff(double a, double b) { return std::abs(a - b) / std::max(1e-30, s
 
 TEST(RasterOverflow, HugeFootprintsKeepCorrectGradients) {
   const Equirectangular erp(2048, 1024);
-  // sigma ~ e^7 / 2 m at 2 m: ~1.7e5 px, det(Sigma2D) ~ 1e21: det^2 overflows float.
-  const Params<double> p = one_gaussian(0.3, -0.2, 2.0, 7.0, 2.0);
-  const RasterGradsT<float> gf = grads_of<float>(p, erp);
+  // sigma ~ e^7 / 2 m at 2 m: ~1.7e5 px, det(Sigma2D) ~ 1e21: det^2 overflows float. A flat
+  // disc (thin third axis), so that the camera is outside it (a Gaussian around the camera
+  // is culled: RasterOverflow.GaussiansAroundTheCameraAreCulled).
+  Params<double> p = one_gaussian(0.3, -0.2, 2.0, 7.0, 2.0);
+  p.log_scale[2] = std::log(0.02);
+  RenderStats st;
+  const RasterGradsT<float> gf = grads_of<float>(p, erp, &st);
+  ASSERT_EQ(st.visible, 1u) << "the camera must be outside the disc";
   const RasterGradsT<double> gd = grads_of<double>(p, erp);
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < 2; ++k) {
     ASSERT_TRUE(std::isfinite(gf.log_scale[k]));
     EXPECT_GT(std::abs(gd.log_scale[k]), 1e-3) << "the reference must have a gradient to compare with";
     EXPECT_LT(rel_diff(gf.log_scale[k], gd.log_scale[k]), 2e-2) << "log_scale " << k << ": float " << gf.log_scale[k]
@@ -65,8 +70,9 @@ TEST(RasterOverflow, OverflowingDeterminantIsCulled) {
   RenderStats st;
   // Isotropic, so Sigma2D = diag(a, c) with a, c ~ 2e24 finite and det = a c = +inf in float
   // (an anisotropic one gives inf - inf = NaN, which was already culled).
-  Params<double> p = one_gaussian(0.3, -0.2, 2.0, 25.0, 2.0);
-  p.log_scale = {25.0, 25.0, 25.0};
+  // A disc facing the camera (thin along z, the view direction: the camera is outside it).
+  Params<double> p = one_gaussian(0.0, 0.0, 2.0, 25.0, 2.0);
+  p.log_scale = {25.0, 25.0, -5.0};
   p.quat = {1, 0, 0, 0};
   const Params<float> q = p.cast<float>();
   RasterEngine<float> e;
@@ -76,6 +82,40 @@ TEST(RasterOverflow, OverflowingDeterminantIsCulled) {
   EXPECT_EQ(out.stats.visible, 0u);
   EXPECT_EQ(out.stats.culled_degenerate, 1u);
   for (float a : out.alpha) ASSERT_EQ(a, 0.0f) << "drawn as a flat box";
+}
+
+// The local affine projection has no image of a Gaussian around the camera: it is culled like
+// one behind the near plane, on ERP and pinhole cameras alike, whatever its mean's distance;
+// just outside its 1-sigma ellipsoid it is drawn.
+TEST(RasterOverflow, GaussiansAroundTheCameraAreCulled) {
+  const Equirectangular erp(256, 128);
+  const Pinhole pin(100, 100, 64, 48, 128, 96);
+  struct Case {
+    double x, y, z, ls0, ls1, ls2;
+    bool inside;
+  };
+  // mean - camera in the Gaussian's axes (identity rotation), over its scales: d^2 = sum (t/s)^2.
+  const Case cases[] = {
+      {0.0, 0.0, 3.0, std::log(4.0), std::log(4.0), std::log(4.0), true},       // d = 0.75
+      {0.05, 0.0, 30.0, std::log(0.1), std::log(0.1), std::log(40.0), true},    // a needle through the camera, d = 0.9
+      {0.0, 0.0, 1e6, std::log(2e6), std::log(2e6), std::log(2e6), true},       // the background of the bug
+      {0.0, 0.0, 3.0, std::log(2.9), std::log(2.9), std::log(2.9), false},      // d = 1.03
+      {0.0, 0.0, 3.0, std::log(100.0), std::log(100.0), std::log(0.3), false},  // a wall 3 m ahead, d = 10
+  };
+  for (const Case& c : cases)
+    for (const CameraModel* cam : {static_cast<const CameraModel*>(&erp), static_cast<const CameraModel*>(&pin)}) {
+      Params<double> p = one_gaussian(c.x, c.y, c.z, 0.0, 2.0);
+      p.log_scale = {c.ls0, c.ls1, c.ls2};
+      p.quat = {1, 0, 0, 0};
+      for (const bool dbl : {false, true}) {
+        RenderStats st;
+        if (dbl) grads_of<double>(p, *cam, &st);
+        else grads_of<float>(p, *cam, &st);
+        EXPECT_EQ(st.visible, c.inside ? 0u : 1u) << "mean z " << c.z << " scales " << std::exp(c.ls0) << " "
+                                                   << std::exp(c.ls2) << (dbl ? " double" : " float");
+        EXPECT_EQ(st.culled_near, c.inside ? 1u : 0u);
+      }
+    }
 }
 
 TEST(RasterOverflow, FarGaussiansGetFiniteMeanGradients) {

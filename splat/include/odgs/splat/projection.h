@@ -635,7 +635,25 @@ inline bool all_finite(const T* p, int n) {
   return bad == 0;
 }
 
-// Geometry of one Gaussian. Near culling: ERP r <= near, pinhole z <= near.
+// True when the camera centre lies inside the Gaussian's kInsideSigma ellipsoid. A Gaussian
+// around the camera has no image under the local affine projection (on the tangent plane
+// or the image plane): it would draw a screen-filling splat of alpha ~ opacity whose colour
+// depends only on the direction to its far-away mean, a background that optimisation can
+// grow without bound (seen: 1e8 m Gaussians around every camera of a log, 8 dB lost on
+// held-out views). So it is culled like a Gaussian behind the near plane.
+constexpr double kInsideSigma = 1.0;
+template <typename T>
+inline bool camera_inside(const CameraParams<T>& cam, const Projected<T>& p) {
+  T w[3], g[3];
+  mat3t_vec(cam.R, p.t, w);    // mean - camera centre, world frame
+  mat3t_vec(p.c3.R, w, g);     // ... in the Gaussian's axes
+  T d2 = T(0);
+  for (int k = 0; k < 3; ++k) d2 += (g[k] / p.c3.s[k]) * (g[k] / p.c3.s[k]);
+  return d2 < T(kInsideSigma * kInsideSigma);
+}
+
+// Geometry of one Gaussian. Near culling: ERP r <= near, pinhole z <= near, and a camera
+// inside the Gaussian (camera_inside).
 // with_pixel = false skips (u, v, lat) (the backward needs only the rest).
 template <typename T>
 inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean, const T* log_scale, const T* quat,
@@ -660,6 +678,7 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
     p->pole_clamped = false;
   }
   compute_cov3d(log_scale, quat, &p->c3);
+  if (camera_inside(cam, *p)) return ProjectStatus::kNear;
   if (!cam.erp && cam.ref_erp_width > 0) {
     compute_cov2d(p->J, cam.R, p->c3.cov, p->M, p->cov2d, T(0));
     add_reference_dilation(cam, p->t, p->J, p->cov2d);
