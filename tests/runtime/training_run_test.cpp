@@ -23,6 +23,7 @@
 #include "odgs/synth/synth.h"
 #include "stop_signal.h"
 #include "training_report.h"
+#include "odgs/splat/ply.h"
 #include "training_run.h"
 
 using namespace odgs::runtime;
@@ -262,7 +263,8 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   for (auto it = j.begin(); it != j.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
-                                            "num_gaussians", "depth", "nonfinite_gaussians_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "num_gaussians", "bytes_per_gaussian", "map_file_bytes", "depth",
+                                            "nonfinite_gaussians_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));
@@ -271,4 +273,6 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_EQ(j["persp_views"].size(), 8u);
   EXPECT_TRUE(j["lpips"].is_null());
   EXPECT_DOUBLE_EQ(j["seconds_per_iteration"].get<double>(), 0.5);
+  EXPECT_EQ(j["bytes_per_gaussian"].get<int>(), static_cast<int>(gaussian_ply_row_bytes(trainer->model().max_sh_degree)));
+  EXPECT_TRUE(j["map_file_bytes"].is_null());  // OUT/map.ply was never written
 }
