@@ -162,6 +162,7 @@ void densify_fields(V& v, O& o) {
   v("big_prune_after", o.densify.big_prune_after);
   v("prune_max_screen_radius", o.densify.max_screen_radius);
   v("prune_max_world_size", o.densify.max_world_size);
+  v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);
   v("growth_fraction", o.densify.growth_fraction);
   v("explained_l1", o.densify.explained_l1);

@@ -78,6 +78,7 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
                                                             "(alpha >= 0.5) vs the log's ray-cast range")
                           : Json(nullptr);
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
+  j["size_bound_removed"] = trainer.size_bound_removed();
   j["num_train_views"] = trainer.views().size();
   j["num_test_views"] = info.num_test_views;
   j["psnr"] = number_or_null(test.psnr);

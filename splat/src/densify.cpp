@@ -41,6 +41,7 @@ void DensifyOptions::check() const {
   if (!(min_opacity >= 0 && min_opacity < 1)) fail("min_opacity", "must be in [0, 1)");
   if (max_screen_radius < 0) fail("max_screen_radius", "must be >= 0");
   if (max_world_size < 0) fail("max_world_size", "must be >= 0");
+  if (!(size_bound >= 0) || !std::isfinite(size_bound)) fail("size_bound", "must be finite and >= 0");
   if (explained_l1 < 0) fail("explained_l1", "must be >= 0");
   if (!(growth_fraction >= 0 && growth_fraction <= 1)) fail("growth_fraction", "must be in [0, 1]");
 }
@@ -90,6 +91,15 @@ void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradient
     threshold[i] = erp_camera ? latitude_threshold(render.latitude[i], options) : options.grad_threshold_pinhole;
     error_accum[i] += view_l1;
   }
+}
+
+std::size_t prune_larger_than(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats, float max_scale) {
+  std::vector<std::uint8_t> keep(model->size(), 1);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < model->size(); ++i)
+    if (max_scale_of(*model, i) > max_scale) keep[i] = 0, ++n;
+  if (n > 0) remove_gaussians(model, adam, stats, keep);
+  return n;
 }
 
 void remove_gaussians(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,

@@ -151,7 +151,7 @@ StepResult Trainer::step() {
   lr.mean = exponential_lr(iteration_, options_.lr.mean * ext, options_.mean_lr_final * ext,
                            scaled(options_.mean_lr_max_steps), options_.mean_lr_delay_mult,
                            options_.mean_lr_delay_steps);
-  if (iteration_ % scaled(options_.sh_increase_interval) == 0 && model_.active_sh_degree < model_.max_sh_degree)
+  if (sh_event_.due(iteration_, scaled(options_.sh_increase_interval)) && model_.active_sh_degree < model_.max_sh_degree)
     ++model_.active_sh_degree;
 
   const int vi = next_view();
@@ -160,21 +160,29 @@ StepResult Trainer::step() {
   StepResult r = fit_view(vi, FitPlan{lr.mean, iteration_ + 1 < stop});
 
   auto t0 = Clock::now();
+  // The events are evaluated at every iteration (PeriodicEvent tracks the multiples), used
+  // only inside their windows.
+  const bool densify_tick =
+      densify_event_.due(iteration_, std::max<long long>(options_.min_densify_interval, scaled(d.interval)));
+  const bool reset_tick =
+      d.opacity_reset_interval > 0 &&
+      reset_event_.due(iteration_,
+                       std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval)));
   if (iteration_ < stop) {
-    const long long interval = std::max<long long>(options_.min_densify_interval, scaled(d.interval));
-    const long long reset_every =
-        d.opacity_reset_interval > 0
-            ? std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval))
-            : 0;
-    if (iteration_ > scaled(d.start_iteration) && iteration_ % interval == 0) {
+    if (iteration_ > scaled(d.start_iteration) && densify_tick) {
       r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
       r.densified = true;
     }
-    if (reset_every > 0 && iteration_ % reset_every == 0) reset_opacity(&model_, &adam_, d.reset_opacity);
+    if (reset_tick) reset_opacity(&model_, &adam_, d.reset_opacity);
+  }
+  if (d.size_bound > 0 && densify_tick) {
+    r.size_pruned = prune_larger_than(&model_, &adam_, &stats_, d.size_bound * ext);
+    size_bound_removed_ += r.size_pruned;
   }
   // A sweep renders weight_prune_views views: keep it under ~10% of the training work.
   if (options_.weight_prune_interval > 0 &&
-      iteration_ % std::max<long long>(10LL * options_.weight_prune_views, scaled(options_.weight_prune_interval)) == 0)
+      weight_prune_event_.due(iteration_, std::max<long long>(10LL * options_.weight_prune_views,
+                                                              scaled(options_.weight_prune_interval))))
     r.weight_pruned = prune_by_blend_weight();
   timings_.densify += seconds_since(t0);
   r.view = vi;

@@ -264,7 +264,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
                                             "num_gaussians", "bytes_per_gaussian", "map_file_bytes", "depth",
-                                            "nonfinite_gaussians_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));

@@ -407,6 +407,79 @@ TEST(TrainTrainer, NonFiniteGaussiansNeverReachTheMap) {
   EXPECT_EQ(load_gaussian_ply(out.string()).size(), t.model().size());
 }
 
+// DensifyOptions::size_bound holds for the whole run: a Gaussian grown past size_bound x extent
+// after the densification window is removed at the next interval; one below it stays; with the
+// bound off it stays too.
+TEST(TrainTrainer, SizeBoundRemovesGiantsAlsoAfterTheDensificationWindow) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  for (const float bound : {10.0f, 0.0f}) {
+    TrainerOptions o = fast_options(120);
+    o.weight_prune_interval = 0;
+    o.densify.size_bound = bound;
+    auto t = tiny_trainer(ds, o, 120);  // window ends at 60; intervals of 50: rounds at 50, 100
+    for (int i = 0; i < 80; ++i) t->step();
+    GaussianModel& m = t->mutable_model();
+    const float ext = t->extent();
+    m.log_scale[3 * 7 + 1] = std::log(20.0f * ext);  // a giant
+    m.log_scale[3 * 9 + 2] = std::log(5.0f * ext);   // large, within the bound
+    const std::size_t before = m.size();
+    std::size_t pruned = 0;
+    for (int i = 80; i < 100; ++i) pruned += t->step().size_pruned;
+    auto max_scale = [&](std::size_t i) {
+      const float* ls = &t->model().log_scale[3 * i];
+      return std::exp(std::max({ls[0], ls[1], ls[2]}));
+    };
+    std::size_t giants = 0, large = 0;
+    for (std::size_t i = 0; i < t->model().size(); ++i) {
+      giants += max_scale(i) > 15.0f * ext;
+      large += max_scale(i) > 4.0f * ext && max_scale(i) <= 10.0f * ext;
+    }
+    EXPECT_EQ(large, 1u) << "bound " << bound;
+    EXPECT_EQ(giants, bound > 0 ? 0u : 1u) << "bound " << bound;
+    EXPECT_EQ(pruned, bound > 0 ? 1u : 0u);
+    EXPECT_EQ(t->size_bound_removed(), pruned);
+    EXPECT_EQ(t->model().size(), before - pruned);
+    EXPECT_TRUE(t->optimizer().consistent_with(t->model()));
+    EXPECT_EQ(t->stats().size(), t->model().size());
+  }
+}
+
+// The schedule's recurring events: with a constant period exactly the old iteration % period
+// rule (fixed-length runs are unchanged); under the period changes of a budget run (re-estimated
+// every 200 iterations) every gap stays within the periods used, where the modulo rule fires
+// twice within a few hundred iterations.
+TEST(TrainTrainer, PeriodicEventsKeepTheirSpacingWhenThePeriodChanges) {
+  for (const long long p : {1LL, 7LL, 100LL, 2490LL}) {
+    PeriodicEvent e;
+    for (long long it = 1; it <= 10000; ++it) ASSERT_EQ(e.due(it, p), it % p == 0) << "period " << p << " it " << it;
+  }
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<long long> pick(900, 1100);
+  PeriodicEvent e;
+  long long period = 1000, last = 0, last_modulo = 0, fires = 0, min_gap_modulo = 1 << 30;
+  for (long long it = 1; it <= 30000; ++it) {
+    if (it % 200 == 0) period = pick(rng);
+    if (e.due(it, period)) {
+      if (last > 0) {
+        EXPECT_GE(it - last, 900) << "at " << it;
+        EXPECT_LE(it - last, 1100) << "at " << it;
+      }
+      last = it;
+      ++fires;
+    }
+    if (it % period == 0) {
+      if (last_modulo > 0) min_gap_modulo = std::min(min_gap_modulo, it - last_modulo);
+      last_modulo = it;
+    }
+  }
+  EXPECT_GE(fires, 27);
+  EXPECT_LE(fires, 34);
+  EXPECT_LT(min_gap_modulo, 900) << "the sequence should show the modulo rule's double events";
+  PeriodicEvent late;  // first asked mid-run: continues as the modulo would
+  EXPECT_FALSE(late.due(2999, 1000));
+  EXPECT_TRUE(late.due(3000, 1000));
+}
+
 TEST(TrainTrainer, SameSeedSameModel) {
   const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
   auto train = [&](int threads) {

@@ -30,6 +30,12 @@ struct DensifyOptions {
   int big_prune_after = 3000;         // screen/world size pruning starts after this iteration
   float max_screen_radius = 20.0f;    // prune when the max screen radius (px) exceeds this; 0 = off
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
+  // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
+  // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
+  // else stops a log-scale from growing by its learning rate every iteration (e^70 over 14k
+  // iterations after the densification window), and such giants turned into a background
+  // that only the training poses agree with. 0 = off.
+  float size_bound = 10.0f;
   std::size_t max_gaussians = 0;      // budget (0 = unlimited); highest gradients densify first
   // Growth schedule of the budget (Trainer): the cap rises linearly from the count at the first
   // densification round to max_gaussians over this fraction of the densification window
@@ -71,6 +77,10 @@ float latitude_threshold(float latitude, const DensifyOptions& options);
 // size once `prune_big`). `extent` is the scene extent in metres. Resets the statistics.
 DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
                                 const DensifyOptions& options, float extent, bool prune_big, std::mt19937_64* rng);
+
+// Removes the Gaussians whose max scale exceeds max_scale (moments and statistics with them);
+// returns how many.
+std::size_t prune_larger_than(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats, float max_scale);
 
 // Removes the Gaussians whose keep[i] == 0 from model, moments and statistics.
 void remove_gaussians(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,

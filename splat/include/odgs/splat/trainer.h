@@ -85,6 +85,7 @@ struct StepResult {
   bool densified = false;
   DensifyResult densify;
   std::size_t weight_pruned = 0;
+  std::size_t size_pruned = 0;  // DensifyOptions::size_bound
   // dL/dxi of the view's pose for T_wc' = T_wc * Exp(xi), xi = (rho, phi) in the camera
   // frame (Rasterizer GaussianGradients::pose); the incremental mapper refines poses with it.
   std::array<double, 6> dL_dpose{};
@@ -119,6 +120,26 @@ struct EvalResult {
 
 // Receives each rendered evaluation image (float RGB, the view's size).
 using EvalSink = std::function<void(const View& view, const std::vector<float>& rgb)>;
+
+// An event of Trainer::step's schedule that recurs every `period` iterations (densification,
+// opacity reset, SH degree, sweeps): it fires when `period` iterations have passed since it
+// last fired. With a constant period that is iteration % period == 0. A budget run
+// re-estimates its schedule length, and so every period, as it goes: a modulo of a changing
+// period fired opacity resets 340 iterations apart in a 10-minute run (and a shrinking period
+// fires at once when counted in multiples); this never fires sooner than the period after the
+// last time and never catches up on missed ones.
+class PeriodicEvent {
+ public:
+  bool due(long long iteration, long long period) {
+    if (last_ < 0) last_ = ((iteration - 1) / period) * period;  // first call: as if called at every iteration before
+    if (iteration - last_ < period) return false;
+    last_ = iteration;
+    return true;
+  }
+
+ private:
+  long long last_ = -1;  // iteration it last fired at (0: never)
+};
 
 class Trainer {
  public:
@@ -181,6 +202,8 @@ class Trainer {
   // round and before save(); returns how many were removed now (total: nonfinite_removed()).
   std::size_t remove_nonfinite();
   std::size_t nonfinite_removed() const { return nonfinite_removed_; }
+  // Gaussians removed by DensifyOptions::size_bound so far.
+  std::size_t size_bound_removed() const { return size_bound_removed_; }
   // Blending-weight sweep (see TrainerOptions); returns the number pruned.
   std::size_t prune_by_blend_weight();
 
@@ -217,7 +240,9 @@ class Trainer {
   long long schedule_length_ = 30000;
   float extent_override_ = -1.0f;
   std::size_t nonfinite_removed_ = 0;
+  std::size_t size_bound_removed_ = 0;
   std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
+  PeriodicEvent sh_event_, densify_event_, reset_event_, weight_prune_event_;
   TrainerTimings timings_;
 };
 

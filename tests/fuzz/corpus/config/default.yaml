@@ -85,6 +85,8 @@ train:
     big_prune_after: 3000       # screen/world size pruning only after this iteration
     prune_max_screen_radius: 20.0  # prune when the max screen radius exceeds this (pixels; 0 = off)
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
+    size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
+                                # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")
     max_gaussians: 0            # Gaussian budget (0 = unlimited); strongest gradients densify first
     growth_fraction: 0.0        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
                                 # (0 = all at once; README "Growth schedule": 0.5 wins at fixed iterations, not yet with a time budget)
