@@ -41,8 +41,10 @@ struct DensifyOptions {
   // densification round to max_gaussians over this fraction of the densification window
   // [start_iteration, stop_iteration], so the budget is spent over the run instead of on the
   // first rounds' gradients. 0 (default) = the whole budget from the first round; 0.5 measured
-  // +0.4..+1.6 dB held-out PSNR over 0 at 20k-100k budgets in 8000-iteration runs, but broke a
-  // 10-minute time-budget run (README, trainer section), so it is not the default.
+  // +0.4..+1.6 dB held-out PSNR over 0 at 20k-100k budgets in 8000-iteration runs but only
+  // +0.03 dB in a 10-minute run (README, trainer section), so it is not the default. (The broken
+  // 10-minute run it was blamed for came from the size bound, the camera-inside cull and the
+  // schedule events, now fixed.)
   float growth_fraction = 0.0f;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
   void check() const;                 // throws InputError naming the field
