@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Fuzzes the parsers that read untrusted files (PLY maps and point clouds, the YAML config,
-# trajectory tables, MJPEG buffers, node checkpoints, render requests) with libFuzzer + ASan + UBSan.
+# trajectory tables, a log's views.txt / timestamps.txt, MJPEG buffers, node checkpoints, render requests) with libFuzzer + ASan + UBSan.
 #   tools/fuzz.sh [--seconds S=60] [--jobs J=1] [TARGET...]   (default: every target)
 # Builds build-fuzz/ with clang (-DODGS_FUZZ=ON), copies each seed corpus
 # (tests/fuzz/corpus/<target>) to build-fuzz/corpus/<target> so what the fuzzer adds stays
@@ -22,7 +22,7 @@ while (($#)); do
     *) targets+=("$1"); shift ;;
   esac
 done
-all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request transforms)
+all=(gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request transforms log_tables)
 ((${#targets[@]})) || targets=("${all[@]}")
 tools/setup.sh --with-fuzz --no-build
 command -v clang++ > /dev/null || { echo "fuzz.sh: clang++ not found" >&2; exit 2; }

@@ -202,6 +202,11 @@ TEST_F(BadLog, Views) {
   EXPECT_THAT(error(), HasSubstr(views() + ":1: pinhole camera needs fx, fy > 0"));
   write_text(views(), "a.png 0 2 2 2 2 4.5 4" + row_pose);
   EXPECT_THAT(error(), HasSubstr(views() + ":1: width '4.5' is not an integer"));
+  // Found by fuzz_log_tables: 99999999999 wrapped to a 1215752191-pixel-wide view.
+  write_text(views(), "a.png 0 2 2 2 2 99999999999 4" + row_pose);
+  EXPECT_THAT(error(), HasSubstr(views() + ":1: width 99999999999 is outside [1, 16384]"));
+  write_text(views(), "a.png 0 2 2 2 2 4 0" + row_pose);
+  EXPECT_THAT(error(), HasSubstr(views() + ":1: height 0 is outside [1, 16384]"));
   write_text(views(), "a.png 0 2 2 2 2 4 4 0 0 0 0 0 0 2\n");
   EXPECT_THAT(error(), HasSubstr(views() + ":1: pose: quaternion norm 2.000000 is not 1"));
 }

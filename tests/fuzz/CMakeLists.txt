@@ -3,7 +3,7 @@
 #                 label fuzz) runs it over its committed seed corpus tests/fuzz/corpus/<t>/;
 #  -DODGS_FUZZ=ON (clang; tools/fuzz.sh): libFuzzer + ASan + UBSan fuzzers, everything
 #                 compiled with -fsanitize=fuzzer-no-link so the loaders are instrumented.
-set(ODGS_FUZZ_TARGETS gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request transforms)
+set(ODGS_FUZZ_TARGETS gaussian_ply point_cloud config trajectory jpeg checkpoint euroc_csv render_request transforms log_tables)
 foreach(t ${ODGS_FUZZ_TARGETS})
   if(ODGS_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)

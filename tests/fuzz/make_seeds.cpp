@@ -211,6 +211,26 @@ void transforms_seeds() {
   put("transforms", "missing_image.json", R"({"camera_model": "EQUIRECTANGULAR", "frames": [{"file_path": "images/9.png", "transform_matrix": )" + m + "}]}");
 }
 
+// persp/views.txt and timestamps.txt of a two-frame log (fuzz_log_tables writes each seed as both).
+void log_tables_seeds() {
+  put("log_tables", "view.txt", "# file frame_id fx fy cx cy width height tx ty tz qx qy qz qw\n"
+                                "front.png 0 2 2 2 2 4 4 0 0 0 0 0 0 1\nfront.png 1 2 2 2 2 4 4 0.1 0 0 0 0.7071068 0 0.7071068\n");
+  put("log_tables", "view_nan_focal.txt", "front.png 0 nan 2 2 2 4 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_zero_width.txt", "front.png 0 2 2 2 2 0 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_huge_size.txt", "front.png 0 2 2 2 2 99999999999 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_fractional_size.txt", "front.png 0 2 2 2 2 4.7 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_unknown_frame.txt", "front.png 7 2 2 2 2 4 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_missing_image.txt", "back.png 0 2 2 2 2 4 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_path_escape.txt", "../images/000000.png 0 2 2 2 2 4 4 0 0 0 0 0 0 1\n");
+  put("log_tables", "view_zero_quaternion.txt", "front.png 0 2 2 2 2 4 4 0 0 0 0 0 0 0\n");
+  put("log_tables", "view_14_columns.txt", "front.png 0 2 2 2 2 4 4 0 0 0 0 0 1\n");
+  put("log_tables", "times.txt", "# timestamp frame_id\n0.0 0\n0.1 1\n");
+  put("log_tables", "times_twice.txt", "0.0 0\n0.1 0\n");
+  put("log_tables", "times_decreasing.txt", "1.0 0\n0.5 1\n");
+  put("log_tables", "times_inf.txt", "inf 0\n");
+  put("log_tables", "times_crlf_bom.txt", "\xEF\xBB\xBF" "0 0\r\n1 1\r\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -227,6 +247,7 @@ int main(int argc, char** argv) {
   checkpoint_seeds();
   render_request_seeds();
   transforms_seeds();
+  log_tables_seeds();
   std::printf("seeds written under %s\n", root.c_str());
   return 0;
 }
