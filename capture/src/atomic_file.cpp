@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <climits>
+#include <cstdio>
 #include <cstdlib>
 #include <cerrno>
 #include <cstring>
@@ -13,9 +14,21 @@
 #include <vector>
 
 #include "odgs/capture/error.h"
+#include "odgs/capture/file_ops.h"
 #include "odgs/capture/log_io.h"
 
 namespace odgs {
+
+namespace {
+FileOps& current_file_ops() {
+  static FileOps ops{&::write, &::fsync, &std::rename};
+  return ops;
+}
+}  // namespace
+
+const FileOps& file_ops() { return current_file_ops(); }
+ScopedFileOps::ScopedFileOps(const FileOps& ops) : saved_(current_file_ops()) { current_file_ops() = ops; }
+ScopedFileOps::~ScopedFileOps() { current_file_ops() = saved_; }
 
 // Temp files are named ".<name>.tmp.<pid>.<counter>" next to the target; a write killed
 // mid-way (kill -9, power cut) leaves one behind. Those whose writer is gone are removed; a
@@ -45,6 +58,7 @@ void remove_stale_temp_files(const std::string& path) {
 void write_file_atomic(const std::string& path, const std::string& data) {
   namespace fs = std::filesystem;
   remove_stale_temp_files(path);
+  const FileOps ops = file_ops();
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   // pid + a process-wide counter: two threads saving the same path must not share a
@@ -57,7 +71,7 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   if (fd < 0) throw InputError(path, 0, "cannot write (temp file " + tmp + "): " + std::strerror(errno));
   std::size_t done = 0;
   while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
+    const ssize_t n = ops.write(fd, data.data() + done, data.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
       const int e = errno;
@@ -67,12 +81,16 @@ void write_file_atomic(const std::string& path, const std::string& data) {
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int e = errno;
+  // Close also when fsync fails (the descriptor would leak otherwise); report the first error.
+  const int synced = ops.fsync(fd);
+  const int sync_errno = errno;
+  const int closed = ::close(fd);
+  if (synced != 0 || closed != 0) {
+    const int e = synced != 0 ? sync_errno : errno;
     ::unlink(tmp.c_str());
     throw InputError(path, 0, "fsync/close failed (temp file " + tmp + "): " + std::strerror(e));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (ops.rename(tmp.c_str(), path.c_str()) != 0) {
     const int e = errno;
     ::unlink(tmp.c_str());
     throw InputError(path, 0, std::string("rename failed: ") + std::strerror(e));

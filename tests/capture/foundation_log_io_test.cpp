@@ -7,7 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -16,6 +18,7 @@
 
 #include "foundation_test_util.h"
 #include "odgs/capture/conventions.h"
+#include "odgs/capture/file_ops.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/trajectory_io.h"
 
@@ -373,6 +376,69 @@ TEST(FoundationAtomicFile, TempFilesOfKilledWritersAreRemovedAndErrorsNameTheTar
   // An unwritable target (its folder is a file) is named in the error.
   const std::string bad = tmp.str("map.ply/inner.txt");
   EXPECT_THAT(input_error_message([&] { write_file_atomic(bad, "x"); }), HasSubstr(bad + ": cannot write"));
+}
+
+// Fault injection (issue 11): disk full part-way, EIO from fsync, a failing rename. Each keeps
+// the previous file byte for byte, leaves no temp file and no open descriptor, and names the
+// target and the system's reason. Short writes (a pipe-like kernel) still land whole.
+namespace faults {
+std::size_t written = 0;  // bytes the fake write accepted in this save
+ssize_t disk_full_after_16_bytes(int fd, const void* p, std::size_t n) {
+  if (written >= 16) return errno = ENOSPC, -1;
+  const std::size_t k = std::min<std::size_t>(n, 16 - written);
+  written += k;
+  return ::write(fd, p, k);
+}
+ssize_t at_most_7_bytes(int fd, const void* p, std::size_t n) { return ::write(fd, p, std::min<std::size_t>(n, 7)); }
+int fsync_eio(int) { return errno = EIO, -1; }
+int rename_exdev(const char*, const char*) { return errno = EXDEV, -1; }
+std::size_t open_descriptors() {
+  return static_cast<std::size_t>(std::distance(fs::directory_iterator("/proc/self/fd"), fs::directory_iterator()));
+}
+}  // namespace faults
+
+TEST(FoundationAtomicFile, InjectedFaultsKeepThePreviousFile) {
+  TempDir tmp;
+  const std::string path = tmp.str("map.ply");
+  const std::string old_map(1000, 'o'), new_map(5000, 'n');
+  write_file_atomic(path, old_map);
+  const FileOps real = file_ops();
+  struct Case {
+    const char* name;
+    FileOps ops;
+    const char* reason;
+  };
+  const Case cases[] = {
+      {"disk full", {&faults::disk_full_after_16_bytes, real.fsync, real.rename}, "No space left on device"},
+      {"fsync EIO", {real.write, &faults::fsync_eio, real.rename}, "Input/output error"},
+      {"rename EXDEV", {real.write, real.fsync, &faults::rename_exdev}, "Invalid cross-device link"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    faults::written = 0;
+    const std::size_t fds = faults::open_descriptors();
+    std::string msg;
+    {
+      ScopedFileOps inject(c.ops);
+      msg = input_error_message([&] { write_file_atomic(path, new_map); });
+    }
+    EXPECT_THAT(msg, HasSubstr(path));
+    EXPECT_THAT(msg, HasSubstr(c.reason));
+    EXPECT_EQ(read_text(path), old_map);
+    EXPECT_EQ(faults::open_descriptors(), fds) << "a descriptor leaked";
+    std::size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(tmp.path())) {
+      ++entries;
+      EXPECT_EQ(e.path().filename(), "map.ply");
+    }
+    EXPECT_EQ(entries, 1u);
+  }
+  {
+    ScopedFileOps inject({&faults::at_most_7_bytes, real.fsync, real.rename});
+    write_file_atomic(path, new_map);
+  }
+  EXPECT_EQ(read_text(path), new_map);
+  EXPECT_EQ(file_ops().write, real.write);  // the scope restored the real calls
 }
 
 TEST(FoundationAtomicFile, ConcurrentWritersOfOnePathNeverMix) {

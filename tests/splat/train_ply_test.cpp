@@ -2,6 +2,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +14,7 @@
 
 #include "input_error_message.h"
 #include "odgs/capture/error.h"
+#include "odgs/capture/file_ops.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
 
@@ -64,6 +69,35 @@ TEST(TrainPly, RoundTripIsBitExact) {
     EXPECT_EQ(fs::file_size(path) - encode_gaussian_ply(m).find("end_header\n") - 11,
               m.size() * (17 + ((degree + 1) * (degree + 1) - 1) * 3) * 4);
   }
+}
+
+// The disk fills up while the map is saved (issue 11's injectable writer): the save fails
+// naming map.ply, and the previous map still loads, bit for bit.
+namespace {
+std::size_t disk_left = 0;
+ssize_t write_until_disk_full(int fd, const void* p, std::size_t n) {
+  if (disk_left == 0) return errno = ENOSPC, -1;
+  const std::size_t k = std::min(n, disk_left);
+  disk_left -= k;
+  return ::write(fd, p, k);
+}
+}  // namespace
+
+TEST(TrainPly, DiskFullDuringASaveKeepsThePreviousMap) {
+  const GaussianModel old_map = random_model(50, 3, 5), new_map = random_model(80, 3, 6);
+  const std::string path = (temp_dir() / "full_disk_map.ply").string();
+  save_gaussian_ply(path, old_map);
+  const odgs::FileOps real = odgs::file_ops();
+  for (const std::size_t room : {std::size_t(0), std::size_t(100), std::size_t(10000)}) {  // in the header, in the rows
+    disk_left = room;
+    odgs::ScopedFileOps full({&write_until_disk_full, real.fsync, real.rename});
+    EXPECT_THAT(input_error_message([&] { save_gaussian_ply(path, new_map); }),
+                AllOf(HasSubstr(path), HasSubstr("No space left on device")));
+  }
+  const GaussianModel r = load_gaussian_ply(path);
+  ASSERT_EQ(r.size(), old_map.size());
+  for (int p = 0; p < kNumParams; ++p)
+    EXPECT_TRUE(bit_equal(r.buffer(static_cast<Param>(p)), old_map.buffer(static_cast<Param>(p)))) << "param " << p;
 }
 
 TEST(TrainPly, ReducedShDegreeKeepsTheLowerBandsAndShrinksTheFile) {
