@@ -83,7 +83,10 @@ train:
     split_count: 2              # children per split
     prune_min_opacity: 0.005    # prune below this alpha
     big_prune_after: 3000       # screen/world size pruning only after this iteration
-    prune_max_screen_radius: 20.0  # prune when the max screen radius exceeds this (pixels; 0 = off)
+    prune_max_screen_radius: 20.0  # prune when the max radius on the view sphere exceeds this (pixels at the equator's scale: in ERP
+                                # pixels a Gaussian near a pole is sec(lat) wider than its angle; 0 = off)
+    prune_screen_with_budget: false  # also under a Gaussian budget (max_gaussians, node.max_gaussians): a budget forces larger
+                                # Gaussians and cannot regrow what the prune removes (README "Screen-size prune")
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
                                 # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")

@@ -79,7 +79,7 @@ void DensifyStats::keep_only(const std::vector<std::uint8_t>& keep) {
 void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera,
                               float view_l1, const DensifyOptions& options) {
   const std::size_t n = size();
-  if (render.visible.size() != n || grads.mean2d_px.size() != 2 * n)
+  if (render.visible.size() != n || render.radius_sphere_px.size() != n || grads.mean2d_px.size() != 2 * n)
     throw std::invalid_argument("DensifyStats::accumulate: render/gradient sizes differ from the statistics");
   const float sx = 0.5f * render.width, sy = 0.5f * render.height;  // pixel -> NDC gradient units
   for (std::size_t i = 0; i < n; ++i) {
@@ -87,7 +87,7 @@ void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradient
     const float gx = grads.mean2d_px[2 * i] * sx, gy = grads.mean2d_px[2 * i + 1] * sy;
     grad_accum[i] += std::sqrt(gx * gx + gy * gy);
     denom[i] += 1.0f;
-    max_radius[i] = std::max(max_radius[i], render.radius_px[i]);
+    max_radius[i] = std::max(max_radius[i], render.radius_sphere_px[i]);
     threshold[i] = erp_camera ? latitude_threshold(render.latitude[i], options) : options.grad_threshold_pinhole;
     error_accum[i] += view_l1;
   }
@@ -184,11 +184,13 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
   keep.resize(n + n_added, 1);
   // Prune: low opacity; after big_prune_after also huge screen or world footprint.
   const float min_logit = options.min_opacity > 0 ? inverse_sigmoid(options.min_opacity) : -INFINITY;
+  const bool screen_prune =
+      options.max_screen_radius > 0 && (options.max_gaussians == 0 || options.screen_prune_with_budget);
   for (std::size_t i = 0; i < model->size(); ++i) {
     if (!keep[i]) continue;
     bool prune = model->opacity[i] < min_logit || !std::isfinite(model->opacity[i]);
     if (prune_big) {
-      if (options.max_screen_radius > 0 && stats->max_radius[i] > options.max_screen_radius) prune = true;
+      if (screen_prune && stats->max_radius[i] > options.max_screen_radius) prune = true;
       if (options.max_world_size > 0 && max_scale_of(*model, i) > options.max_world_size * extent) prune = true;
     }
     if (prune) {

@@ -370,6 +370,36 @@ TEST(RasterRender, HardCasesStayFinite) {
   }
 }
 
+// The screen-size prune's radius: in ERP pixels a Gaussian near a pole is sec(lat) times wider
+// in u than its angle; radius_sphere_px divides that stretch out, so the same ball at the same
+// distance has the same sphere radius at the equator and 80 degrees below it.
+TEST(RasterRender, SphereRadiusDividesOutTheLatitudeStretch) {
+  const Equirectangular erp(512, 256);
+  const double d = 2.0, lat = -80.0 * M_PI / 180.0;
+  GaussianModel m;
+  m.resize(2);
+  // Camera frame y down: latitude -asin(y / r), so the floor below is +y.
+  m.mean = {0.0f, 0.0f, float(d), 0.0f, float(-d * std::sin(lat)), float(d * std::cos(lat))};
+  m.log_scale.assign(6, std::log(0.05f));
+  m.quat = {1, 0, 0, 0, 1, 0, 0, 0};
+  m.opacity = {inverse_sigmoid(0.9f), inverse_sigmoid(0.9f)};
+  m.set_rgb(0, 1.0f, 1.0f, 1.0f), m.set_rgb(1, 1.0f, 1.0f, 1.0f);
+  auto rast = make_cpu_rasterizer();
+  RenderOutput out;
+  rast->forward(m, erp, Pose(), RenderOptions{}, &out);
+  ASSERT_EQ(out.radius_sphere_px.size(), 2u);
+  ASSERT_TRUE(out.visible[0] && out.visible[1]);
+  EXPECT_NEAR(out.latitude[1], lat, 1e-4);
+  EXPECT_NEAR(out.radius_sphere_px[0], out.radius_px[0], 1e-3f);  // no stretch at the equator
+  EXPECT_NEAR(out.radius_sphere_px[1], out.radius_sphere_px[0], 0.03f * out.radius_sphere_px[0]);
+  EXPECT_GT(out.radius_px[1], 4.0f * out.radius_sphere_px[1]);  // sec(80 deg) = 5.76 in u
+  // Pinhole: no stretch to divide out.
+  const Pinhole persp(128, 128, 128, 128, 256, 256);
+  rast->forward(m, persp, Pose(), RenderOptions{}, &out);
+  ASSERT_TRUE(out.visible[0]);
+  EXPECT_EQ(out.radius_sphere_px[0], out.radius_px[0]);
+}
+
 TEST(RasterRender, OutputsAndStats) {
   const Equirectangular erp(64, 32);
   Params<float> p = testing::random_params<float>(10, 12, Pose(), true, 0);

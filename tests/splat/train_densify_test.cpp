@@ -29,12 +29,24 @@ void feed(DensifyStats* stats, const std::vector<float>& g, const DensifyOptions
   r.width = 200, r.height = 100;
   r.visible.assign(n, 1);
   r.radius_px.assign(n, 5.0f);
+  r.radius_sphere_px.assign(n, 5.0f);
   r.latitude.assign(n, latitude);
   GaussianGradients gr;
   gr.mean2d_px.assign(2 * n, 0.0f);
   for (std::size_t i = 0; i < n; ++i) gr.mean2d_px[2 * i] = g[i] / (0.5f * r.width);
   stats->accumulate(r, gr, true, 0.1f, o);
 }
+
+// A 3x3 grid of Gaussians with fresh optimiser moments and densification statistics.
+struct GridState {
+  GaussianModel m = init_from_points(grid(3), InitOptions{});
+  AdamOptimizer adam;
+  DensifyStats stats;
+  GridState() {
+    adam.reset(m.size());
+    stats.reset(m.size());
+  }
+};
 
 }  // namespace
 
@@ -97,11 +109,8 @@ TEST(TrainDensify, CloneSplitPruneKeepBuffersAndMomentsConsistent) {
 
 TEST(TrainDensify, PolesNeedLargerGradientsAndBudgetCapsGrowth) {
   DensifyOptions o;
-  GaussianModel m = init_from_points(grid(3), InitOptions{});
-  AdamOptimizer adam;
-  adam.reset(m.size());
-  DensifyStats stats;
-  stats.reset(m.size());
+  GridState st;
+  auto& [m, adam, stats] = st;
   std::vector<float> g(m.size(), 1.5e-4f);
   feed(&stats, g, o, static_cast<float>(M_PI / 2 * 0.95));  // near the pole: tau ~ 2e-4
   std::mt19937_64 rng(1);
@@ -137,14 +146,48 @@ TEST(TrainDensify, BigPruningAndOpacityReset) {
   EXPECT_EQ(adam.exp_avg(Param::kOpacity)[0], 0.0f);
 }
 
+// The prune's radius is the one on the view sphere: a floor Gaussian below the camera that is
+// 50 px wide in ERP u but 5 px on the sphere (sec(lat) stretch) stays.
+TEST(TrainDensify, ScreenSizePruneMeasuresOnTheSphere) {
+  DensifyOptions o;
+  GridState st;
+  auto& [m, adam, stats] = st;
+  RenderOutput r;
+  r.width = 200, r.height = 100;
+  r.visible.assign(m.size(), 1);
+  r.radius_px.assign(m.size(), 50.0f);  // above max_screen_radius in ERP pixels
+  r.radius_sphere_px.assign(m.size(), 5.0f);
+  r.radius_sphere_px[4] = 30.0f;  // truly large: pruned
+  r.latitude.assign(m.size(), -1.4f);
+  GaussianGradients gr;
+  gr.mean2d_px.assign(2 * m.size(), 0.0f);
+  stats.accumulate(r, gr, true, 0.1f, o);
+  std::mt19937_64 rng(1);
+  EXPECT_EQ(densify_and_prune(&m, &adam, &stats, o, 20.0f, true, &rng).pruned, 1u);
+  EXPECT_EQ(m.size(), 8u);
+}
+
+// Under a budget the screen-size prune is off unless screen_prune_with_budget; the world-size
+// and opacity prunes stay on either way.
+TEST(TrainDensify, ScreenSizePruneOnlyWithoutABudgetUnlessAsked) {
+  for (const bool with_budget_flag : {false, true}) {
+    DensifyOptions o;
+    o.max_gaussians = 100;  // a budget the 9 Gaussians are far below
+    o.screen_prune_with_budget = with_budget_flag;
+    GridState st;
+    auto& [m, adam, stats] = st;
+    m.opacity[2] = inverse_sigmoid(0.001f);  // below min_opacity: pruned in both cases
+    stats.max_radius[7] = 50.0f;  // above max_screen_radius (20 px)
+    std::mt19937_64 rng(1);
+    EXPECT_EQ(densify_and_prune(&m, &adam, &stats, o, 20.0f, true, &rng).pruned, with_budget_flag ? 2u : 1u);
+  }
+}
+
 TEST(TrainDensify, NoDensificationWhereTheErrorIsExplained) {
   DensifyOptions o;
   o.explained_l1 = 0.2f;  // the fed views have L1 0.1: already explained
-  GaussianModel m = init_from_points(grid(3), InitOptions{});
-  AdamOptimizer adam;
-  adam.reset(m.size());
-  DensifyStats stats;
-  stats.reset(m.size());
+  GridState st;
+  auto& [m, adam, stats] = st;
   feed(&stats, std::vector<float>(m.size(), 5e-4f), o);
   std::mt19937_64 rng(1);
   DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);

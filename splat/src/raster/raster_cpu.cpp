@@ -40,6 +40,7 @@ class CpuRasterizer final : public Rasterizer {
     std::swap(o->rgb, tmp_.rgb), std::swap(o->alpha, tmp_.alpha), std::swap(o->depth, tmp_.depth);
     std::swap(o->median_depth, tmp_.median_depth);
     std::swap(o->n_contrib, tmp_.n_contrib), std::swap(o->radius_px, tmp_.radius_px);
+    std::swap(o->radius_sphere_px, tmp_.radius_sphere_px);
     std::swap(o->latitude, tmp_.latitude), std::swap(o->visible, tmp_.visible);
   }
   void swap_out(RenderOutput* o) { swap_in(o); }

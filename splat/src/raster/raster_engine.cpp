@@ -175,6 +175,17 @@ void sort_tile(std::uint32_t* keys, std::uint32_t* a, std::uint32_t* b, std::siz
   }
 }
 
+// kExtentSigma sigma of the largest axis of an ERP footprint with u's sec(lat) stretch divided
+// out: Sigma_uu cos^2, Sigma_uv cos, Sigma_vv (cos clamped as in the projection's Jacobian).
+template <typename T>
+float sphere_radius_px(const T* cov2d, double lat) {
+  const double c = std::max(std::cos(lat), raster::kMinCosLat);
+  const double a = double(cov2d[0]) * c * c, b = double(cov2d[1]) * c, d = double(cov2d[2]);
+  const double mid = 0.5 * (a + d);
+  const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - (a * d - b * b)));
+  return static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
+}
+
 std::uint32_t depth_key(float d) {
   std::uint32_t k;
   std::memcpy(&k, &d, 4);
@@ -378,6 +389,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   status.resize(n), clamp_mask.resize(n), rect.resize(n);
   out->width = W, out->height = H;
   out->radius_px.assign(n, 0.0f);
+  out->radius_sphere_px.assign(n, 0.0f);
   out->latitude.assign(n, 0.0f);
   out->visible.assign(n, 0);
   const std::size_t nchunks = (n + kChunk - 1) / kChunk;
@@ -456,6 +468,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
       const double mid = 0.5 * (double(p.cov2d[0]) + double(p.cov2d[2]));
       const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - double(p.det)));
       out->radius_px[i] = static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
+      out->radius_sphere_px[i] = cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : out->radius_px[i];
       out->latitude[i] = static_cast<float>(p.lat);
       for (int ty = r.ty0; ty < r.ty0 + r.nty; ++ty)
         for (int k = 0, tx = r.tx0; k < r.ntx; ++k, tx = tx + 1 == gx ? 0 : tx + 1) ++hist[ty * gx + tx];

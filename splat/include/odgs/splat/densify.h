@@ -28,7 +28,14 @@ struct DensifyOptions {
   int split_count = 2;                // children per split Gaussian
   float min_opacity = 0.005f;         // prune below this alpha
   int big_prune_after = 3000;         // screen/world size pruning starts after this iteration
-  float max_screen_radius = 20.0f;    // prune when the max screen radius (px) exceeds this; 0 = off
+  float max_screen_radius = 20.0f;    // prune when the max radius on the view sphere (px, RenderOutput::radius_sphere_px) exceeds this; 0 = off
+  // Under a Gaussian budget (max_gaussians > 0) the screen-size prune is skipped unless this is
+  // set: 3DGS's rule assumes densification regrows what it removes, but a budgeted round spends
+  // the freed room on the strongest gradients anywhere, and a budget forces the Gaussians to be
+  // larger, so a fixed pixel size removes exactly what the budget needs (oa-roam-A 20k, 8000
+  // iterations: 30.01 dB held-out and a 20 % depth median with it, 31.64 dB and 4.6 % without;
+  // README "Screen-size prune").
+  bool screen_prune_with_budget = false;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
@@ -54,7 +61,7 @@ struct DensifyOptions {
 struct DensifyStats {
   std::vector<float> grad_accum;  // sum of |dL/dmean2d| in NDC units (pixel gradient * (W/2, H/2))
   std::vector<float> denom;       // number of views in which the Gaussian was visible
-  std::vector<float> max_radius;  // max screen radius (px) over those views
+  std::vector<float> max_radius;  // max radius on the view sphere (px, radius_sphere_px) over those views
   std::vector<float> threshold;   // gradient threshold of the last view that saw it (tau(phi))
   std::vector<float> error_accum; // sum of the L1 error of the views that saw it
 

@@ -46,7 +46,7 @@ struct RasterOutputT {
   std::vector<T> rgb, alpha, depth;
   std::vector<T> median_depth;  // empty unless RenderOptions::render_median_depth
   std::vector<std::int32_t> n_contrib;
-  std::vector<float> radius_px, latitude;
+  std::vector<float> radius_px, radius_sphere_px, latitude;
   std::vector<std::uint8_t> visible;
   RenderStats stats;
 };

@@ -83,6 +83,11 @@ struct RenderOutput {
   // Per Gaussian (size N): screen radius in pixels (0 = not visible), latitude of the
   // mean in this camera (radians, 0 for pinhole), visibility flag.
   std::vector<float> radius_px;
+  // The same footprint on the view sphere: for ERP the radius with the sec(latitude) stretch
+  // of u divided out (pixels at the equator's scale, i.e. an angle), equal to radius_px for
+  // pinhole. Screen-size pruning compares this one: in ERP pixels a small Gaussian near a
+  // pole looks sec(lat) times wider than it is (5.8x at -80 deg, the floor below the camera).
+  std::vector<float> radius_sphere_px;
   std::vector<float> latitude;
   std::vector<std::uint8_t> visible;
   RenderStats stats;
