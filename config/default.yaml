@@ -91,8 +91,9 @@ train:
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
                                 # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")
     max_gaussians: 0            # Gaussian budget (0 = unlimited); strongest gradients densify first
-    growth_fraction: 0.0        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
-                                # (0 = all at once; README "Growth schedule": 0.5 wins at 8000 iterations, +0.03 dB at 10 minutes)
+    growth_fraction: 0.5        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
+                                # (0 = all at once). 10 minutes at 20k, after the screen-prune change: +0.25 / +0.39 dB held-out
+                                # (oa-ego-A 34.87, oa-roam-A 32.87 dB; README "10-minute runs of today's defaults")
     explained_l1: 0.0           # no densification of Gaussians whose views' mean L1 is below this (0 = off)
     weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
     weight_prune_views: 16      # training views rendered per sweep

@@ -47,12 +47,12 @@ struct DensifyOptions {
   // Growth schedule of the budget (Trainer): the cap rises linearly from the count at the first
   // densification round to max_gaussians over this fraction of the densification window
   // [start_iteration, stop_iteration], so the budget is spent over the run instead of on the
-  // first rounds' gradients. 0 (default) = the whole budget from the first round; 0.5 measured
-  // +0.4..+1.6 dB held-out PSNR over 0 at 20k-100k budgets in 8000-iteration runs but only
-  // +0.03 dB in a 10-minute run (README, trainer section), so it is not the default. (The broken
-  // 10-minute run it was blamed for came from the size bound, the camera-inside cull and the
-  // schedule events, now fixed.)
-  float growth_fraction = 0.0f;
+  // first rounds' gradients. 0 = the whole budget from the first round. 0.5 (default) measured
+  // +0.4..+1.6 dB held-out PSNR over 0 at 20k-100k budgets in 8000-iteration runs and, since the
+  // screen-size prune is skipped under a budget, +0.25 / +0.39 dB in 10-minute 20k runs on
+  // oa-ego-A / oa-roam-A (README, trainer section). The mapping node sets it to 0 (its map grows
+  // by keyframes).
+  float growth_fraction = 0.5f;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
   void check() const;                 // throws InputError naming the field
 };
