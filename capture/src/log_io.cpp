@@ -246,10 +246,10 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
       const double fx = parse_finite(path, row, 2, "fx"), fy = parse_finite(path, row, 3, "fy");
       const double cx = parse_finite(path, row, 4, "cx"), cy = parse_finite(path, row, 5, "cy");
       const long long w = parse_integer(path, row, 6, "width"), h = parse_integer(path, row, 7, "height");
-      // The CLI's largest render side; a larger value would wrap in the int the camera holds.
       for (const auto& [value, name] : {std::pair{w, "width"}, std::pair{h, "height"}}) {
-        if (value < 1 || value > 16384)
-          throw InputError(path, row.line, std::string(name) + " " + std::to_string(value) + " is outside [1, 16384]");
+        if (value < 1 || value > kMaxImageSide)
+          throw InputError(path, row.line, std::string(name) + " " + std::to_string(value) + " is outside [1, " +
+                                               std::to_string(kMaxImageSide) + "]");
       }
       try {
         v.camera = Pinhole(fx, fy, cx, cy, static_cast<int>(w), static_cast<int>(h));

@@ -47,7 +47,7 @@ void check(const odgs::Log360& log) {
   for (const odgs::PerspectiveView& v : log.views) {
     if (v.frame_id != 0 && v.frame_id != 1) finding("log_tables", "view of a frame the log does not have");
     const odgs::Pinhole& c = v.camera;
-    if (c.width() <= 0 || c.height() <= 0 || c.width() > 16384 || c.height() > 16384)
+    if (c.width() <= 0 || c.height() <= 0 || c.width() > odgs::kMaxImageSide || c.height() > odgs::kMaxImageSide)
       finding("log_tables", "view size outside [1, 16384] (a wrapped integer)");
     if (!std::isfinite(c.fx()) || !std::isfinite(c.fy()) || !std::isfinite(c.cx()) || !std::isfinite(c.cy()))
       finding("log_tables", "view with non-finite intrinsics");

@@ -175,15 +175,20 @@ void sort_tile(std::uint32_t* keys, std::uint32_t* a, std::uint32_t* b, std::siz
   }
 }
 
-// kExtentSigma sigma of the largest axis of an ERP footprint with u's sec(lat) stretch divided
-// out: Sigma_uu cos^2, Sigma_uv cos, Sigma_vv (cos clamped as in the projection's Jacobian).
+// kExtentSigma sigma of the largest axis of a 2D covariance with diagonal (a, d), determinant det.
+float footprint_radius_px(double a, double d, double det) {
+  const double mid = 0.5 * (a + d);
+  const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - det));
+  return static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
+}
+
+// The same for an ERP footprint with u's sec(lat) stretch divided out: Sigma_uu cos^2,
+// Sigma_uv cos, Sigma_vv (cos clamped as in the projection's Jacobian).
 template <typename T>
 float sphere_radius_px(const T* cov2d, double lat) {
   const double c = std::max(std::cos(lat), raster::kMinCosLat);
   const double a = double(cov2d[0]) * c * c, b = double(cov2d[1]) * c, d = double(cov2d[2]);
-  const double mid = 0.5 * (a + d);
-  const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - (a * d - b * b)));
-  return static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
+  return footprint_radius_px(a, d, a * d - b * b);
 }
 
 std::uint32_t depth_key(float d) {
@@ -465,9 +470,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
       rect[i] = r;
       ++st.visible;
       out->visible[i] = 1;
-      const double mid = 0.5 * (double(p.cov2d[0]) + double(p.cov2d[2]));
-      const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - double(p.det)));
-      out->radius_px[i] = static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
+      out->radius_px[i] = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
       out->radius_sphere_px[i] = cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : out->radius_px[i];
       out->latitude[i] = static_cast<float>(p.lat);
       for (int ty = r.ty0; ty < r.ty0 + r.nty; ++ty)

@@ -49,6 +49,10 @@ class Equirectangular final : public CameraModel {
 };
 
 // Pinhole camera: u = fx x/z + cx, v = fy y/z + cy (no distortion yet).
+// The largest image side a file may declare (the CLI's --erp / --pinhole limit too): a larger
+// value would wrap in the int a camera holds.
+constexpr long long kMaxImageSide = 16384;
+
 class Pinhole final : public CameraModel {
  public:
   Pinhole(double fx, double fy, double cx, double cy, int width, int height);
