@@ -5,9 +5,10 @@ function(odgs_add_test_suite folder)
   if(NOT _srcs)
     return()
   endif()
-  add_executable(test_${folder} ${_srcs})
+  # test_main.cpp (gtest's main plus the child roles of child_role.h) instead of gtest_main.
+  add_executable(test_${folder} ${_srcs} test_main.cpp child_role.cpp)
   target_include_directories(test_${folder} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(test_${folder} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock)
+  target_link_libraries(test_${folder} PRIVATE ${ARGN} GTest::gtest GTest::gmock)
   gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${folder})
 endfunction()
 

@@ -7,6 +7,7 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <system_error>
 
 #include "odgs/capture/error.h"
 #include "text_rows.h"
@@ -20,6 +21,17 @@ bool is_image_file(const fs::path& p) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
+}
+
+// fs::status without std::filesystem exceptions: a name the file system refuses (too long:
+// found by fuzz_transforms through a file_path of 4000 bytes) is an InputError naming it.
+// A missing file is file_type::not_found.
+fs::file_status checked_status(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
+    throw InputError(path, 0, "cannot be read: " + ec.message());
+  return st;
 }
 
 bool numeric_stem(const std::string& stem, std::int64_t* value) {
@@ -101,8 +113,9 @@ Frame Log360::load_frame(std::size_t i, bool with_depth) const {
 }
 
 cv::Mat read_image_checked(const std::string& path, int expected_width, int expected_height) {
-  if (!fs::exists(path)) throw InputError(path, 0, "image file is missing");
-  if (fs::is_directory(path)) throw InputError(path, 0, "is a directory, not an image file");
+  const fs::file_status st = checked_status(path);
+  if (!fs::exists(st)) throw InputError(path, 0, "image file is missing");
+  if (fs::is_directory(st)) throw InputError(path, 0, "is a directory, not an image file");
   cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
   if (img.empty()) throw InputError(path, 0, "image cannot be decoded (corrupt or unsupported format)");
   if (expected_width > 0 && (img.cols != expected_width || img.rows != expected_height)) {
@@ -114,7 +127,7 @@ cv::Mat read_image_checked(const std::string& path, int expected_width, int expe
 }
 
 cv::Mat read_depth_png(const std::string& path) {
-  if (fs::is_directory(path)) throw InputError(path, 0, "is a directory, not a depth image");
+  if (fs::is_directory(checked_status(path))) throw InputError(path, 0, "is a directory, not a depth image");
   cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (raw.empty()) throw InputError(path, 0, "depth image missing or unreadable");
   if (raw.type() != CV_16UC1) throw InputError(path, 0, "depth image must be 16-bit single channel (mm)");
@@ -212,18 +225,20 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
                        });
     if (time_source.empty()) time_source = path;
   }
-  // Timestamps read from files must also increase in image order. Frames without a file
-  // timestamp keep index / fps_without_gt (only meaningful when no file gives times).
-  {
-    std::size_t prev = log.frames.size();
-    for (std::size_t i = 0; i < log.frames.size(); ++i) {
-      if (!file_time[i]) continue;
-      if (prev < log.frames.size() && !(log.frames[i].timestamp > log.frames[prev].timestamp)) {
-        throw InputError(time_source, 0, "timestamps are not increasing in image order at " + log.frames[i].name +
-                                             " (after " + log.frames[prev].name + ")");
-      }
-      prev = i;
-    }
+  // Timestamps must increase in image order. Frames without a file timestamp keep
+  // index / fps_without_gt; mixed with times from a file, those can collide with them (a
+  // timestamps.txt giving only frame 0 the time 0.1 s while frame 1 keeps 1 / 10 Hz: found by
+  // fuzz_log_tables), so the whole sequence is checked, not only the file's rows.
+  for (std::size_t i = 1; i < log.frames.size(); ++i) {
+    if (log.frames[i].timestamp > log.frames[i - 1].timestamp) continue;
+    auto source = [&](std::size_t k) {
+      return file_time[k] ? std::string("from the file")
+                          : "from its index at " + std::to_string(options.fps_without_gt) + " fps: it has no row there";
+    };
+    throw InputError(time_source, 0, "timestamps are not increasing in image order at " + log.frames[i].name + " (" +
+                                         std::to_string(log.frames[i].timestamp) + " s, " + source(i) + ") after " +
+                                         log.frames[i - 1].name + " (" + std::to_string(log.frames[i - 1].timestamp) +
+                                         " s, " + source(i - 1) + ")");
   }
   if (options.require_poses) {
     for (const auto& f : log.frames)
@@ -257,7 +272,8 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
         throw InputError(path, row.line, e.what());
       }
       v.T_wc = parse_pose_columns(path, row, 8, options.quat_order);
-      if (!fs::exists(v.image_path)) throw InputError(path, row.line, "view image " + v.image_path + " is missing");
+      if (!fs::exists(checked_status(v.image_path)))
+        throw InputError(path, row.line, "view image " + v.image_path + " is missing");
       log.views.push_back(v);
     }
   }

@@ -8,6 +8,7 @@
 #include "command.h"
 #include "config.h"
 #include "config_bind.h"
+#include "odgs/capture/camera_model.h"
 #include "record_summary.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
@@ -24,8 +25,8 @@ int run_record(odgs::runtime::Args& a) {
   const std::string config_path = a.get("config", odgs::runtime::default_config_path());
   const std::string device = a.get("device", "");
   const std::string format = a.get("format", "");
-  const long long width = a.get_int("width", 0, 0, 16384);
-  const long long height = a.get_int("height", 0, 0, 16384);
+  const long long width = a.get_int("width", 0, 0, odgs::kMaxImageSide);
+  const long long height = a.get_int("height", 0, 0, odgs::kMaxImageSide);
   const double fps = a.get_double("fps", -1);
   odgs::RecordLimits limits;
   limits.max_frames = a.get_int("frames", 0, 0, 1000000000);

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "command.h"
+#include "odgs/capture/camera_model.h"
 #include "json.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
@@ -27,15 +28,16 @@ namespace fs = std::filesystem;
 std::unique_ptr<odgs::CameraModel> camera_from_flags(odgs::runtime::Args& a) {
   const std::vector<double> pin = a.get_doubles("pinhole", 6);
   const bool has_erp = a.has("erp");
-  const long long erp_w = a.get_int("erp", 0, 0, 16384);
+  const long long erp_w = a.get_int("erp", 0, 0, odgs::kMaxImageSide);
   if (has_erp == !pin.empty()) throw odgs::InputError("odgs render: give exactly one of --erp W or --pinhole fx fy cx cy w h");
   if (has_erp) {
     if (erp_w < 2 || erp_w % 2) throw odgs::InputError("odgs render: --erp width must be even and >= 2");
     return std::make_unique<odgs::Equirectangular>(static_cast<int>(erp_w), static_cast<int>(erp_w / 2));
   }
-  if (pin[4] < 1 || pin[5] < 1 || pin[4] > 16384 || pin[5] > 16384 || pin[4] != std::floor(pin[4]) ||
+  if (pin[4] < 1 || pin[5] < 1 || pin[4] > odgs::kMaxImageSide || pin[5] > odgs::kMaxImageSide || pin[4] != std::floor(pin[4]) ||
       pin[5] != std::floor(pin[5]) || !(pin[0] > 0) || !(pin[1] > 0) || !std::isfinite(pin[0] + pin[1] + pin[2] + pin[3]))
-    throw odgs::InputError("odgs render: --pinhole needs finite fx, fy > 0, cx, cy and whole w, h in [1, 16384]");
+    throw odgs::InputError("odgs render: --pinhole needs finite fx, fy > 0, cx, cy and whole w, h in [1, " +
+                           std::to_string(odgs::kMaxImageSide) + "]");
   return std::make_unique<odgs::Pinhole>(pin[0], pin[1], pin[2], pin[3], static_cast<int>(pin[4]), static_cast<int>(pin[5]));
 }
 

@@ -110,6 +110,14 @@ void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
   // Re-estimates change the map only when they disagree by more than the estimator's noise.
   if (scale.applied && std::abs(e.scale - 1.0) < opt.scale_update_threshold) return;
   tracker->apply_scale(e.scale);
+  // The floor plane handed to the mapper with every frame is in the front end's units too:
+  // left unscaled, the frames until the next keyframe's refit would set the mapper's floor
+  // bound at 1/scale of the floor's distance (on oa-ego-A, x2.36: a phantom floor 0.59 m
+  // under a camera 1.4 m high, held-out PSNR -1.8 dB).
+  if (floor_w) floor_w->w() *= e.scale;
+  // Likewise the points of a keyframe whose own frame was not sent (held out): they travel
+  // with the next frame, which the mapper reads after the scale message.
+  for (Eigen::Vector3d& p : carry.points_w) p *= e.scale;
   scale.scale *= e.scale;
   scale.updates += scale.applied ? 1 : 0;
   scale.applied = true;

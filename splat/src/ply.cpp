@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -399,8 +400,11 @@ PointCloud read_point_cloud(const std::string& path) {
   pc.xyz.reserve(v->count);
   for (std::size_t i = 0; i < v->count; ++i) {
     const double* r = &rows[i * np];
-    if (!std::isfinite(r[ix]) || !std::isfinite(r[iy]) || !std::isfinite(r[iz]))
-      throw InputError(path, 0, "vertex " + std::to_string(i) + " has a non-finite coordinate");
+    // Points are kept as floats: a finite double beyond float's range (a double property of
+    // 1e300) would become inf in the cast (found by fuzz_point_cloud).
+    const auto in_float_range = [](double x) { return std::abs(x) <= std::numeric_limits<float>::max(); };
+    if (!in_float_range(r[ix]) || !in_float_range(r[iy]) || !in_float_range(r[iz]))
+      throw InputError(path, 0, "vertex " + std::to_string(i) + " has a non-finite coordinate or one beyond float range");
     pc.xyz.emplace_back(static_cast<float>(r[ix]), static_cast<float>(r[iy]), static_cast<float>(r[iz]));
     if (ir >= 0) {
       Eigen::Vector3f c;

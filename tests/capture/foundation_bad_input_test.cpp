@@ -84,6 +84,15 @@ TEST_F(BadLog, CorruptImageAtLoadFrame) {
   EXPECT_THAT(error(), HasSubstr(image(0) + ": image cannot be decoded"));
 }
 
+// Found by fuzz_transforms: an image name longer than the file system allows made
+// std::filesystem throw (an "internal error") instead of an InputError naming the file.
+TEST_F(BadLog, ImageNameTooLongForTheFileSystem) {
+  const std::string name = tmp_.str(std::string(5000, 'a') + ".png");
+  EXPECT_THAT(input_error_message([&] { read_image_checked(name); }), HasSubstr(": cannot be read: File name too long"));
+  EXPECT_THAT(input_error_message([&] { read_depth_png(name); }), HasSubstr(": cannot be read: File name too long"));
+  EXPECT_THAT(input_error_message([&] { read_image_checked(tmp_.str("missing.png")); }), HasSubstr("image file is missing"));
+}
+
 TEST_F(BadLog, ImageVanishedOrResizedAfterRead) {
   const Log360 log = read_log(dir());
   fs::remove(image(2));
@@ -157,6 +166,13 @@ TEST_F(BadLog, TimestampsFile) {
   EXPECT_THAT(error(), HasSubstr(times + ": timestamps are not increasing in image order at 000001.png"));
   write_text(times, "1.0 0\n1.5 0\n");
   EXPECT_THAT(error(), HasSubstr(times + ":2: frame_id 0 appears twice"));
+  // Found by fuzz_log_tables: a file that times only some images; the others keep index /
+  // fps_without_gt (10 Hz) and frame 1's 0.1 s collided with frame 0's file time.
+  write_text(times, "0.1 0\n");
+  EXPECT_THAT(error(), HasSubstr(times + ": timestamps are not increasing in image order at 000001.png (0.100000 s, "
+                                         "from its index at 10.000000 fps: it has no row there) after 000000.png"));
+  write_text(times, "0.05 0\n");  // consistent with the index times: accepted
+  EXPECT_DOUBLE_EQ(read_log(dir()).frames[1].timestamp, 0.1);
   // gt.txt and timestamps.txt must agree.
   write_text(times, "0.0 0\n0.1 1\n0.3 2\n");
   write_gt(std::string("0.0 0 ") + kIdentity + "\n0.1 1 " + kIdentity + "\n0.2 2 " + kIdentity + "\n");

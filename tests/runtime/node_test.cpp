@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "child_role.h"
 #include "json.h"
 #include "map_publisher.h"
 #include "node.h"
@@ -214,19 +215,56 @@ TEST(MappingNode, MetricScaleFromTheCameraHeight) {
   EXPECT_NEAR(r["trajectory"]["sim3_scale"].get<double>(), 1.0, 0.04);
 }
 
-TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeContinues) {
-  const std::string log = log_dir("roam", "roam", 40);
-  const fs::path out = out_dir("kill");
+// Scaling must not bend the map: the same log with and without a camera height (metric and
+// arbitrary scale) gives the same floor. The floor plane the tracking thread hands the mapper
+// with every frame used to stay in the units before a scale fix until the next keyframe's
+// refit: the floor bound then moved the floor's Gaussians to 1/scale of their distance (on
+// oa-ego-A a phantom floor 0.59 m under a camera 1.4 m high). Densifying every fifth
+// iteration makes the floor bound run inside those frames for sure.
+TEST(MappingNode, MetricScalingKeepsTheFloorWhereItIs) {
+  const std::string log = log_dir("ego_scale", "ego", 42);
+  splat::MapperOptions m;
+  m.densify_start = 10;
+  m.densify_interval = 5;
+  Json reports[2];
+  for (int metric = 0; metric < 2; ++metric) {
+    const fs::path out = out_dir(metric ? "floor_metric" : "floor_plain");
+    NodeOptions o = node_options(out);
+    o.camera_height = metric ? 1.0 : 0.0;
+    o.write_images = false;
+    o.refine_iterations = 20;
+    ASSERT_EQ(run_node(log, o, m).exit_code, 0);
+    reports[metric] = read_json(out / "report.json");
+    ASSERT_EQ(reports[metric]["scale"]["metric"].get<bool>(), metric == 1);
+  }
+  const double below_plain = reports[0]["depth"]["below_30"]["median_rel_error"].get<double>();
+  const double below = reports[1]["depth"]["below_30"]["median_rel_error"].get<double>();
+  std::cerr << "floor depth error below -30 deg: " << below << " metric, " << below_plain
+            << " arbitrary scale; held-out PSNR " << reports[1]["held_out"]["psnr"] << " / " << reports[0]["held_out"]["psnr"]
+            << "\n";
+  EXPECT_LT(below, 1.5 * below_plain + 0.01);  // measured 0.083 / 0.070 (with the old bug 0.57)
+  EXPECT_GT(reports[1]["held_out"]["psnr"].get<double>(), reports[0]["held_out"]["psnr"].get<double>() - 0.5);
+}
+
+// The options of the killed run and of its resumed and reference runs.
+NodeOptions kill_test_options(const fs::path& out) {
   NodeOptions o = node_options(out);
   o.checkpoint_every_keyframes = 1;
   o.write_images = false;
   o.camera_height = 1.0;  // metric scale messages in the stream too (first fix and re-estimates)
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    run_node(log, o);
-    _exit(0);
-  }
+  return o;
+}
+
+// The child of KillDuringCheckpointing...: maps log args[0] into args[1] until it is killed.
+ODGS_CHILD_ROLE(node_until_killed) {
+  return run_node(args.at(0), kill_test_options(args.at(1))).exit_code;
+}
+
+TEST(MappingNode, KillDuringCheckpointingLeavesALoadableCheckpointAndResumeContinues) {
+  const std::string log = log_dir("roam", "roam", 40);
+  const fs::path out = out_dir("kill");
+  NodeOptions o = kill_test_options(out);
+  const pid_t child = odgs::test::spawn_child_role("node_until_killed", {log, out.string()});
   // Kill it once the first checkpoint exists (and has been overwritten a few times).
   const fs::path ckpt = out / "checkpoint.odgs";
   for (int i = 0; i < 600 && !fs::exists(ckpt); ++i) usleep(50 * 1000);

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "child_role.h"
 #include "json.h"
 #include "odgs/capture/error.h"
 #include "odgs/splat/dataset.h"
@@ -183,18 +184,21 @@ TEST(TrainingRun, BadOptionsAreRejected) {
   EXPECT_EQ(trainer->iteration(), 0);
 }
 
+// The child of ASecondSignalEndsTheProcess: a first SIGINT requests a stop, the second
+// signal (args[0]) must end the process at once.
+ODGS_CHILD_ROLE(second_signal) {
+  const int second = std::stoi(args.at(0));
+  const SignalStopGuard guard;
+  std::raise(SIGINT);
+  if (!guard.token().stop_requested()) return 2;
+  std::raise(second);  // must not return
+  return 3;
+}
+
 // Issue 11: a second SIGINT during a save or an evaluation used to be ignored.
 TEST(StopSignal, ASecondSignalEndsTheProcess) {
   for (const int second : {SIGINT, SIGTERM}) {
-    const pid_t child = fork();
-    ASSERT_GE(child, 0);
-    if (child == 0) {
-      const SignalStopGuard guard;
-      std::raise(SIGINT);
-      if (!guard.token().stop_requested()) _exit(2);
-      std::raise(second);  // must not return
-      _exit(3);
-    }
+    const pid_t child = odgs::test::spawn_child_role("second_signal", {std::to_string(second)});
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
     EXPECT_TRUE(WIFSIGNALED(status)) << "exit code " << (WIFEXITED(status) ? WEXITSTATUS(status) : -1);

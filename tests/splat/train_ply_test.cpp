@@ -186,6 +186,12 @@ TEST(TrainPly, BadFilesGiveClearErrors) {
   const fs::path d = temp_dir();
   EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "missing.ply").string()); }), HasSubstr("cannot open PLY file"));
   EXPECT_THAT(input_error_message([&] { load_gaussian_ply((d / "missing.ply").string()); }), HasSubstr("missing.ply"));
+  // Found by fuzzing (2026-12-23): a double coordinate beyond float's range became inf in
+  // the cast to the cloud's floats.
+  std::ofstream(d / "huge.ply") << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                                   "property double z\nend_header\n0 0 1\n0 0 1e300\n";
+  EXPECT_THAT(input_error_message([&] { read_point_cloud((d / "huge.ply").string()); }),
+              HasSubstr("vertex 1 has a non-finite coordinate or one beyond float range"));
   // Found by fuzzing: float colours above 1 (and negative signed chars) were passed on.
   std::ofstream(d / "colour.ply") << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
                                      "property float z\nproperty float red\nproperty float green\nproperty float blue\n"
