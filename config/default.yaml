@@ -49,6 +49,9 @@ train:
                                 # keyframes: the front end's points): weight x mean |D/A - r| / r; 0 = off
     depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
     opacity_weight: 0.0         # opacity sparsity: + weight x sum of the seen Gaussians' opacities / pixels (0 = off)
+    distortion_weight: 0.0      # depth distortion: + weight x mean alpha^2 x relative range variance along each ray (0 = off).
+                                # Off: 0.5 took oa-ego-A's floor error below -30 deg from 35 to 79 % (3000 iterations;
+                                # README "Depth distortion")
   render:
     backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
@@ -98,6 +101,15 @@ train:
     weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
     weight_prune_views: 16      # training views rendered per sweep
     min_blend_weight: 0.5       # prune when the total blending weight over all training views is below this (pixels)
+  floor:
+    fit: false                  # fit the floor plane to the initial point cloud under the training cameras and keep the
+                                # Gaussians above it (the node's floor bound). Off: on oa-roam-A (3000 iterations) it
+                                # takes the floor's expected-depth error below -30 deg from 18.7 to 2.1 % (median depth
+                                # 2.25 -> 1.62 %) but costs 1.4 dB held-out; oa-ego-A's floor has several levels and
+                                # its cloud gives no plane (README "Floor bound in odgs train")
+    tolerance: 0.25             # after every densification round, move Gaussians more than this x the nearest view's
+                                # height under the floor onto it, along that view's ray
+    reach: 1.0                  # ... only within this many view heights of a view, along the floor (0 = everywhere)
 
 # --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
 # Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);

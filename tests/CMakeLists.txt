@@ -80,6 +80,11 @@ else()
            --only train,track,map,peer)
 endif()
 set_tests_properties(odgs_bench_quick PROPERTIES LABELS runtime TIMEOUT 600)
+# Sanitizer builds run ~10x slower: their real-time node runs drop most frames (the check says
+# which real-time figures it then does not require).
+if(ODGS_SANITIZE OR ODGS_TSAN)
+  set_tests_properties(odgs_bench_quick PROPERTIES ENVIRONMENT "ODGS_SLOW_BUILD=1")
+endif()
 # Every command's --help, exit code 1 with a one-line error for bad input, odgs map --poses track.
 add_test(NAME odgs_cli_contract COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime/cli_contract.sh $<TARGET_FILE:odgs>)
 set_tests_properties(odgs_cli_contract PROPERTIES LABELS runtime TIMEOUT 120)

@@ -35,6 +35,9 @@ if [ ! -f build-fuzz/CMakeCache.txt ]; then
     -DCMAKE_CXX_COMPILER=clang++ -DODGS_FUZZ=ON -DODGS_BUILD_BENCH=OFF
 fi
 cmake --build build-fuzz -j "$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
+# The targets write each input to a scratch file under $TMPDIR: tmpfs when there is one
+# (about 25 % more executions per second than a disk-backed /tmp on the 2-core VM).
+if [ -z "${TMPDIR:-}" ] && [ -d /dev/shm ] && [ -w /dev/shm ]; then export TMPDIR=/dev/shm; fi
 status=0
 rows=()  # "target executions corpus_files findings exit_code", one per target, for the JSON report
 for t in "${targets[@]}"; do

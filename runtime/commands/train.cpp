@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "command.h"
 #include "output_dir.h"
@@ -24,6 +25,7 @@
 #include "stop_signal.h"
 #include "map_depth_eval.h"
 #include "training_report.h"
+#include "training_floor.h"
 #include "training_run.h"
 
 namespace fs = std::filesystem;
@@ -97,8 +99,10 @@ float scene_radius(const GaussianModel& m, const std::vector<View>& views) {
 }
 
 // The initial model: a 3DGS map to continue from, a point cloud, or random points in the
-// cameras' box (init_file empty). Returns the description metrics.json records.
-std::string init_model(Trainer& trainer, const TrainConfig& cfg, const std::string& init_file) {
+// cameras' box (init_file empty). Returns the description metrics.json records. A point
+// cloud also gives the floor bound its plane (train.floor.fit), reported in *floor.
+std::string init_model(Trainer& trainer, const TrainConfig& cfg, const std::string& init_file,
+                       std::optional<odgs::runtime::TrainingFloor>* floor) {
   std::string desc;
   if (init_file.empty()) {
     Eigen::AlignedBox3f box = camera_bounds(trainer.views());
@@ -113,6 +117,10 @@ std::string init_model(Trainer& trainer, const TrainConfig& cfg, const std::stri
     const PointCloud pc = read_point_cloud(init_file);
     trainer.set_model(init_from_points(pc, cfg.init, init_file));
     desc = std::to_string(pc.xyz.size()) + " points from " + init_file + (pc.has_color() ? "" : " (no colour)");
+    if (cfg.fit_floor) {
+      *floor = odgs::runtime::fit_training_floor(pc, trainer.views());
+      trainer.set_floor_plane((*floor)->plane);
+    }
   }
   if (cfg.extent_from_points)
     trainer.set_extent(std::max(trainer.extent(), scene_radius(trainer.model(), trainer.views())));
@@ -164,9 +172,12 @@ int run_train(Args& a) {
   Trainer trainer(job.cfg.trainer, make_rasterizer(job.cfg.render_backend));
   for (auto& v : ds.train) trainer.add_view(std::move(v));
   ds.train.clear();
-  const std::string init_desc = init_model(trainer, job.cfg, !job.init_path.empty() ? job.init_path : ds.init_ply);
+  std::optional<odgs::runtime::TrainingFloor> floor;
+  const std::string init_desc =
+      init_model(trainer, job.cfg, !job.init_path.empty() ? job.init_path : ds.init_ply, &floor);
   std::cout << "odgs train: init " << init_desc << "; extent " << trainer.extent() << " m; loaded in "
             << format_duration(seconds_since(t_load)) << std::endl;
+  if (floor) std::cout << "odgs train: " << describe(*floor) << std::endl;
 
   std::ofstream csv(fs::path(job.out_dir) / "train_log.csv");
   write_training_csv_header(csv);
@@ -187,6 +198,7 @@ int run_train(Args& a) {
   const auto [test, persp] = evaluate(trainer, ds, job.out_dir, job.images);
   MetricsReportInfo info = metrics_report_info(ds, job.cfg.dataset.downscale);
   info.init = init_desc;
+  info.floor = floor;
   info.train_seconds = run.seconds;
   info.map_path = map_path;
   info.images = job.images;

@@ -123,6 +123,7 @@ void loss_fields(V& v, O& o) {
   v("depth_weight", o.depth_weight);
   v("depth_min_alpha", o.depth_min_alpha);
   v("opacity_weight", o.opacity_weight);
+  v("distortion_weight", o.distortion_weight);
 }
 
 template <class V, class C>
@@ -173,6 +174,13 @@ void densify_fields(V& v, O& o) {
 }
 
 template <class V, class C>
+void floor_fields(V& v, C& c) {
+  v("fit", c.fit_floor);
+  v("tolerance", c.trainer.floor_tolerance);
+  v("reach", c.trainer.floor_reach);
+}
+
+template <class V, class C>
 void train_fields(V& v, C& c) {
   v("iterations", c.iterations);
   v("reference_iterations", c.trainer.reference_iterations);
@@ -194,6 +202,7 @@ void train_fields(V& v, C& c) {
   v.section("render", [&](auto& s) { render_fields(s, c); });
   v.section("init", [&](auto& s) { init_fields(s, c); });
   v.section("densify", [&](auto& s) { densify_fields(s, c.trainer); });
+  v.section("floor", [&](auto& s) { floor_fields(s, c); });
 }
 
 template <class V, class O>

@@ -40,6 +40,10 @@ struct TrainConfig {
   int random_points = 20000;      // random init without points: this many ...
   float random_padding = 2.0f;    // ... in the cameras' box grown by this (metres)
   bool extent_from_points = true;  // raise the extent to the initial points' median distance
+  // Floor bound of `odgs train` (train.floor): fit the floor plane to the initial point
+  // cloud under the training cameras (slam::estimate_ground_plane) and keep the Gaussians
+  // above it (TrainerOptions::floor_tolerance / floor_reach).
+  bool fit_floor = false;  // off: -1.4 dB on oa-roam-A for a better floor (README "Floor bound in odgs train")
   std::string render_backend = "auto";  // splat::make_rasterizer(): auto | cpu (| later backends)
   void check() const;             // throws InputError naming the field
 };

@@ -77,6 +77,21 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   j["depth"] = info.depth ? depth_reports_json(*info.depth, "held-out frames at the training poses (gt.txt or --trajectory, scale 1): rendered range "
                                                             "(alpha >= 0.5) vs the log's ray-cast range")
                           : Json(nullptr);
+  if (info.floor) {
+    const TrainingFloor& f = *info.floor;
+    Json fj;
+    fj["fitted"] = f.plane.has_value();
+    fj["reason"] = f.reason;
+    fj["plane"] = f.plane ? Json({(*f.plane)[0], (*f.plane)[1], (*f.plane)[2], (*f.plane)[3]}) : Json(nullptr);
+    fj["median_camera_height"] = f.plane ? Json(f.median_camera_height) : Json(nullptr);
+    fj["candidates"] = f.candidates;
+    fj["inliers"] = f.inliers;
+    fj["tilt_deg"] = f.tilt_deg;
+    fj["gaussians_moved_onto_floor"] = trainer.floor_moved();
+    j["floor"] = fj;
+  } else {
+    j["floor"] = nullptr;
+  }
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["size_bound_removed"] = trainer.size_bound_removed();
   j["num_train_views"] = trainer.views().size();

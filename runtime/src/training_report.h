@@ -8,6 +8,7 @@
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/depth_eval.h"
 #include "odgs/splat/trainer.h"
+#include "training_floor.h"
 
 namespace odgs::runtime {
 
@@ -29,6 +30,8 @@ struct MetricsReportInfo {
   bool images = true;              // test/ renders were written
   // "depth": the map's range error at the held-out frames (logs with depth/; null otherwise).
   std::optional<splat::DepthErrorReports> depth;
+  // "floor": the floor bound's plane (train.floor.fit with a point-cloud init; null otherwise).
+  std::optional<TrainingFloor> floor;
 };
 
 // The data-set fields of the report (dataset, kind, camera model, size, view counts).

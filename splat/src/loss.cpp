@@ -57,6 +57,8 @@ void LossOptions::check() const {
     throw InputError("loss: mask_top_fraction and mask_bottom_fraction must be >= 0 and sum to < 1");
   if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("loss: depth_weight must be finite and >= 0");
   if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("loss: depth_min_alpha must be in (0, 1]");
+  if (!(distortion_weight >= 0.0f) || !std::isfinite(distortion_weight))
+    throw InputError("loss: distortion_weight must be finite and >= 0");
   if (!(opacity_weight >= 0.0f) || !std::isfinite(opacity_weight))
     throw InputError("loss: opacity_weight must be finite and >= 0");
 }

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "odgs/capture/error.h"
+#include "odgs/splat/floor_bound.h"
 
 namespace odgs::splat {
 
@@ -61,7 +62,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   InsertStats ins;
   if (frame.floor_w) {
     const Eigen::Vector4d& f = *frame.floor_w;
-    if (f.allFinite() && std::abs(f.head<3>().norm() - 1.0) < 1e-6) floor_w_ = f;
+    if (valid_floor_plane(f)) floor_w_ = f;
   }
   if (frame.keyframe && !trainer_.model().empty()) move_gaussians_above_floor();
   if (frame.keyframe || trainer_.model().empty()) {
@@ -184,54 +185,22 @@ void IncrementalMapper::raise_sh_degree_on_schedule() {
   if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
 }
 
+std::vector<Eigen::Vector3d> IncrementalMapper::view_centres() const {
+  std::vector<Eigen::Vector3d> centres;
+  centres.reserve(trainer_.views().size());
+  for (const View& v : trainer_.views()) centres.push_back(v.T_wc.t);
+  return centres;
+}
+
 bool IncrementalMapper::floor_within_reach(const Eigen::Vector3d& y, const Eigen::Vector3d* extra_centre) const {
   if (options_.floor_reach <= 0 || !floor_w_) return true;
-  const Eigen::Vector3d n = floor_w_->head<3>();
-  const double d = floor_w_->w();
-  auto near = [&](const Eigen::Vector3d& c) {
-    const double hc = n.dot(c) + d;
-    if (!(hc > 0)) return false;
-    Eigen::Vector3d along = y - c;
-    along -= n * n.dot(along);  // the offset along the floor
-    return along.squaredNorm() <= options_.floor_reach * options_.floor_reach * hc * hc;
-  };
-  if (extra_centre && near(*extra_centre)) return true;
-  for (const View& v : trainer_.views())
-    if (near(v.T_wc.t)) return true;
-  return false;
+  return splat::floor_within_reach(*floor_w_, view_centres(), options_.floor_reach, y, extra_centre);
 }
 
 std::size_t IncrementalMapper::move_gaussians_above_floor() {
   if (!options_.floor_bound || !floor_w_ || trainer_.views().empty()) return 0;
-  const Eigen::Vector3d n = floor_w_->head<3>();
-  const double d = floor_w_->w();
-  std::vector<Eigen::Vector3d> centres;
-  for (const View& v : trainer_.views()) centres.push_back(v.T_wc.t);
-  GaussianModel& m = trainer_.mutable_model();
-  std::size_t moved = 0;
-  for (std::size_t i = 0; i < m.size(); ++i) {
-    const Eigen::Vector3d x(m.mean[3 * i], m.mean[3 * i + 1], m.mean[3 * i + 2]);
-    const double hx = n.dot(x) + d;
-    if (!(hx < 0)) continue;  // on or above the floor (NaN too: not ours to judge)
-    std::size_t best = 0;
-    double best_d2 = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < centres.size(); ++k) {
-      const double d2 = (centres[k] - x).squaredNorm();
-      if (d2 < best_d2) best_d2 = d2, best = k;
-    }
-    const Eigen::Vector3d& c = centres[best];
-    const double hc = n.dot(c) + d;
-    if (!(hc > 0) || hx >= -options_.floor_tolerance * hc) continue;
-    // The ray c -> x meets the floor at c + s (x - c), s = hc / (hc - hx) in (0, 1).
-    const double s = hc / (hc - hx);
-    const Eigen::Vector3d y = c + s * (x - c);
-    if (!floor_within_reach(y)) continue;  // the floor may step down there
-    for (int k = 0; k < 3; ++k) {
-      m.mean[3 * i + k] = static_cast<float>(y[k]);
-      m.log_scale[3 * i + k] += static_cast<float>(std::log(s));
-    }
-    ++moved;
-  }
+  const std::size_t moved = splat::move_gaussians_above_floor(&trainer_.mutable_model(), *floor_w_, view_centres(),
+                                                              options_.floor_tolerance, options_.floor_reach);
   floor_moved_ += moved;
   return moved;
 }

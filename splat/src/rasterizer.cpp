@@ -17,6 +17,7 @@ void RenderOptions::check() const {
   for (float b : background)
     if (!std::isfinite(b)) throw std::invalid_argument("RenderOptions.background must be finite");
   if (threads < 0) throw std::invalid_argument("RenderOptions.threads must be >= 0");
+  if (render_depth_sq && !render_depth) throw std::invalid_argument("RenderOptions.render_depth_sq needs render_depth");
   if (!(max_tile_fraction > 0.0f && max_tile_fraction <= 1.0f))
     throw std::invalid_argument("RenderOptions.max_tile_fraction must be in (0, 1]");
   if (!(dilation >= 0.0f) || !std::isfinite(dilation))

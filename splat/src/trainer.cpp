@@ -8,6 +8,8 @@
 
 #include "odgs/capture/error.h"
 #include "odgs/capture/resample.h"
+#include "odgs/splat/depth_distortion.h"
+#include "odgs/splat/floor_bound.h"
 #include "odgs/splat/metrics.h"
 #include "odgs/splat/ply.h"
 
@@ -41,6 +43,8 @@ void TrainerOptions::check() const {
   if (min_opacity_reset_interval < 1) throw InputError("train: min_opacity_reset_interval must be >= 1");
   if (weight_prune_interval < 0 || weight_prune_views < 1 || min_blend_weight < 0)
     throw InputError("train: weight_prune_interval >= 0, weight_prune_views >= 1, min_blend_weight >= 0 required");
+  if (!(floor_tolerance >= 0 && floor_tolerance < 1)) throw InputError("train.floor.tolerance must be in [0, 1)");
+  if (!(floor_reach >= 0) || !std::isfinite(floor_reach)) throw InputError("train.floor.reach must be finite and >= 0");
 }
 
 Trainer::Trainer(const TrainerOptions& options, std::unique_ptr<Rasterizer> rasterizer)
@@ -172,6 +176,7 @@ StepResult Trainer::step() {
     if (iteration_ > scaled(d.start_iteration) && densify_tick) {
       r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
       r.densified = true;
+      r.floor_moved = move_gaussians_above_floor();
     }
     if (reset_tick) reset_opacity(&model_, &adam_, d.reset_opacity);
   }
@@ -202,8 +207,10 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   const int W = view.width(), H = view.height();
   auto t0 = Clock::now();
   const bool depth_term = options_.loss.depth_weight > 0.0f && !view.depth_points.empty();
+  const bool distortion_term = options_.loss.distortion_weight > 0.0f;
   RenderOptions ro = options_.render;
-  ro.render_depth = depth_term;
+  ro.render_depth = depth_term || distortion_term;
+  ro.render_depth_sq = distortion_term;
   raster_->forward(model_, *view.camera, view.T_wc, ro, &render_);
   timings_.render += seconds_since(t0);
 
@@ -216,10 +223,24 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   r.psnr = psnr(render_.rgb.data(), view.rgb.data(), W, H);
   ImageGradients ig;
   ig.dL_drgb = dL_drgb_.data();
-  if (depth_term) {
-    const std::size_t np = static_cast<std::size_t>(W) * H;
+  const std::size_t np = static_cast<std::size_t>(W) * H;
+  if (depth_term || distortion_term) {
     dL_ddepth_.assign(np, 0.0f);
     dL_dalpha_.assign(np, 0.0f);
+  }
+  if (distortion_term) {
+    dL_ddepth_sq_.assign(np, 0.0f);
+    const DepthDistortionValue dd =
+        depth_distortion_loss(render_.alpha.data(), render_.depth.data(), render_.depth_sq.data(), np,
+                              options_.loss.distortion_weight, dL_dalpha_.data(), dL_ddepth_.data(), dL_ddepth_sq_.data());
+    r.loss += dd.loss;
+    r.distortion_loss = dd.loss;
+    r.distortion_rel_var = dd.mean_rel_var;
+    ig.dL_ddepth = dL_ddepth_.data();
+    ig.dL_dalpha = dL_dalpha_.data();
+    ig.dL_ddepth_sq = dL_ddepth_sq_.data();
+  }
+  if (depth_term) {
     const DepthLossValue dv =
         sparse_depth_loss(depth_samples(*view.camera, view.depth_points, options_.render.near), render_.depth.data(),
                           render_.alpha.data(), np, options_.loss, dL_ddepth_.data(), dL_dalpha_.data());
@@ -266,8 +287,26 @@ void Trainer::set_view_pose(int vi, const Pose& T_wc) {
   views_[vi].T_wc = T_wc;
 }
 
+void Trainer::set_floor_plane(const std::optional<Eigen::Vector4d>& floor) {
+  if (floor && !valid_floor_plane(*floor))
+    throw std::invalid_argument("Trainer::set_floor_plane: the plane needs a finite unit normal");
+  floor_ = floor;
+}
+
+std::size_t Trainer::move_gaussians_above_floor() {
+  if (!floor_ || views_.empty()) return 0;
+  std::vector<Eigen::Vector3d> centres;
+  centres.reserve(views_.size());
+  for (const View& v : views_) centres.push_back(v.T_wc.t);
+  const std::size_t moved =
+      splat::move_gaussians_above_floor(&model_, *floor_, centres, options_.floor_tolerance, options_.floor_reach);
+  floor_moved_ += moved;
+  return moved;
+}
+
 void Trainer::apply_scale(double s) {
   if (!(s > 0) || !std::isfinite(s)) throw std::invalid_argument("Trainer::apply_scale: scale must be finite and > 0");
+  if (floor_) floor_->w() *= s;  // n . (s x) + s d = 0
   const float fs = static_cast<float>(s), log_s = static_cast<float>(std::log(s));
   for (float& m : model_.mean) m *= fs;
   for (float& l : model_.log_scale) l += log_s;

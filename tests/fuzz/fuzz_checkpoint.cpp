@@ -14,6 +14,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const auto& v : c.views)
     if (!v.T_wc_frontend.is_finite() || !v.T_correction.is_finite()) fuzz::finding("checkpoint", "non-finite view pose");
   try {
+    static const bool registered = (fuzz::remove_at_exit(path + ".again"), true);
+    (void)registered;
     splat::save_checkpoint(path + ".again", c);
   } catch (const std::exception& e) {
     fuzz::finding("checkpoint", std::string("a loaded checkpoint does not save: ") + e.what());

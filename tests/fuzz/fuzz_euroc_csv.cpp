@@ -12,7 +12,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace fs = std::filesystem;
   using namespace odgs;
-  static const fs::path dir = fs::temp_directory_path() / ("odgs_fuzz_euroc_" + std::to_string(::getpid()));
+  static const fs::path dir = odgs::fuzz::scratch_path("_euroc");
   static const bool made = [] {
     fs::create_directories(dir / "data");
     std::ofstream(dir / "data" / "1000.jpg") << "x";  // some rows may name existing images

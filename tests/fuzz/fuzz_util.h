@@ -12,20 +12,40 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
+#include <set>
 #include <string>
+#include <system_error>
 
 #include "odgs/capture/error.h"
 
 namespace odgs::fuzz {
 
-// A per-process scratch path ending in `ext`, under $TMPDIR (or /tmp).
+// Removes `path` (recursively) when the process exits normally: a fuzzing campaign or a
+// seed replay leaves nothing behind in $TMPDIR (a crash keeps its scratch files).
+inline void remove_at_exit(const std::string& path) {
+  static struct Registry {
+    std::set<std::string> paths;
+    ~Registry() {
+      for (const std::string& p : paths) {
+        std::error_code ec;
+        std::filesystem::remove_all(p, ec);
+      }
+    }
+  } registry;
+  registry.paths.insert(path);
+}
+
+// A per-process scratch path ending in `ext`, under $TMPDIR (or /tmp), removed at exit.
 inline std::string scratch_path(const char* ext) {
   static const std::string dir = [] {
     const char* t = std::getenv("TMPDIR");
     return std::string(t && *t ? t : "/tmp");
   }();
-  return dir + "/odgs_fuzz_" + std::to_string(::getpid()) + ext;
+  std::string path = dir + "/odgs_fuzz_" + std::to_string(::getpid()) + ext;
+  remove_at_exit(path);
+  return path;
 }
 
 // Writes the input to a per-process scratch file with extension `ext` and returns its path

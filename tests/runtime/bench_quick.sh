@@ -44,6 +44,12 @@ required = {
     "node_with_clients": ["clients", "requests_answered", "request_errors", "request_ms_median", "renders_per_s",
                           "tracking_ms_median", "tracking_ms_p90", "mapper_queue_drops", "psnr", "frames_read"],
 }
+# A sanitizer build (ODGS_SLOW_BUILD=1, set by CMake) is too slow for real time: its real-time
+# node runs may track too few frames for an ATE; said, not silently skipped.
+slow = os.environ.get("ODGS_SLOW_BUILD", "") not in ("", "0")
+realtime_optional = {"ate_percent_of_path"} if slow else set()
+if slow:
+    print("bench quick test: sanitizer build: the real-time map rows' ATE is not required")
 for s in sections:
     need(s in b["sections"], f"section {s} missing")
     if s not in b["sections"]:
@@ -55,6 +61,8 @@ for s in sections:
         need("error" not in r, f"{s}[{i}] failed: {r.get('error')}")
         kind = r.get("kind", s)
         for k in required[kind]:
+            if s == "map" and r.get("mode") == "realtime" and k in realtime_optional and r.get(k) is None:
+                continue
             finite(r, k, f"{s}[{i}]")
 if "train" in sections:
     series = {r["series"] for r in b["sections"]["train"]["rows"]}

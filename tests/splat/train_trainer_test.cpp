@@ -694,3 +694,43 @@ TEST(TrainCommand, SigintSavesACheckpoint) {
   EXPECT_EQ(csv_counts(from_checkpoint / "train_log.csv").front(), static_cast<long long>(saved.size()))
       << "the resumed run does not start from the checkpoint's Gaussians";
 }
+
+// Depth distortion (loss.distortion_weight): the term is reported, and the same 200
+// iterations end with rays that blend a narrower spread of depths.
+TEST(TrainTrainer, DepthDistortionNarrowsTheDepthsEachRayBlends) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  auto train = [&](float weight) {
+    TrainerOptions o = fast_options(200);
+    o.loss.distortion_weight = weight;
+    const std::unique_ptr<Trainer> owned = tiny_trainer(ds, o, 200);
+    Trainer& trainer = *owned;
+    double term = 0, rel_var_last = 0;
+    for (int i = 0; i < 200; ++i) {
+      const StepResult r = trainer.step();
+      term += r.distortion_loss;
+      if (i >= 180) rel_var_last += r.distortion_rel_var / 20;
+    }
+    const EvalResult e = trainer.evaluate(ds.test, ds.mode, ds.face_size);
+    std::printf("  distortion_weight %.1f: mean relative depth variance (last 20 steps) %.2e, held-out PSNR %.2f dB\n",
+                weight, rel_var_last, e.psnr);
+    return std::make_tuple(term, rel_var_last, e.psnr);
+  };
+  const auto [term0, var0, psnr0] = train(0.0f);
+  const auto [term1, var1, psnr1] = train(2.0f);
+  EXPECT_EQ(term0, 0.0);
+  EXPECT_EQ(var0, 0.0);  // not computed without the term
+  EXPECT_GT(term1, 0.0);
+  EXPECT_GT(var1, 0.0);
+  EXPECT_GT(psnr1, psnr0 - 1.0);
+  // Against the variance the weight-0 model ends with (measured on its own renders).
+  TrainerOptions o = fast_options(200);
+  o.loss.distortion_weight = 1e-9f;  // computes the statistic, changes nothing measurable
+  const std::unique_ptr<Trainer> ref = tiny_trainer(ds, o, 200);
+  double var_ref = 0;
+  for (int i = 0; i < 200; ++i) {
+    const StepResult r = ref->step();
+    if (i >= 180) var_ref += r.distortion_rel_var / 20;
+  }
+  std::printf("  weight 0 (statistic only): %.2e\n", var_ref);
+  EXPECT_LT(var1, 0.7 * var_ref);
+}

@@ -50,8 +50,9 @@ struct TileForwardArgs {
   int stride;          // image width
   T wrap_w;            // W for ERP (dx wrapped), 0 for pinhole
   T bg[3];
-  // Outputs at pixel (x, y): index y * stride + x. depth and median_depth may be null.
-  T *rgb, *alpha, *depth, *median_depth;
+  // Outputs at pixel (x, y): index y * stride + x. depth, depth_sq and median_depth may be
+  // null (depth_sq = sum_i w_i r_i^2, the second depth moment, only with depth).
+  T *rgb, *alpha, *depth, *depth_sq, *median_depth;
   std::int32_t *n_contrib, *last;  // blended count; 1 + list index of the last blended entry
   T* final_T;
   std::int32_t* scratch;  // >= kBlendScratchPerEntry * n ints, for the SIMD kernels' row-block lists
@@ -63,7 +64,7 @@ struct TileBackwardArgs {
   int x0, y0, tw, th, stride;
   T wrap_w;
   T bg[3];
-  const T *dL_drgb, *dL_dalpha, *dL_ddepth;  // may be null
+  const T *dL_drgb, *dL_dalpha, *dL_ddepth, *dL_ddepth_sq;  // may be null
   const std::int32_t* last;
   const T* final_T;
   T* grad[kNumGradSlots];  // out: per list entry (n each), overwritten
@@ -91,7 +92,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
     for (int px = 0; px < a->tw; ++px) {
       const int x = a->x0 + px, y = a->y0 + py;
       const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
-      T Tr = 1, C[3] = {0, 0, 0}, D = 0, M = 0;
+      T Tr = 1, C[3] = {0, 0, 0}, D = 0, D2 = 0, M = 0;
       std::int32_t last = 0, cnt = 0;
       int j = 0;
       for (; j < L.n; ++j) {
@@ -109,6 +110,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
         const T w = alpha * Tr;
         C[0] += w * L.cr[kEntryStride * j], C[1] += w * L.cg[kEntryStride * j], C[2] += w * L.cbl[kEntryStride * j];
         D += w * L.depth[kEntryStride * j];
+        D2 += w * L.depth[kEntryStride * j] * L.depth[kEntryStride * j];
         if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) M = L.depth[kEntryStride * j];
         Tr = test;
         last = j + 1;
@@ -119,6 +121,7 @@ void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
       for (int c = 0; c < 3; ++c) a->rgb[3 * i + c] = C[c] + Tr * a->bg[c];
       a->alpha[i] = T(1) - Tr;
       if (a->depth) a->depth[i] = D;
+      if (a->depth_sq) a->depth_sq[i] = D2;
       if (a->median_depth) a->median_depth[i] = M;
       a->n_contrib[i] = cnt;
       a->last[i] = last;
@@ -147,10 +150,11 @@ void blend_backward_scalar(const TileList<T>& L, TileBackwardArgs<T>* a) {
         for (int c = 0; c < 3; ++c) dLc[c] = a->dL_drgb[3 * i + c];
       const T dLA = a->dL_dalpha ? a->dL_dalpha[i] : T(0);
       const T dLD = a->dL_ddepth ? a->dL_ddepth[i] : T(0);
+      const T dLD2 = a->dL_ddepth_sq ? a->dL_ddepth_sq[i] : T(0);
       // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
       // dA/dalpha_j = T_final / (1 - alpha_j).
       const T kk = T_final * (dLA - (a->bg[0] * dLc[0] + a->bg[1] * dLc[1] + a->bg[2] * dLc[2]));
-      T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0;
+      T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0, accD2 = 0;
       pairs += static_cast<std::uint64_t>(last);
       for (int j = last - 1; j >= 0; --j) {
         const T dx = wrap_dx(L.u[kEntryStride * j] - fx, a->wrap_w), dy = L.v[kEntryStride * j] - fy;
@@ -165,12 +169,14 @@ void blend_backward_scalar(const TileList<T>& L, TileBackwardArgs<T>* a) {
         const T w = alpha * Tj;
         const T col[3] = {L.cr[kEntryStride * j], L.cg[kEntryStride * j], L.cbl[kEntryStride * j]};
         g[kGr][j] += w * dLc[0], g[kGg][j] += w * dLc[1], g[kGbl][j] += w * dLc[2];
-        g[kGdepth][j] += w * dLD;
+        const T z = L.depth[kEntryStride * j];
+        g[kGdepth][j] += w * (dLD + T(2) * z * dLD2);
         T dal = (col[0] - acc[0]) * dLc[0] + (col[1] - acc[1]) * dLc[1] + (col[2] - acc[2]) * dLc[2] +
-                (L.depth[kEntryStride * j] - accD) * dLD;
+                (z - accD) * dLD + (z * z - accD2) * dLD2;
         dal = dal * Tj + kk * inv_om;
         for (int c = 0; c < 3; ++c) acc[c] = alpha * col[c] + om * acc[c];
-        accD = alpha * L.depth[kEntryStride * j] + om * accD;
+        accD = alpha * z + om * accD;
+        accD2 = alpha * z * z + om * accD2;
         Tr = Tj;
         if (araw < T(kAlphaMax)) {
           const T dpow = alpha * dal;

@@ -5,10 +5,13 @@
 
 namespace odgs::splat::raster {
 void blend_forward_avx512(const TileList<float>& L, TileForwardArgs<float>* a) {
+  const bool moment = a->depth_sq != nullptr;
   if (a->median_depth)
-    forward_impl<true>(L, a);
+    moment ? forward_impl<true, true>(L, a) : forward_impl<true, false>(L, a);
   else
-    forward_impl<false>(L, a);
+    moment ? forward_impl<false, true>(L, a) : forward_impl<false, false>(L, a);
 }
-void blend_backward_avx512(const TileList<float>& L, TileBackwardArgs<float>* a) { backward_impl(L, a); }
+void blend_backward_avx512(const TileList<float>& L, TileBackwardArgs<float>* a) {
+  a->dL_ddepth_sq ? backward_impl<true>(L, a) : backward_impl<false>(L, a);
+}
 }  // namespace odgs::splat::raster

@@ -99,9 +99,9 @@ inline void row_range(float v, float e, int y0, int th, int* r0, int* r1) {
 
 constexpr int kMaxBlocks = (16 * 16 + VL - 1) / VL;
 
-// kMedian: also track the median depth (a template parameter so renders without it keep
-// their register allocation).
-template <bool kMedian>
+// kMedian: also track the median depth, kMoment the second depth moment (template
+// parameters so renders without them keep their register allocation).
+template <bool kMedian, bool kMoment>
 void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
   const int n = L.n;
   const bool wrapping = a->wrap_w > 0.0f;
@@ -140,7 +140,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
       const int nvalid = a->tw - bx < VL ? a->tw - bx : VL;
       const vf fx = pixel_x(a->x0 + bx);
       vi active = lanes < splati(nvalid);
-      vf Tr = one, Cr = zero, Cg = zero, Cb = zero, D = zero, M = zero;
+      vf Tr = one, Cr = zero, Cg = zero, Cb = zero, D = zero, D2 = zero, M = zero;
       vi last = splati(0), cnt = splati(0);
       const int b = py * bpr + bx / VL;
       const std::int32_t* idx = a->scratch + static_cast<std::size_t>(b) * n;
@@ -150,6 +150,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
       // AVX-512: the same arithmetic with k-register masks (no mask <-> vector moves).
       {
         __m512 Tr5 = (__m512)Tr, Cr5 = (__m512)Cr, Cg5 = (__m512)Cg, Cb5 = (__m512)Cb, D5 = (__m512)D, M5 = (__m512)M;
+        __m512 D25 = (__m512)D2;
         const __m512 tmed5 = _mm512_set1_ps(float(kMedianTransmittance));
         __m512i last5 = (__m512i)last, cnt5 = (__m512i)cnt;
         const __m512i one_i = _mm512_set1_epi32(1);
@@ -179,6 +180,10 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
           Cg5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.cg[kEntryStride * j]), Cg5);
           Cb5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.cbl[kEntryStride * j]), Cb5);
           D5 = _mm512_fmadd_ps(w, _mm512_set1_ps(L.depth[kEntryStride * j]), D5);
+          if constexpr (kMoment) {
+            const float z = L.depth[kEntryStride * j];
+            D25 = _mm512_fmadd_ps(w, _mm512_set1_ps(z * z), D25);
+          }
           if constexpr (kMedian) {
             const __mmask16 cross = ok & _mm512_cmp_ps_mask(Tr5, tmed5, _CMP_GE_OQ) & _mm512_cmp_ps_mask(test, tmed5, _CMP_LT_OQ);
             M5 = _mm512_mask_mov_ps(M5, cross, _mm512_set1_ps(L.depth[kEntryStride * j]));
@@ -192,6 +197,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
           }
         }
         Tr = (vf)Tr5, Cr = (vf)Cr5, Cg = (vf)Cg5, Cb = (vf)Cb5, D = (vf)D5, M = (vf)M5, last = (vi)last5, cnt = (vi)cnt5;
+        D2 = (vf)D25;
         (void)active;
       }
 #else
@@ -213,6 +219,10 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         Cg = fmadd(w, splat(L.cg[kEntryStride * j]), Cg);
         Cb = fmadd(w, splat(L.cbl[kEntryStride * j]), Cb);
         D = fmadd(w, splat(L.depth[kEntryStride * j]), D);
+        if constexpr (kMoment) {
+          const float z = L.depth[kEntryStride * j];
+          D2 = fmadd(w, splat(z * z), D2);
+        }
         if constexpr (kMedian) {
           const vf tmed = splat(float(kMedianTransmittance));
           const vi cross = ok & (Tr >= tmed) & (test < tmed);
@@ -228,6 +238,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
       }
 #endif
       (void)M;
+      (void)D2;
       pairs += static_cast<std::uint64_t>(t) * nvalid;
       const std::size_t i0 = static_cast<std::size_t>(y) * a->stride + a->x0 + bx;
       for (int k = 0; k < nvalid; ++k) {
@@ -237,6 +248,7 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
         a->rgb[3 * i + 2] = Cb[k] + Tr[k] * a->bg[2];
         a->alpha[i] = 1.0f - Tr[k];
         if (a->depth) a->depth[i] = D[k];
+        if constexpr (kMoment) a->depth_sq[i] = D2[k];
         if constexpr (kMedian) a->median_depth[i] = M[k];
         a->n_contrib[i] = cnt[k];
         a->last[i] = last[k];
@@ -248,11 +260,13 @@ void forward_impl(const TileList<float>& L, TileForwardArgs<float>* a) {
 }
 
 struct alignas(64) PixelBlock {
-  vf Tr, aR, aG, aB, aD, dR, dG, dB, dD, kk, fx;
+  vf Tr, aR, aG, aB, aD, aD2, dR, dG, dB, dD, dD2, kk, fx;
   vi last;
   float fy, xc, hw;  // row centre, block centre x, half width
 };
 
+// kMoment: a loss on the second depth moment (dL_ddepth_sq) too.
+template <bool kMoment>
 void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
   const int n = L.n;
   for (int k = 0; k < kNumGradSlots; ++k) std::memset(a->grad[k], 0, sizeof(float) * n);
@@ -284,11 +298,12 @@ void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
         const float db = valid && a->dL_drgb ? a->dL_drgb[3 * i + 2] : 0.0f;
         const float dA = valid && a->dL_dalpha ? a->dL_dalpha[i] : 0.0f;
         const float dD = valid && a->dL_ddepth ? a->dL_ddepth[i] : 0.0f;
+        const float dD2 = kMoment && valid ? a->dL_ddepth_sq[i] : 0.0f;
         b.last[k] = last;
         b.Tr[k] = tf;
-        b.dR[k] = dr, b.dG[k] = dg, b.dB[k] = db, b.dD[k] = dD;
+        b.dR[k] = dr, b.dG[k] = dg, b.dB[k] = db, b.dD[k] = dD, b.dD2[k] = dD2;
         b.kk[k] = tf * (dA - (a->bg[0] * dr + a->bg[1] * dg + a->bg[2] * db));
-        b.aR[k] = b.aG[k] = b.aB[k] = b.aD[k] = 0.0f;
+        b.aR[k] = b.aG[k] = b.aB[k] = b.aD[k] = b.aD2[k] = 0.0f;
         mx = last > mx ? last : mx;
       }
       bmax[nb] = mx;
@@ -301,6 +316,7 @@ void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
     const float u = L.u[kEntryStride * j], v = L.v[kEntryStride * j], A = L.ca[kEntryStride * j], B = L.cb[kEntryStride * j], C = L.cc[kEntryStride * j];
     const vf op = splat(L.op[kEntryStride * j]), cr = splat(L.cr[kEntryStride * j]), cg = splat(L.cg[kEntryStride * j]), cb = splat(L.cbl[kEntryStride * j]);
     const vf dep = splat(L.depth[kEntryStride * j]);
+    const vf dep2 = dep * dep, two_dep = dep + dep;
     const vi jv = splati(j);
     vf gu = zero, gv = zero, gA = zero, gB = zero, gC = zero, gop = zero, gR = zero, gG = zero, gBl = zero,
        gD = zero;
@@ -330,8 +346,14 @@ void backward_impl(const TileList<float>& L, TileBackwardArgs<float>* a) {
       gR = fmadd(w, b.dR, gR);
       gG = fmadd(w, b.dG, gG);
       gBl = fmadd(w, b.dB, gBl);
-      gD = fmadd(w, b.dD, gD);
       vf dal = (cr - b.aR) * b.dR + (cg - b.aG) * b.dG + (cb - b.aB) * b.dB + (dep - b.aD) * b.dD;
+      if constexpr (kMoment) {
+        gD = fmadd(w, fmadd(two_dep, b.dD2, b.dD), gD);
+        dal = fmadd(dep2 - b.aD2, b.dD2, dal);
+        b.aD2 = ok ? al * dep2 + om * b.aD2 : b.aD2;
+      } else {
+        gD = fmadd(w, b.dD, gD);
+      }
       dal = dal * Tj + b.kk * inv;
       b.aR = ok ? al * cr + om * b.aR : b.aR;
       b.aG = ok ? al * cg + om * b.aG : b.aG;

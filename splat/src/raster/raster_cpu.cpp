@@ -29,7 +29,7 @@ class CpuRasterizer final : public Rasterizer {
       throw std::invalid_argument("CpuRasterizer::backward: model size differs from the last forward");
     std::swap(grads->mean, g_.mean), std::swap(grads->log_scale, g_.log_scale), std::swap(grads->quat, g_.quat);
     std::swap(grads->opacity, g_.opacity), std::swap(grads->sh, g_.sh), std::swap(grads->mean2d_px, g_.mean2d_px);
-    engine_.backward(view_of(model), dL.dL_drgb, dL.dL_dalpha, dL.dL_ddepth, &g_);
+    engine_.backward(view_of(model), dL.dL_drgb, dL.dL_dalpha, dL.dL_ddepth, &g_, dL.dL_ddepth_sq);
     grads->pose = g_.pose;
     std::swap(grads->mean, g_.mean), std::swap(grads->log_scale, g_.log_scale), std::swap(grads->quat, g_.quat);
     std::swap(grads->opacity, g_.opacity), std::swap(grads->sh, g_.sh), std::swap(grads->mean2d_px, g_.mean2d_px);
@@ -38,7 +38,7 @@ class CpuRasterizer final : public Rasterizer {
  private:
   void swap_in(RenderOutput* o) {
     std::swap(o->rgb, tmp_.rgb), std::swap(o->alpha, tmp_.alpha), std::swap(o->depth, tmp_.depth);
-    std::swap(o->median_depth, tmp_.median_depth);
+    std::swap(o->median_depth, tmp_.median_depth), std::swap(o->depth_sq, tmp_.depth_sq);
     std::swap(o->n_contrib, tmp_.n_contrib), std::swap(o->radius_px, tmp_.radius_px);
     std::swap(o->radius_sphere_px, tmp_.radius_sphere_px);
     std::swap(o->latitude, tmp_.latitude), std::swap(o->visible, tmp_.visible);

@@ -260,7 +260,7 @@ struct RasterEngine<T>::Impl {
   int W = 0, H = 0, gx = 0, gy = 0, ntiles = 0;
   std::size_t n = 0;
   int sh_degree = 0;
-  bool with_depth = true;
+  bool with_depth = true, with_depth_sq = false;
 
   // Per Gaussian (forward state kept for backward).
   // Per Gaussian record read by the tile gather (one cache line): u v A B C opacity
@@ -347,7 +347,7 @@ struct RasterEngine<T>::Impl {
   void forward(const GaussianSet<T>& g, const CameraParams<T>& camera, const RenderOptions& options,
                RasterOutputT<T>* out);
   void backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
-                RasterGradsT<T>* grads);
+                const T* dL_ddepth_sq, RasterGradsT<T>* grads);
 };
 
 template <typename T>
@@ -380,6 +380,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   n = g.n;
   sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
   with_depth = options.render_depth;
+  with_depth_sq = options.render_depth && options.render_depth_sq;
   const bool with_median = options.render_median_depth;
   const T near = T(options.near);
   times = StageTimes{};
@@ -531,6 +532,10 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     out->median_depth.resize(npix);
   else
     out->median_depth.clear();
+  if (with_depth_sq)
+    out->depth_sq.resize(npix);
+  else
+    out->depth_sq.clear();
   last.resize(npix), final_T.resize(npix);
   tile_pairs.assign(ntiles, 0);
   tile_kernel_ms.assign(ntiles, 0.0);
@@ -549,6 +554,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     for (int c = 0; c < 3; ++c) a.bg[c] = T(opt.background[c]);
     a.rgb = out->rgb.data(), a.alpha = out->alpha.data(), a.depth = with_depth ? out->depth.data() : nullptr;
     a.median_depth = with_median ? out->median_depth.data() : nullptr;
+    a.depth_sq = with_depth_sq ? out->depth_sq.data() : nullptr;
     a.n_contrib = out->n_contrib.data(), a.last = last.data(), a.final_T = final_T.data();
     s.idx.resize(std::max<std::size_t>(1, raster::kBlendScratchPerEntry * static_cast<std::size_t>(e - b)));
     a.scratch = s.idx.data();
@@ -581,11 +587,13 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
 
 template <typename T>
 void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
-                                     RasterGradsT<T>* grads) {
+                                     const T* dL_ddepth_sq, RasterGradsT<T>* grads) {
   if (g.n != n) throw std::invalid_argument("rasterizer backward: model size differs from the last forward");
   if (cam.ref_erp_width > 0)
     throw std::logic_error("rasterizer backward: the last forward used RenderOptions::ref_erp_width (evaluation only)");
   if (!with_depth) dL_ddepth = nullptr;
+  if (dL_ddepth_sq && !with_depth_sq)
+    throw std::logic_error("rasterizer backward: a depth_sq gradient needs a forward with RenderOptions::render_depth_sq");
   const std::uint64_t total = slot_offset.empty() ? 0 : slot_offset[n];
   slot_grad.resize(total * raster::kNumGradSlots);
   const T wrap_w = cam.erp ? T(W) : T(0);
@@ -607,7 +615,7 @@ void RasterEngine<T>::Impl::backward(const GaussianSet<T>& g, const T* dL_drgb, 
     a.stride = W;
     a.wrap_w = tile_wrap(L, a.x0, a.tw, wrap_w);
     for (int c = 0; c < 3; ++c) a.bg[c] = T(opt.background[c]);
-    a.dL_drgb = dL_drgb, a.dL_dalpha = dL_dalpha, a.dL_ddepth = dL_ddepth;
+    a.dL_drgb = dL_drgb, a.dL_dalpha = dL_dalpha, a.dL_ddepth = dL_ddepth, a.dL_ddepth_sq = dL_ddepth_sq;
     a.last = last.data(), a.final_T = final_T.data();
     for (int k = 0; k < raster::kNumGradSlots; ++k) a.grad[k] = s.grad.data() + static_cast<std::size_t>(k) * m;
     const Clock::time_point tk = Clock::now();
@@ -700,8 +708,8 @@ void RasterEngine<T>::forward(const GaussianSet<T>& g, const CameraParams<T>& ca
 
 template <typename T>
 void RasterEngine<T>::backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
-                               RasterGradsT<T>* grads) {
-  impl_->backward(g, dL_drgb, dL_dalpha, dL_ddepth, grads);
+                               RasterGradsT<T>* grads, const T* dL_ddepth_sq) {
+  impl_->backward(g, dL_drgb, dL_dalpha, dL_ddepth, dL_ddepth_sq, grads);
 }
 
 template <typename T>

@@ -30,6 +30,10 @@ struct LossOptions {
   // pixels of unit error: one that explains little drifts to transparency and is pruned
   // (densify.min_opacity). 0 = off.
   float opacity_weight = 0.0f;
+  // Depth distortion (depth_distortion.h): + distortion_weight x mean over the pixels of
+  // alpha^2 x the relative range variance of the ray's blend weights, which pulls the layers
+  // a ray blends onto one surface. 0 = off.
+  float distortion_weight = 0.0f;
   void check() const;                // throws InputError naming the field
   bool uniform() const { return !cos_latitude_weighting && mask_top_fraction <= 0 && mask_bottom_fraction <= 0; }
 };

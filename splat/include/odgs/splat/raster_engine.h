@@ -45,6 +45,7 @@ struct RasterOutputT {
   int width = 0, height = 0;
   std::vector<T> rgb, alpha, depth;
   std::vector<T> median_depth;  // empty unless RenderOptions::render_median_depth
+  std::vector<T> depth_sq;      // empty unless RenderOptions::render_depth_sq
   std::vector<std::int32_t> n_contrib;
   std::vector<float> radius_px, radius_sphere_px, latitude;
   std::vector<std::uint8_t> visible;
@@ -89,9 +90,10 @@ class RasterEngine {
   void forward(const GaussianSet<T>& g, const raster::CameraParams<T>& cam, const RenderOptions& options,
                RasterOutputT<T>* out);
   // Gradients for the last forward (same Gaussians). Null image gradients = no loss on
-  // that output. Overwrites `grads` (resized to the model).
+  // that output (dL_ddepth_sq needs a forward with render_depth_sq). Overwrites `grads`
+  // (resized to the model).
   void backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
-                RasterGradsT<T>* grads);
+                RasterGradsT<T>* grads, const T* dL_ddepth_sq = nullptr);
   // Blend kernel used by the last forward (always kScalar for double).
   BlendKernel kernel_used() const;
   const StageTimes& stage_times() const;

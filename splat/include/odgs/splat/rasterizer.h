@@ -27,6 +27,10 @@ struct RenderOptions {
   bool render_depth = true;                 // false: depth output left empty (and no depth gradient)
   // Also output median depth (RenderOutput::median_depth). Forward only: it has no gradient.
   bool render_median_depth = false;
+  // Also output the second depth moment sum_i w_i r_i^2 (RenderOutput::depth_sq; needs
+  // render_depth): with alpha and depth it gives the blend-weighted depth variance along
+  // each ray, the depth-distortion regulariser's input (depth_distortion.h).
+  bool render_depth_sq = false;
   // --- added by the rasterizer helper (additive) ---
   // Per-Gaussian tile cap as a fraction of the tile grid: a footprint covering more tiles
   // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
@@ -79,6 +83,7 @@ struct RenderOutput {
   // that makes the ray more opaque than not; 0 where alpha never exceeds 0.5. Unlike the
   // expected depth it never mixes a semi-transparent front layer with the surface behind.
   std::vector<float> median_depth;
+  std::vector<float> depth_sq;  // H*W sum_i w_i r_i^2 (RenderOptions::render_depth_sq, else empty)
   std::vector<std::int32_t> n_contrib;  // H*W number of Gaussians blended
   // Per Gaussian (size N): screen radius in pixels (0 = not visible), latitude of the
   // mean in this camera (radians, 0 for pinhole), visibility flag.
@@ -98,6 +103,7 @@ struct ImageGradients {
   const float* dL_drgb = nullptr;    // H*W*3
   const float* dL_dalpha = nullptr;  // H*W
   const float* dL_ddepth = nullptr;  // H*W
+  const float* dL_ddepth_sq = nullptr;  // H*W (forward with render_depth_sq)
 };
 
 // Same layout as GaussianModel, plus the screen-space mean gradient for densification and

@@ -67,6 +67,12 @@ struct TrainerOptions {
   int weight_prune_interval = 3000;  // iterations between sweeps (scaled, >= 10 x weight_prune_views); 0 = off
   int weight_prune_views = 16;
   float min_blend_weight = 0.5f;
+  // Floor bound (floor_bound.h), only once a floor plane is set (set_floor_plane; `odgs
+  // train` fits one to the initial cloud under the training cameras): after every
+  // densification round the Gaussians under the floor by more than floor_tolerance x the
+  // nearest view's height are moved onto it, within floor_reach view heights of a view.
+  double floor_tolerance = 0.25;
+  double floor_reach = 1.0;
   void check() const;  // throws InputError naming the field
 };
 
@@ -86,6 +92,7 @@ struct StepResult {
   DensifyResult densify;
   std::size_t weight_pruned = 0;
   std::size_t size_pruned = 0;  // DensifyOptions::size_bound
+  std::size_t floor_moved = 0;  // moved onto the floor plane after this step's densification
   // dL/dxi of the view's pose for T_wc' = T_wc * Exp(xi), xi = (rho, phi) in the camera
   // frame (Rasterizer GaussianGradients::pose); the incremental mapper refines poses with it.
   std::array<double, 6> dL_dpose{};
@@ -93,6 +100,9 @@ struct StepResult {
   // `loss`, the mean relative range error at the samples used, and how many were used.
   double depth_loss = 0.0, depth_rel_error = 0.0;
   double opacity_loss = 0.0;  // the opacity sparsity term's share of `loss` (loss.opacity_weight)
+  // Depth distortion (loss.distortion_weight > 0): its share of `loss` and the mean relative
+  // range variance of the view's rays.
+  double distortion_loss = 0.0, distortion_rel_var = 0.0;
   std::size_t depth_samples = 0;
 };
 
@@ -193,6 +203,14 @@ class Trainer {
   // the same thread; not thread-safe).
   Rasterizer& rasterizer() { return *raster_; }
   GaussianModel& mutable_model() { return model_; }
+  // The floor plane the floor bound keeps Gaussians above (TrainerOptions::floor_tolerance);
+  // std::nullopt = none (the default). Throws std::invalid_argument for a plane without a
+  // finite unit normal. Scaled by apply_scale().
+  void set_floor_plane(const std::optional<Eigen::Vector4d>& floor);
+  const std::optional<Eigen::Vector4d>& floor_plane() const { return floor_; }
+  // Moves the Gaussians under the floor onto it now; returns how many (total: floor_moved()).
+  std::size_t move_gaussians_above_floor();
+  std::size_t floor_moved() const { return floor_moved_; }
 
   // Removes first every Gaussian with a non-finite parameter (remove_nonfinite).
   DensifyResult densify_and_prune(bool prune_big);
@@ -230,10 +248,12 @@ class Trainer {
   std::map<std::string, std::vector<float>> weight_cache_;
   GaussianModel model_;
   AdamOptimizer adam_;
+  std::optional<Eigen::Vector4d> floor_;
+  std::size_t floor_moved_ = 0;
   DensifyStats stats_;
   GaussianGradients grads_;
   RenderOutput render_;
-  std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_;
+  std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_, dL_ddepth_sq_;
   std::vector<int> order_;
   std::mt19937_64 rng_;
   long long iteration_ = 0;
