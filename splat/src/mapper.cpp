@@ -185,21 +185,14 @@ void IncrementalMapper::raise_sh_degree_on_schedule() {
   if (iterations_ % options_.sh_increase_interval == 0 && m.active_sh_degree < m.max_sh_degree) ++m.active_sh_degree;
 }
 
-std::vector<Eigen::Vector3d> IncrementalMapper::view_centres() const {
-  std::vector<Eigen::Vector3d> centres;
-  centres.reserve(trainer_.views().size());
-  for (const View& v : trainer_.views()) centres.push_back(v.T_wc.t);
-  return centres;
-}
-
 bool IncrementalMapper::floor_within_reach(const Eigen::Vector3d& y, const Eigen::Vector3d* extra_centre) const {
   if (options_.floor_reach <= 0 || !floor_w_) return true;
-  return splat::floor_within_reach(*floor_w_, view_centres(), options_.floor_reach, y, extra_centre);
+  return splat::floor_within_reach(*floor_w_, trainer_.view_centres(), options_.floor_reach, y, extra_centre);
 }
 
 std::size_t IncrementalMapper::move_gaussians_above_floor() {
   if (!options_.floor_bound || !floor_w_ || trainer_.views().empty()) return 0;
-  const std::size_t moved = splat::move_gaussians_above_floor(&trainer_.mutable_model(), *floor_w_, view_centres(),
+  const std::size_t moved = splat::move_gaussians_above_floor(&trainer_.mutable_model(), *floor_w_, trainer_.view_centres(),
                                                               options_.floor_tolerance, options_.floor_reach);
   floor_moved_ += moved;
   return moved;

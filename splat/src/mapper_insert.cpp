@@ -96,7 +96,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
   const Eigen::Vector3d floor_n = floor ? Eigen::Vector3d(floor_w_->head<3>()) : Eigen::Vector3d::UnitZ();
   const double cam_height = floor ? floor_n.dot(f.T_wc.t) + floor_w_->w() : 0.0;
   const double min_down = std::sin(options_.floor_min_depression_deg * M_PI / 180.0);
-  const std::vector<Eigen::Vector3d> centres = floor ? view_centres() : std::vector<Eigen::Vector3d>();
+  const std::vector<Eigen::Vector3d> centres = floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>();
   std::vector<std::pair<double, double>> scratch;
   for (int j = stride / 2; j < H; j += stride) {
     // Uniform on the sphere: an ERP row at latitude lat holds cos(lat) x W px of circumference.
@@ -132,8 +132,9 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       bool on_floor = false;
       if (floor && cam_height > 0) {
         const double down = -floor_n.dot(R_wc * b);  // > 0: the ray heads down
-        const Eigen::Vector3d floor_point = f.T_wc.t + R_wc * (b * (cam_height / down));
-        if (down > min_down && splat::floor_within_reach(*floor_w_, centres, options_.floor_reach, floor_point, &f.T_wc.t)) {
+        if (down > min_down &&
+            splat::floor_within_reach(*floor_w_, centres, options_.floor_reach,
+                                      f.T_wc.t + R_wc * (b * (cam_height / down)), &f.T_wc.t)) {
           const double t = cam_height / down;
           if (!(range > 0)) {
             range = t;

@@ -287,6 +287,13 @@ void Trainer::set_view_pose(int vi, const Pose& T_wc) {
   views_[vi].T_wc = T_wc;
 }
 
+std::vector<Eigen::Vector3d> Trainer::view_centres() const {
+  std::vector<Eigen::Vector3d> centres;
+  centres.reserve(views_.size());
+  for (const View& v : views_) centres.push_back(v.T_wc.t);
+  return centres;
+}
+
 void Trainer::set_floor_plane(const std::optional<Eigen::Vector4d>& floor) {
   if (floor && !valid_floor_plane(*floor))
     throw std::invalid_argument("Trainer::set_floor_plane: the plane needs a finite unit normal");
@@ -295,11 +302,8 @@ void Trainer::set_floor_plane(const std::optional<Eigen::Vector4d>& floor) {
 
 std::size_t Trainer::move_gaussians_above_floor() {
   if (!floor_ || views_.empty()) return 0;
-  std::vector<Eigen::Vector3d> centres;
-  centres.reserve(views_.size());
-  for (const View& v : views_) centres.push_back(v.T_wc.t);
-  const std::size_t moved =
-      splat::move_gaussians_above_floor(&model_, *floor_, centres, options_.floor_tolerance, options_.floor_reach);
+  const std::size_t moved = splat::move_gaussians_above_floor(&model_, *floor_, view_centres(), options_.floor_tolerance,
+                                                              options_.floor_reach);
   floor_moved_ += moved;
   return moved;
 }

@@ -183,7 +183,6 @@ class IncrementalMapper {
   // Whether a point on the floor plane is within MapperOptions::floor_reach of a view
   // centre (always true when floor_reach is 0). `extra_centre` counts as a view too.
   bool floor_within_reach(const Eigen::Vector3d& floor_point, const Eigen::Vector3d* extra_centre = nullptr) const;
-  std::vector<Eigen::Vector3d> view_centres() const;  // the training views' camera centres
   const MapperOptions& options() const { return options_; }
 
  private:

@@ -159,6 +159,7 @@ class Trainer {
   // unless set_extent() fixed it.
   void add_view(View view);
   const std::vector<View>& views() const { return views_; }
+  std::vector<Eigen::Vector3d> view_centres() const;  // the views' camera centres, in view order
   void set_extent(float extent);
   float extent() const;
 
