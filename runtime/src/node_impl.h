@@ -50,6 +50,7 @@ struct MetricScaleState {
   int at_keyframes = 0;
   int updates = 0;           // re-estimates applied after the first
   double camera_height_spread = 0.0;
+  std::int64_t carried_points_rescaled = 0;  // points of a held-out keyframe waiting for the next frame when a fix came
 };
 
 struct MappingNode::Impl {

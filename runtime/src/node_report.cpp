@@ -157,6 +157,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   scale["applied_scale"] = n.scale.scale;
   scale["at_keyframes"] = n.scale.at_keyframes;
   scale["re_estimates_applied"] = n.scale.updates;
+  scale["carried_points_rescaled"] = n.scale.carried_points_rescaled;
   scale["note"] = n.opt.poses == "gt" ? "ground-truth poses: metric"
                   : n.scale.applied   ? "scaled to metres from the camera height above the floor"
                   : n.opt.camera_height > 0 ? "camera height given but no floor found yet: " + n.scale.reason

@@ -118,6 +118,7 @@ void MappingNode::Impl::maybe_fix_scale(bool end_of_stream) {
   // Likewise the points of a keyframe whose own frame was not sent (held out): they travel
   // with the next frame, which the mapper reads after the scale message.
   for (Eigen::Vector3d& p : carry.points_w) p *= e.scale;
+  scale.carried_points_rescaled += static_cast<std::int64_t>(carry.points_w.size());
   scale.scale *= e.scale;
   scale.updates += scale.applied ? 1 : 0;
   scale.applied = true;

@@ -2,6 +2,7 @@
 // thresholds, bounded memory under a fast source, metric scale, checkpoints and resume.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <filesystem>
@@ -215,27 +216,73 @@ TEST(MappingNode, MetricScaleFromTheCameraHeight) {
   EXPECT_NEAR(r["trajectory"]["sim3_scale"].get<double>(), 1.0, 0.04);
 }
 
+// Median over a checkpoint's views of (range sample / the log's ray-cast range at its pixel),
+// per view that carries range samples: the units each view's depth samples are in.
+std::vector<double> range_sample_ratios(const splat::MapCheckpoint& c, const std::string& log) {
+  const Log360 l = read_log(log);
+  std::map<std::string, std::string> depth_of;
+  for (const auto& f : l.frames) depth_of[f.name] = f.depth_path;
+  std::vector<double> medians;
+  for (const auto& v : c.views) {
+    if (v.depth_points.empty()) continue;
+    const cv::Mat gt = read_depth_png(depth_of.at(v.name));
+    const Equirectangular cam(gt.cols, gt.rows);
+    std::vector<double> ratios;
+    for (const Eigen::Vector3f& p : v.depth_points) {
+      Eigen::Vector2d px;
+      if (!cam.project(p.cast<double>(), &px) || !cam.in_image(px)) continue;
+      const float r = gt.at<float>(static_cast<int>(px.y()), static_cast<int>(px.x()));
+      if (r > 0) ratios.push_back(p.norm() / r);
+    }
+    if (ratios.empty()) continue;
+    std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+    medians.push_back(ratios[ratios.size() / 2]);
+  }
+  return medians;
+}
+
 // Scaling must not bend the map: the same log with and without a camera height (metric and
 // arbitrary scale) gives the same floor. The floor plane the tracking thread hands the mapper
 // with every frame used to stay in the units before a scale fix until the next keyframe's
 // refit: the floor bound then moved the floor's Gaussians to 1/scale of their distance (on
 // oa-ego-A a phantom floor 0.59 m under a camera 1.4 m high). Densifying every fifth
-// iteration makes the floor bound run inside those frames for sure.
+// iteration makes the floor bound run inside those frames for sure. Holding out every 4th
+// frame puts the first fix on a held-out keyframe, whose points travel with the next frame:
+// they are scaled too (checked through every view's range samples in the final checkpoint).
 TEST(MappingNode, MetricScalingKeepsTheFloorWhereItIs) {
   const std::string log = log_dir("ego_scale", "ego", 42);
   splat::MapperOptions m;
   m.densify_start = 10;
   m.densify_interval = 5;
   Json reports[2];
+  fs::path out_dir_of_metric;
   for (int metric = 0; metric < 2; ++metric) {
     const fs::path out = out_dir(metric ? "floor_metric" : "floor_plain");
+    if (metric) out_dir_of_metric = out;
     NodeOptions o = node_options(out);
     o.camera_height = metric ? 1.0 : 0.0;
     o.write_images = false;
     o.refine_iterations = 20;
+    o.hold_out_every = 4;
     ASSERT_EQ(run_node(log, o, m).exit_code, 0);
     reports[metric] = read_json(out / "report.json");
     ASSERT_EQ(reports[metric]["scale"]["metric"].get<bool>(), metric == 1);
+  }
+  // The first fix lands on a held-out keyframe (frame 12 of this log, held out every 4th):
+  // its points wait for the next frame and must be scaled with the front end while they wait.
+  EXPECT_GT(reports[1]["scale"]["carried_points_rescaled"].get<long long>(), 0)
+      << "the scale fix no longer lands on a held-out keyframe: choose another hold-out spacing";
+  // Every view's range samples (the front end's points, in the view's camera frame) are in
+  // the map's metres: one view's left in the front end's old units sits at 1/scale.
+  const std::vector<double> ratios = range_sample_ratios(splat::load_checkpoint((out_dir_of_metric / "checkpoint.odgs").string()), log);
+  ASSERT_GT(ratios.size(), 5u);
+  std::vector<double> sorted = ratios;
+  std::sort(sorted.begin(), sorted.end());
+  const double typical = sorted[sorted.size() / 2];
+  EXPECT_NEAR(typical, 1.0, 0.1);  // the metric fix itself (measured 1.02)
+  for (std::size_t i = 0; i < ratios.size(); ++i) {
+    // measured 0.96 .. 1.14 x typical; a view left in the old units: 0.31
+    EXPECT_NEAR(ratios[i] / typical, 1.0, 0.3) << "view " << i << " of " << ratios.size() << ": range samples / true range";
   }
   const double below_plain = reports[0]["depth"]["below_30"]["median_rel_error"].get<double>();
   const double below = reports[1]["depth"]["below_30"]["median_rel_error"].get<double>();
