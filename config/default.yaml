@@ -97,6 +97,11 @@ train:
     growth_fraction: 0.5        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
                                 # (0 = all at once). 10 minutes at 20k, after the screen-prune change: +0.25 / +0.39 dB held-out
                                 # (oa-ego-A 34.87, oa-roam-A 32.87 dB; README "10-minute runs of today's defaults")
+    growth_stop_gain: 0.0       # automatic end of growth: stop growing once a doubling of the Gaussians bought less than this
+                                # training-loss reduction (loss units, ~ mean |error|) over the last growth_stop_rounds rounds (0 = off).
+                                # Off: 0.03 gives oa-ego-A 58k Gaussians instead of 223k for -1.1 dB held-out and a broken floor
+                                # (4000 iterations; README "Automatic end of growth")
+    growth_stop_rounds: 5       # ... over this many densification rounds, after as many settling ones (>= 2; restarted at an opacity reset)
     explained_l1: 0.0           # no densification of Gaussians whose views' mean L1 is below this (0 = off)
     weight_prune_interval: 3000 # sweep for Gaussians with negligible blending weight every N iterations (scaled, >= 10 x weight_prune_views; 0 = off)
     weight_prune_views: 16      # training views rendered per sweep

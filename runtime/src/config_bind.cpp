@@ -167,6 +167,8 @@ void densify_fields(V& v, O& o) {
   v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);
   v("growth_fraction", o.densify.growth_fraction);
+  v("growth_stop_gain", o.densify.growth_stop_gain);
+  v("growth_stop_rounds", o.densify.growth_stop_rounds);
   v("explained_l1", o.densify.explained_l1);
   v("weight_prune_interval", o.weight_prune_interval);
   v("weight_prune_views", o.weight_prune_views);

@@ -92,6 +92,13 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   } else {
     j["floor"] = nullptr;
   }
+  const splat::GrowthStop& gs = trainer.growth_stop();
+  j["growth_stop"] = gs.enabled() ? Json{{"min_gain_per_doubling", trainer.options().densify.growth_stop_gain},
+                                         {"rounds", trainer.options().densify.growth_stop_rounds},
+                                         {"stopped_at_iteration", gs.stopped() ? Json(gs.stopped_at()) : Json(nullptr)},
+                                         {"gaussians_at_stop", gs.stopped() ? Json(gs.count_at_stop()) : Json(nullptr)},
+                                         {"last_gain_per_doubling", number_or_null(gs.last_gain())}}
+                                  : Json(nullptr);
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["size_bound_removed"] = trainer.size_bound_removed();
   j["num_train_views"] = trainer.views().size();

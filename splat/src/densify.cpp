@@ -44,6 +44,8 @@ void DensifyOptions::check() const {
   if (!(size_bound >= 0) || !std::isfinite(size_bound)) fail("size_bound", "must be finite and >= 0");
   if (explained_l1 < 0) fail("explained_l1", "must be >= 0");
   if (!(growth_fraction >= 0 && growth_fraction <= 1)) fail("growth_fraction", "must be in [0, 1]");
+  if (!(growth_stop_gain >= 0) || !std::isfinite(growth_stop_gain)) fail("growth_stop_gain", "must be finite and >= 0");
+  if (growth_stop_rounds < 2) fail("growth_stop_rounds", "must be >= 2");
 }
 
 float latitude_threshold(float latitude, const DensifyOptions& o) {

@@ -48,7 +48,11 @@ void TrainerOptions::check() const {
 }
 
 Trainer::Trainer(const TrainerOptions& options, std::unique_ptr<Rasterizer> rasterizer)
-    : options_(options), raster_(std::move(rasterizer)), adam_(options.adam), rng_(options.seed) {
+    : options_(options),
+      raster_(std::move(rasterizer)),
+      adam_(options.adam),
+      rng_(options.seed),
+      growth_stop_(options.densify.growth_stop_gain, std::max(2, options.densify.growth_stop_rounds)) {
   options_.check();
   if (!raster_) throw std::invalid_argument("Trainer: null rasterizer");
   schedule_length_ = options_.reference_iterations;
@@ -162,6 +166,8 @@ StepResult Trainer::step() {
   const long long stop = scaled(d.stop_iteration);
   --iteration_;  // fit_view counts the iteration
   StepResult r = fit_view(vi, FitPlan{lr.mean, iteration_ + 1 < stop});
+  round_loss_sum_ += r.loss - r.depth_loss - r.opacity_loss - r.distortion_loss;  // photometric
+  ++round_loss_n_;
 
   auto t0 = Clock::now();
   // The events are evaluated at every iteration (PeriodicEvent tracks the multiples), used
@@ -174,11 +180,16 @@ StepResult Trainer::step() {
                        std::max<long long>(options_.min_opacity_reset_interval, scaled(d.opacity_reset_interval)));
   if (iteration_ < stop) {
     if (iteration_ > scaled(d.start_iteration) && densify_tick) {
+      if (round_loss_n_ > 0) growth_stop_.observe(iteration_, round_loss_sum_ / round_loss_n_, model_.size());
+      round_loss_sum_ = 0.0, round_loss_n_ = 0;
       r.densify = densify_and_prune(iteration_ > scaled(d.big_prune_after));
       r.densified = true;
       r.floor_moved = move_gaussians_above_floor();
     }
-    if (reset_tick) reset_opacity(&model_, &adam_, d.reset_opacity);
+    if (reset_tick) {
+      reset_opacity(&model_, &adam_, d.reset_opacity);
+      growth_stop_.restart();
+    }
   }
   if (d.size_bound > 0 && densify_tick) {
     r.size_pruned = prune_larger_than(&model_, &adam_, &stats_, d.size_bound * ext);
@@ -341,6 +352,10 @@ std::size_t Trainer::remove_nonfinite() {
 
 std::size_t Trainer::budget_now() const {
   const DensifyOptions& d = options_.densify;
+  if (growth_stop_.stopped()) {
+    const std::size_t at_stop = std::max<std::size_t>(1, growth_stop_.count_at_stop());
+    return d.max_gaussians == 0 ? at_stop : std::min(d.max_gaussians, at_stop);
+  }
   if (d.max_gaussians == 0 || d.growth_fraction <= 0.0f) return d.max_gaussians;
   const std::size_t base = growth_base_ ? std::min(*growth_base_, d.max_gaussians) : std::min(model_.size(), d.max_gaussians);
   const long long start = scaled(d.start_iteration), stop = scaled(d.stop_iteration);
@@ -354,6 +369,9 @@ DensifyResult Trainer::densify_and_prune(bool prune_big) {
   if (!growth_base_) growth_base_ = model_.size();  // where the growth schedule starts
   DensifyOptions d = options_.densify;
   d.max_gaussians = budget_now();
+  // A cap that only the automatic stop set is the scene's own count, not a budget that forces
+  // larger Gaussians: the screen-size prune stays as without a cap (re-filled by densification).
+  if (options_.densify.max_gaussians == 0) d.screen_prune_with_budget = true;
   return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
 }
 

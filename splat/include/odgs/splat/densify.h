@@ -54,6 +54,12 @@ struct DensifyOptions {
   // by keyframes).
   float growth_fraction = 0.5f;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
+  // Automatic end of growth (Trainer, GrowthStop): once a doubling of the count bought less
+  // than growth_stop_gain of training loss over the last growth_stop_rounds densification rounds,
+  // the count at that round becomes the cap for the rest of the run (pruning and re-filling
+  // go on, the screen-size prune included). 0 = off.
+  float growth_stop_gain = 0.0f;
+  int growth_stop_rounds = 5;
   void check() const;                 // throws InputError naming the field
 };
 

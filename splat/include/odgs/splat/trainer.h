@@ -22,6 +22,7 @@
 
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/densify.h"
+#include "odgs/splat/growth_stop.h"
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/loss.h"
@@ -221,6 +222,8 @@ class Trainer {
   // round and before save(); returns how many were removed now (total: nonfinite_removed()).
   std::size_t remove_nonfinite();
   std::size_t nonfinite_removed() const { return nonfinite_removed_; }
+  // The automatic end of growth (DensifyOptions::growth_stop_gain): when and at what count.
+  const GrowthStop& growth_stop() const { return growth_stop_; }
   // Gaussians removed by DensifyOptions::size_bound so far.
   std::size_t size_bound_removed() const { return size_bound_removed_; }
   // Blending-weight sweep (see TrainerOptions); returns the number pruned.
@@ -263,6 +266,9 @@ class Trainer {
   std::size_t nonfinite_removed_ = 0;
   std::size_t size_bound_removed_ = 0;
   std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
+  GrowthStop growth_stop_;                   // DensifyOptions::growth_stop_gain
+  double round_loss_sum_ = 0.0;              // photometric loss since the last densification round
+  long long round_loss_n_ = 0;
   PeriodicEvent sh_event_, densify_event_, reset_event_, weight_prune_event_;
   TrainerTimings timings_;
 };
