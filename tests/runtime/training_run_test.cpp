@@ -63,9 +63,10 @@ const Dataset& tiny_dataset() {
   return ds;
 }
 
-std::unique_ptr<Trainer> tiny_trainer() {
+std::unique_ptr<Trainer> tiny_trainer(float growth_stop_gain = 0.0f) {
   TrainerOptions o;
   o.render.threads = 2;
+  o.densify.growth_stop_gain = growth_stop_gain;
   auto t = std::make_unique<Trainer>(o, make_cpu_rasterizer());
   for (const auto& v : tiny_dataset().train) t->add_view(v);
   Eigen::AlignedBox3f box = camera_bounds(t->views());
@@ -260,6 +261,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_THAT(text, HasSubstr("\n  \"face_size\": null,\n"));
   EXPECT_THAT(text, HasSubstr("\n  \"depth\": null,\n"));  // no depth figures were given
   EXPECT_THAT(text, HasSubstr("\n  \"floor\": null,\n"));  // no floor fit (train.floor.fit off)
+  EXPECT_THAT(text, HasSubstr("\n  \"growth_stop\": null,\n"));  // train.densify.growth_stop_gain off
   EXPECT_THAT(text, HasSubstr("\"time_breakdown_s_per_it\": {\"render\": "));
   // A top-level key on its own line, 2 spaces in (json_text's layout).
   EXPECT_TRUE(std::regex_search(text, std::regex("\n  \"psnr\": [0-9.]+,\n")));
@@ -269,11 +271,23 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
                                             "num_gaussians", "bytes_per_gaussian", "map_file_bytes", "depth", "floor",
-                                            "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "growth_stop", "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));
   EXPECT_EQ(j["loss_definition"], "(1 - l) L1 + l (1 - SSIM), l = 0.2, uniform pixel weights");
+  {  // With the automatic end of growth on: its settings, and null until it stops.
+    auto with_stop = tiny_trainer(0.02f);
+    with_stop->step();
+    write_metrics_report(out.string(), *with_stop, info, test, persp);
+    const Json g = Json::parse(slurp(out / "metrics.json"))["growth_stop"];
+    EXPECT_DOUBLE_EQ(g["min_gain_per_doubling"].get<double>(), 0.02f);
+    EXPECT_EQ(g["rounds"].get<int>(), 5);
+    EXPECT_TRUE(g["stopped_at_iteration"].is_null());
+    EXPECT_TRUE(g["gaussians_at_stop"].is_null());
+    EXPECT_TRUE(g["last_gain_per_doubling"].is_null());
+    write_metrics_report(out.string(), *trainer, info, test, persp);  // the file the checks below read
+  }
   EXPECT_EQ(j["test_views"].size(), 2u);
   EXPECT_EQ(j["persp_views"].size(), 8u);
   EXPECT_TRUE(j["lpips"].is_null());
