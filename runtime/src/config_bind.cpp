@@ -168,6 +168,7 @@ void densify_fields(V& v, O& o) {
   v("max_gaussians", o.densify.max_gaussians);
   v("growth_fraction", o.densify.growth_fraction);
   v("growth_stop_gain", o.densify.growth_stop_gain);
+  v("split_by_exchange", o.densify.split_by_exchange);
   v("growth_stop_rounds", o.densify.growth_stop_rounds);
   v("explained_l1", o.densify.explained_l1);
   v("weight_prune_interval", o.weight_prune_interval);

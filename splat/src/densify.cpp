@@ -137,18 +137,40 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
     score[i] = g / stats->threshold[i];
     candidates.push_back(i);
   }
+  const float dense_size = options.percent_dense * extent;
+  std::vector<std::uint8_t> keep(n, 1);
   // Budget: each clone or split adds one Gaussian net; strongest gradients first.
   if (options.max_gaussians > 0) {
     const std::size_t room = options.max_gaussians > n ? options.max_gaussians - n : 0;
     if (candidates.size() > room) {
       std::stable_sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return score[a] > score[b]; });
-      result.skipped_budget = candidates.size() - room;
+      std::vector<std::size_t> dropped(candidates.begin() + static_cast<std::ptrdiff_t>(room), candidates.end());
       candidates.resize(room);
+      if (options.split_by_exchange) {
+        // A split left out by the budget replaces the least opaque Gaussian that is no
+        // candidate, when that one is less opaque than the split parent.
+        std::vector<std::uint8_t> is_candidate(n, 0);
+        for (const std::size_t i : candidates) is_candidate[i] = 1;
+        for (const std::size_t i : dropped) is_candidate[i] = 1;
+        std::vector<std::size_t> weakest;
+        for (std::size_t i = 0; i < n; ++i)
+          if (!is_candidate[i]) weakest.push_back(i);
+        std::sort(weakest.begin(), weakest.end(), [&](std::size_t a, std::size_t b) {
+          return model->opacity[a] < model->opacity[b] || (model->opacity[a] == model->opacity[b] && a < b);
+        });
+        std::size_t next = 0;
+        for (const std::size_t i : dropped) {
+          if (max_scale_of(*model, i) <= dense_size) continue;  // clones stay within the budget
+          if (next >= weakest.size() || !(model->opacity[weakest[next]] < model->opacity[i])) break;
+          keep[weakest[next++]] = 0;
+          candidates.push_back(i);
+          ++result.exchanged;
+        }
+      }
+      result.skipped_budget = dropped.size() - result.exchanged;
       std::sort(candidates.begin(), candidates.end());
     }
   }
-  const float dense_size = options.percent_dense * extent;
-  std::vector<std::uint8_t> keep(n, 1);
   std::normal_distribution<float> normal(0.0f, 1.0f);
   GaussianModel added;
   added.max_sh_degree = model->max_sh_degree;

@@ -198,3 +198,46 @@ TEST(TrainDensify, NoDensificationWhereTheErrorIsExplained) {
   r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);
   EXPECT_EQ(r.cloned, 9u);
 }
+
+namespace {
+
+// At the budget (split_by_exchange): a large, opaque split candidate left out by the budget
+// replaces the least opaque Gaussian that is no candidate, never a more opaque one, and the
+// count stays at the budget.
+TEST(TrainDensify, SplitAtTheBudgetReplacesALessOpaqueGaussian) {
+  for (const bool exchange : {false, true}) {
+    DensifyOptions o;
+    o.max_gaussians = 9;  // the grid's count: no room
+    o.split_by_exchange = exchange;
+    GridState st;
+    auto& [m, adam, stats] = st;
+    for (std::size_t i = 0; i < m.size(); ++i) m.opacity[i] = inverse_sigmoid(0.5f);
+    m.opacity[3] = inverse_sigmoid(0.05f);  // the least opaque: the one to give way
+    m.opacity[6] = inverse_sigmoid(0.1f);
+    m.opacity[4] = inverse_sigmoid(0.9f);   // the split parent
+    m.log_scale[4 * 3] = std::log(2.0f);    // > percent_dense x extent (0.2 m): a split
+    m.opacity[5] = inverse_sigmoid(0.02f);  // a second split candidate, less opaque than every other
+    m.log_scale[5 * 3] = std::log(2.0f);
+    std::vector<float> g(m.size(), 0.0f);
+    g[4] = g[5] = 5e-4f;  // both above the threshold, no room for either
+    feed(&stats, g, o);
+    std::mt19937_64 rng(1);
+    const DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, false, &rng);
+    EXPECT_EQ(m.size(), 9u);
+    EXPECT_TRUE(adam.consistent_with(m));
+    EXPECT_EQ(r.exchanged, exchange ? 1u : 0u);
+    EXPECT_EQ(r.split, exchange ? 1u : 0u);
+    EXPECT_EQ(r.skipped_budget, exchange ? 1u : 2u);
+    std::vector<float> alphas;
+    for (std::size_t i = 0; i < m.size(); ++i) alphas.push_back(sigmoid(m.opacity[i]));
+    auto count_near = [&](float a) {
+      return std::count_if(alphas.begin(), alphas.end(), [a](float x) { return std::abs(x - a) < 1e-4f; });
+    };
+    EXPECT_EQ(count_near(0.05f), exchange ? 0 : 1) << "the least opaque non-candidate gives way";
+    EXPECT_EQ(count_near(0.1f), 1) << "only one";
+    EXPECT_EQ(count_near(0.02f), 1) << "the weak split candidate does not split (nothing less opaque to replace)";
+    EXPECT_EQ(count_near(0.9f), exchange ? 2 : 1) << "the parent's two children";
+  }
+}
+
+}  // namespace

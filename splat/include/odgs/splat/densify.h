@@ -53,6 +53,9 @@ struct DensifyOptions {
   // oa-ego-A / oa-roam-A (README, trainer section). The mapping node sets it to 0 (its map grows
   // by keyframes).
   float growth_fraction = 0.5f;
+  // At the budget, a split candidate left out replaces the least opaque non-candidate Gaussian
+  // when that one is less opaque than the split parent (a split is net +1).
+  bool split_by_exchange = false;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
   // Automatic end of growth (Trainer, GrowthStop): once a doubling of the count bought less
   // than growth_stop_gain of training loss over the last growth_stop_rounds densification rounds,
@@ -83,6 +86,7 @@ struct DensifyStats {
 
 struct DensifyResult {
   std::size_t cloned = 0, split = 0, pruned = 0, skipped_explained = 0, skipped_budget = 0;
+  std::size_t exchanged = 0;  // splits admitted at the budget for the removal of a less opaque Gaussian
 };
 
 // Latitude-aware threshold (latitude in radians).

@@ -97,6 +97,9 @@ train:
     growth_fraction: 0.5        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
                                 # (0 = all at once). 10 minutes at 20k, after the screen-prune change: +0.25 / +0.39 dB held-out
                                 # (oa-ego-A 34.87, oa-roam-A 32.87 dB; README "10-minute runs of today's defaults")
+    split_by_exchange: false    # at the budget, a split left out replaces the least opaque non-candidate Gaussian when that one is
+                                # less opaque than the split parent (a split is net +1). Off until measured at 10 minutes and in the node:
+                                # at 20k, 4000 iterations +0.73 / +0.76 dB held-out (oa-ego-A / oa-roam-A; README "Split by exchange")
     growth_stop_gain: 0.0       # automatic end of growth: stop growing once a doubling of the Gaussians bought less than this
                                 # training-loss reduction (loss units, ~ mean |error|) over the last growth_stop_rounds rounds (0 = off).
                                 # Off: 0.03 gives oa-ego-A 58k Gaussians instead of 223k for -1.1 dB held-out and a broken floor
