@@ -88,7 +88,10 @@ train:
     big_prune_after: 3000       # screen/world size pruning only after this iteration
     prune_max_screen_radius: 20.0  # prune when the max radius on the view sphere exceeds this (pixels at the equator's scale: in ERP
                                 # pixels a Gaussian near a pole is sec(lat) wider than its angle; 0 = off)
-    prune_screen_with_budget: false  # also under a Gaussian budget (max_gaussians, node.max_gaussians): a budget forces larger
+    split_screen_large: false   # split those Gaussians instead of pruning them, with or without a budget (ahead of the
+                                # gradient candidates, larger first). Off: oa-ego-A at 75k, 10 minutes +1.5 dB held-out, +2.4 dB
+                                # perspective, but oa-roam-A at 20k -1.0 / -1.3 dB (README "Why budgeted maps lose perspective views")
+    prune_screen_with_budget: false  # without split_screen_large: also prune them under a Gaussian budget (max_gaussians, node.max_gaussians): a budget forces larger
                                 # Gaussians and cannot regrow what the prune removes (README "Screen-size prune")
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
@@ -97,9 +100,9 @@ train:
     growth_fraction: 0.5        # with a budget, its cap grows linearly to max_gaussians over this share of the densification window
                                 # (0 = all at once). 10 minutes at 20k, after the screen-prune change: +0.25 / +0.39 dB held-out
                                 # (oa-ego-A 34.87, oa-roam-A 32.87 dB; README "10-minute runs of today's defaults")
-    split_by_exchange: false    # at the budget, a split left out replaces the least opaque non-candidate Gaussian when that one is
-                                # less opaque than the split parent (a split is net +1). Off until measured at 10 minutes and in the node:
-                                # at 20k, 4000 iterations +0.73 / +0.76 dB held-out (oa-ego-A / oa-roam-A; README "Split by exchange")
+    split_by_exchange: true     # at the budget, a split left out replaces the least opaque non-candidate Gaussian when that one is
+                                # less opaque than the split parent (a split is net +1). 10 minutes: +0.45 / +0.57 dB held-out at 20k,
+                                # +0.9 dB at 75k (oa-ego-A / oa-roam-A); node on oa-roam-A +0.27 dB (README "Split by exchange")
     growth_stop_gain: 0.0       # automatic end of growth: stop growing once a doubling of the Gaussians bought less than this
                                 # training-loss reduction (loss units, ~ mean |error|) over the last growth_stop_rounds rounds (0 = off).
                                 # Off: 0.03 gives oa-ego-A 58k Gaussians instead of 223k for -1.1 dB held-out and a broken floor

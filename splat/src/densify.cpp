@@ -20,6 +20,10 @@ void keep_rows(std::vector<T>* v, const std::vector<std::uint8_t>& keep) {
   v->resize(out);
 }
 
+// Score per pixel of radius of a candidate added for its screen size: far above any gradient
+// ratio g / tau, and larger radii first.
+constexpr float kScreenLargeScore = 1e9f;
+
 float max_scale_of(const GaussianModel& m, std::size_t i) {
   const float* s = &m.log_scale[i * 3];
   return std::exp(std::max(s[0], std::max(s[1], s[2])));
@@ -138,6 +142,22 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
     candidates.push_back(i);
   }
   const float dense_size = options.percent_dense * extent;
+  // Gaussians above the screen radius: split (ahead of every gradient candidate, the largest
+  // first) or pruned (below; under a budget only when asked). A Gaussian of clone size (near a
+  // camera) would only be copied: left alone by the split.
+  const bool screen_split = options.screen_split && options.max_screen_radius > 0;
+  const bool screen_prune = !screen_split && options.max_screen_radius > 0 &&
+                            (options.max_gaussians == 0 || options.screen_prune_with_budget);
+  if (prune_big && screen_split) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (score[i] > 0.0f || !(stats->max_radius[i] > options.max_screen_radius)) continue;
+      if (max_scale_of(*model, i) <= dense_size) continue;
+      score[i] = kScreenLargeScore * stats->max_radius[i];
+      candidates.push_back(i);
+      ++result.screen_large;
+    }
+    std::sort(candidates.begin(), candidates.end());
+  }
   std::vector<std::uint8_t> keep(n, 1);
   // Budget: each clone or split adds one Gaussian net; strongest gradients first.
   if (options.max_gaussians > 0) {
@@ -208,8 +228,6 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
   keep.resize(n + n_added, 1);
   // Prune: low opacity; after big_prune_after also huge screen or world footprint.
   const float min_logit = options.min_opacity > 0 ? inverse_sigmoid(options.min_opacity) : -INFINITY;
-  const bool screen_prune =
-      options.max_screen_radius > 0 && (options.max_gaussians == 0 || options.screen_prune_with_budget);
   for (std::size_t i = 0; i < model->size(); ++i) {
     if (!keep[i]) continue;
     bool prune = model->opacity[i] < min_logit || !std::isfinite(model->opacity[i]);

@@ -183,6 +183,45 @@ TEST(TrainDensify, ScreenSizePruneOnlyWithoutABudgetUnlessAsked) {
   }
 }
 
+// With screen_split, a Gaussian above max_screen_radius is split (not pruned) once prune_big,
+// under a budget ahead of a gradient candidate when the room holds one split only; a
+// clone-sized one with the same radius is left alone; without prune_big nothing happens.
+TEST(TrainDensify, ScreenLargeGaussiansAreSplitWhenAsked) {
+  for (const bool split_flag : {false, true})
+    for (const bool prune_big : {false, true}) {
+      DensifyOptions o;
+      o.max_gaussians = 10;  // room for one split (net +1)
+      o.screen_split = split_flag;
+      GridState st;
+      auto& [m, adam, stats] = st;
+      m.log_scale[7 * 3] = std::log(2.0f);  // > percent_dense x extent (0.2 m): would split
+      m.log_scale[1 * 3] = std::log(2.0f);  // a gradient split candidate of the same size
+      std::vector<float> g(m.size(), 0.0f);
+      g[1] = 5e-4f;
+      feed(&stats, g, o);
+      stats.max_radius[7] = 50.0f;  // above max_screen_radius (20 px), no gradient
+      stats.max_radius[0] = 50.0f;  // as large on screen, but of clone size (k-NN scale 0.115 m)
+      const float clone_sized = m.log_scale[0];
+      std::mt19937_64 rng(1);
+      const DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, prune_big, &rng);
+      const bool active = split_flag && prune_big;
+      SCOPED_TRACE(testing::Message() << "flag " << split_flag << ", prune_big " << prune_big);
+      EXPECT_EQ(r.screen_large, active ? 1u : 0u);
+      EXPECT_EQ(r.split, 1u);
+      EXPECT_EQ(r.pruned, 0u) << "never the screen-size prune under a budget";
+      EXPECT_EQ(r.skipped_budget, active ? 1u : 0u) << "the gradient candidate waits when the large one goes first";
+      EXPECT_EQ(m.size(), 10u);
+      EXPECT_TRUE(adam.consistent_with(m));
+      // Which one was split: the one left keeps its 2 m scale at its own place.
+      std::vector<float> kept_at_x;  // x of the unsplit 2 m Gaussians (grid x: 0 for #1, 0.2 m for #7)
+      for (std::size_t i = 0; i < m.size(); ++i)
+        if (std::abs(std::exp(m.log_scale[i * 3]) - 2.0f) < 1e-4f) kept_at_x.push_back(m.mean[i * 3]);
+      ASSERT_EQ(kept_at_x.size(), 1u);
+      EXPECT_NEAR(kept_at_x[0], active ? 0.0f : 0.2f, 1e-6f) << (active ? "#7 split first" : "#1 split (gradient)");
+      EXPECT_EQ(m.log_scale[0], clone_sized) << "the clone-sized one is left as it was (#0 keeps its place)";
+    }
+}
+
 TEST(TrainDensify, NoDensificationWhereTheErrorIsExplained) {
   DensifyOptions o;
   o.explained_l1 = 0.2f;  // the fed views have L1 0.1: already explained

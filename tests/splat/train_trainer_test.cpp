@@ -233,7 +233,9 @@ TEST(TrainTrainer, BudgetGrowsOnItsScheduleAndIsNeverExceeded) {
     const StepResult r = trainer.step();
     ASSERT_LE(r.num_gaussians, o.densify.max_gaussians) << "iteration " << r.iteration;
     if (r.densified) {
-      if (base == 0) base = trainer.model().size() - r.densify.cloned - r.densify.split + r.densify.pruned;
+      // The count before this first round (an exchange removes one Gaussian per admitted split).
+      if (base == 0)
+        base = trainer.model().size() - r.densify.cloned - r.densify.split + r.densify.pruned + r.densify.exchanged;
       const double progress = std::clamp(double(r.iteration - start) / ramp, 0.0, 1.0);
       const std::size_t cap = base + std::size_t(std::floor(progress * double(o.densify.max_gaussians - base)));
       EXPECT_EQ(trainer.budget_now(), cap) << "iteration " << r.iteration;

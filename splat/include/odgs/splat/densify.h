@@ -36,6 +36,11 @@ struct DensifyOptions {
   // iterations: 30.01 dB held-out and a 20 % depth median with it, 31.64 dB and 4.6 % without;
   // README "Screen-size prune").
   bool screen_prune_with_budget = false;
+  // Split the Gaussians above max_screen_radius instead of pruning them, with or without a
+  // budget (after big_prune_after, ahead of the gradient candidates, larger first; at the budget
+  // with split_by_exchange they take the room of less opaque Gaussians). 3DGS prunes them and
+  // lets densification regrow the surface, which a budget cannot.
+  bool screen_split = false;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
@@ -54,8 +59,9 @@ struct DensifyOptions {
   // by keyframes).
   float growth_fraction = 0.5f;
   // At the budget, a split candidate left out replaces the least opaque non-candidate Gaussian
-  // when that one is less opaque than the split parent (a split is net +1).
-  bool split_by_exchange = false;
+  // when that one is less opaque than the split parent (a split is net +1). 10-minute runs:
+  // +0.45 / +0.57 dB held-out at 20k on oa-ego-A / oa-roam-A, +0.9 dB at 75k on oa-ego-A.
+  bool split_by_exchange = true;
   float explained_l1 = 0.0f;          // do not densify a Gaussian whose views' mean L1 is below this (0 = off)
   // Automatic end of growth (Trainer, GrowthStop): once a doubling of the count bought less
   // than growth_stop_gain of training loss over the last growth_stop_rounds densification rounds,
@@ -87,6 +93,7 @@ struct DensifyStats {
 struct DensifyResult {
   std::size_t cloned = 0, split = 0, pruned = 0, skipped_explained = 0, skipped_budget = 0;
   std::size_t exchanged = 0;  // splits admitted at the budget for the removal of a less opaque Gaussian
+  std::size_t screen_large = 0;  // split candidates added for their screen size (screen_split)
 };
 
 // Latitude-aware threshold (latitude in radians).
