@@ -86,13 +86,16 @@ train:
     split_count: 2              # children per split
     prune_min_opacity: 0.005    # prune below this alpha
     big_prune_after: 3000       # screen/world size pruning only after this iteration
-    prune_max_screen_radius: 20.0  # prune when the max radius on the view sphere exceeds this (pixels at the equator's scale: in ERP
-                                # pixels a Gaussian near a pole is sec(lat) wider than its angle; 0 = off)
-    split_screen_large: false   # split those Gaussians instead of pruning them, with or without a budget (ahead of the
-                                # gradient candidates, larger first). Off: oa-ego-A at 75k, 10 minutes +1.5 dB held-out, +2.4 dB
-                                # perspective, but oa-roam-A at 20k -1.0 / -1.3 dB (README "Why budgeted maps lose perspective views")
-    prune_screen_with_budget: false  # without split_screen_large: also prune them under a Gaussian budget (max_gaussians, node.max_gaussians): a budget forces larger
-                                # Gaussians and cannot regrow what the prune removes (README "Screen-size prune")
+    prune_max_screen_radius: 20.0  # screen-size rule: Gaussians whose max radius on the view sphere exceeds this are split or
+                                # pruned (pixels at the equator's scale: in ERP pixels a Gaussian near a pole is sec(lat) wider
+                                # than its angle; 0 = off)
+    split_screen_large: true    # split those Gaussians instead of pruning them (ahead of the gradient candidates, larger first).
+                                # 10 minutes without a budget: oa-ego-A 36.13 -> 38.89 dB held-out, floor below -30 deg
+                                # 17.8 -> 1.0 %; oa-roam-A 36.63 -> 36.61 dB (README "Why budgeted maps lose perspective views")
+    screen_rule_with_budget: false  # also apply that rule (split, or prune) under a Gaussian budget (max_gaussians,
+                                # node.max_gaussians). Off: a budget forces larger Gaussians and cannot regrow what a prune
+                                # removes (README "Screen-size prune"); the split under a budget wins at 75k on oa-ego-A
+                                # (+1.5 dB) and loses at 20k and on oa-roam-A (-0.1 to -1.0 dB)
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
                                 # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")

@@ -163,7 +163,7 @@ void densify_fields(V& v, O& o) {
   v("big_prune_after", o.densify.big_prune_after);
   v("prune_max_screen_radius", o.densify.max_screen_radius);
   v("split_screen_large", o.densify.screen_split);
-  v("prune_screen_with_budget", o.densify.screen_prune_with_budget);
+  v("screen_rule_with_budget", o.densify.screen_rule_with_budget);
   v("prune_max_world_size", o.densify.max_world_size);
   v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);

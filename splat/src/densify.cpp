@@ -145,9 +145,10 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
   // Gaussians above the screen radius: split (ahead of every gradient candidate, the largest
   // first) or pruned (below; under a budget only when asked). A Gaussian of clone size (near a
   // camera) would only be copied: left alone by the split.
-  const bool screen_split = options.screen_split && options.max_screen_radius > 0;
-  const bool screen_prune = !screen_split && options.max_screen_radius > 0 &&
-                            (options.max_gaussians == 0 || options.screen_prune_with_budget);
+  const bool screen_rule =
+      options.max_screen_radius > 0 && (options.max_gaussians == 0 || options.screen_rule_with_budget);
+  const bool screen_split = screen_rule && options.screen_split;
+  const bool screen_prune = screen_rule && !options.screen_split;
   if (prune_big && screen_split) {
     for (std::size_t i = 0; i < n; ++i) {
       if (score[i] > 0.0f || !(stats->max_radius[i] > options.max_screen_radius)) continue;

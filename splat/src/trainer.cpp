@@ -370,8 +370,8 @@ DensifyResult Trainer::densify_and_prune(bool prune_big) {
   DensifyOptions d = options_.densify;
   d.max_gaussians = budget_now();
   // A cap that only the automatic stop set is the scene's own count, not a budget that forces
-  // larger Gaussians: the screen-size prune stays as without a cap (re-filled by densification).
-  if (options_.densify.max_gaussians == 0) d.screen_prune_with_budget = true;
+  // larger Gaussians: the screen-size rule stays as without a cap.
+  if (options_.densify.max_gaussians == 0) d.screen_rule_with_budget = true;
   return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
 }
 

@@ -127,6 +127,7 @@ TEST(TrainDensify, PolesNeedLargerGradientsAndBudgetCapsGrowth) {
 TEST(TrainDensify, BigPruningAndOpacityReset) {
   DensifyOptions o;
   o.max_world_size = 0.1f;  // 3DGS's value (off by default)
+  o.screen_split = false;   // 3DGS's screen-size prune
   GaussianModel m = init_from_points(grid(3), InitOptions{});
   m.log_scale[4 * 3 + 1] = std::log(5.0f);  // world size 5 m > 0.1 * 20 m
   AdamOptimizer adam;
@@ -150,6 +151,7 @@ TEST(TrainDensify, BigPruningAndOpacityReset) {
 // 50 px wide in ERP u but 5 px on the sphere (sec(lat) stretch) stays.
 TEST(TrainDensify, ScreenSizePruneMeasuresOnTheSphere) {
   DensifyOptions o;
+  o.screen_split = false;  // the prune (the split reads the same radius)
   GridState st;
   auto& [m, adam, stats] = st;
   RenderOutput r;
@@ -167,13 +169,14 @@ TEST(TrainDensify, ScreenSizePruneMeasuresOnTheSphere) {
   EXPECT_EQ(m.size(), 8u);
 }
 
-// Under a budget the screen-size prune is off unless screen_prune_with_budget; the world-size
+// Under a budget the screen-size prune is off unless screen_rule_with_budget; the world-size
 // and opacity prunes stay on either way.
 TEST(TrainDensify, ScreenSizePruneOnlyWithoutABudgetUnlessAsked) {
   for (const bool with_budget_flag : {false, true}) {
     DensifyOptions o;
     o.max_gaussians = 100;  // a budget the 9 Gaussians are far below
-    o.screen_prune_with_budget = with_budget_flag;
+    o.screen_split = false;
+    o.screen_rule_with_budget = with_budget_flag;
     GridState st;
     auto& [m, adam, stats] = st;
     m.opacity[2] = inverse_sigmoid(0.001f);  // below min_opacity: pruned in both cases
@@ -184,14 +187,17 @@ TEST(TrainDensify, ScreenSizePruneOnlyWithoutABudgetUnlessAsked) {
 }
 
 // With screen_split, a Gaussian above max_screen_radius is split (not pruned) once prune_big,
-// under a budget ahead of a gradient candidate when the room holds one split only; a
-// clone-sized one with the same radius is left alone; without prune_big nothing happens.
+// under a budget (with screen_rule_with_budget) ahead of a gradient candidate when the room
+// holds one split only; a clone-sized one with the same radius is left alone; without
+// prune_big, or under a budget without screen_rule_with_budget, nothing happens.
 TEST(TrainDensify, ScreenLargeGaussiansAreSplitWhenAsked) {
-  for (const bool split_flag : {false, true})
+  const std::pair<bool, bool> split_and_rule[] = {{false, false}, {true, false}, {true, true}};
+  for (const auto& [split_flag, rule_with_budget] : split_and_rule)
     for (const bool prune_big : {false, true}) {
       DensifyOptions o;
       o.max_gaussians = 10;  // room for one split (net +1)
       o.screen_split = split_flag;
+      o.screen_rule_with_budget = rule_with_budget;
       GridState st;
       auto& [m, adam, stats] = st;
       m.log_scale[7 * 3] = std::log(2.0f);  // > percent_dense x extent (0.2 m): would split
@@ -204,8 +210,9 @@ TEST(TrainDensify, ScreenLargeGaussiansAreSplitWhenAsked) {
       const float clone_sized = m.log_scale[0];
       std::mt19937_64 rng(1);
       const DensifyResult r = densify_and_prune(&m, &adam, &stats, o, 20.0f, prune_big, &rng);
-      const bool active = split_flag && prune_big;
-      SCOPED_TRACE(testing::Message() << "flag " << split_flag << ", prune_big " << prune_big);
+      const bool active = split_flag && rule_with_budget && prune_big;
+      SCOPED_TRACE(testing::Message() << "split " << split_flag << ", with budget " << rule_with_budget << ", prune_big "
+                                      << prune_big);
       EXPECT_EQ(r.screen_large, active ? 1u : 0u);
       EXPECT_EQ(r.split, 1u);
       EXPECT_EQ(r.pruned, 0u) << "never the screen-size prune under a budget";

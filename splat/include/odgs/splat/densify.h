@@ -28,19 +28,21 @@ struct DensifyOptions {
   int split_count = 2;                // children per split Gaussian
   float min_opacity = 0.005f;         // prune below this alpha
   int big_prune_after = 3000;         // screen/world size pruning starts after this iteration
-  float max_screen_radius = 20.0f;    // prune when the max radius on the view sphere (px, RenderOutput::radius_sphere_px) exceeds this; 0 = off
-  // Under a Gaussian budget (max_gaussians > 0) the screen-size prune is skipped unless this is
-  // set: 3DGS's rule assumes densification regrows what it removes, but a budgeted round spends
-  // the freed room on the strongest gradients anywhere, and a budget forces the Gaussians to be
-  // larger, so a fixed pixel size removes exactly what the budget needs (oa-roam-A 20k, 8000
-  // iterations: 30.01 dB held-out and a 20 % depth median with it, 31.64 dB and 4.6 % without;
-  // README "Screen-size prune").
-  bool screen_prune_with_budget = false;
-  // Split the Gaussians above max_screen_radius instead of pruning them, with or without a
-  // budget (after big_prune_after, ahead of the gradient candidates, larger first; at the budget
-  // with split_by_exchange they take the room of less opaque Gaussians). 3DGS prunes them and
-  // lets densification regrow the surface, which a budget cannot.
-  bool screen_split = false;
+  float max_screen_radius = 20.0f;    // screen-size rule above this max radius on the view sphere (px, RenderOutput::radius_sphere_px); 0 = off
+  // What happens to the Gaussians above max_screen_radius (after big_prune_after): split
+  // (ahead of the gradient candidates, larger first; at the budget with split_by_exchange they
+  // take the room of less opaque Gaussians) or, with screen_split off, pruned as in 3DGS, which
+  // lets densification regrow the surface. Split is the default: without a budget, 10-minute
+  // runs, oa-ego-A 36.13 -> 38.89 dB held-out and a floor error below -30 deg of 17.8 -> 1.0 %
+  // (README "Why budgeted maps lose perspective views").
+  bool screen_split = true;
+  // Under a Gaussian budget (max_gaussians > 0) that screen-size rule is skipped unless this is
+  // set. A budgeted round spends the room a prune frees on the strongest gradients anywhere and
+  // a budget forces the Gaussians to be larger, so the prune removes exactly what the budget
+  // needs (oa-roam-A 20k, 8000 iterations: 30.01 dB held-out and a 20 % depth median with it,
+  // 31.64 dB and 4.6 % without; README "Screen-size prune"); the split under a budget wins at
+  // 75k on oa-ego-A (+1.5 dB at 10 minutes) and loses at 20k and on oa-roam-A (-0.1 to -1.0 dB).
+  bool screen_rule_with_budget = false;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
