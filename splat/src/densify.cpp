@@ -32,7 +32,8 @@ float max_scale_of(const GaussianModel& m, std::size_t i) {
 }  // namespace
 
 void DensifyOptions::check() const {
-  auto fail = [](const std::string& f, const std::string& why) { throw InputError("densify: " + f + " " + why); };
+  // Named as in the YAML (train.densify.*, config/default.yaml), which is where users set them.
+  auto fail = [](const std::string& f, const std::string& why) { throw InputError("train.densify." + f + " " + why); };
   if (interval < 1) fail("interval", "must be >= 1");
   if (start_iteration < 0 || stop_iteration < start_iteration) fail("stop_iteration", "must be >= start_iteration >= 0");
   if (opacity_reset_interval < 0) fail("opacity_reset_interval", "must be >= 0");
@@ -42,9 +43,9 @@ void DensifyOptions::check() const {
   if (!(grad_threshold_pinhole > 0)) fail("grad_threshold_pinhole", "must be > 0");
   if (!(percent_dense > 0)) fail("percent_dense", "must be > 0");
   if (split_count < 2) fail("split_count", "must be >= 2");
-  if (!(min_opacity >= 0 && min_opacity < 1)) fail("min_opacity", "must be in [0, 1)");
-  if (max_screen_radius < 0) fail("max_screen_radius", "must be >= 0");
-  if (max_world_size < 0) fail("max_world_size", "must be >= 0");
+  if (!(min_opacity >= 0 && min_opacity < 1)) fail("prune_min_opacity", "must be in [0, 1)");
+  if (max_screen_radius < 0) fail("prune_max_screen_radius", "must be >= 0");
+  if (max_world_size < 0) fail("prune_max_world_size", "must be >= 0");
   if (!(size_bound >= 0) || !std::isfinite(size_bound)) fail("size_bound", "must be finite and >= 0");
   if (explained_l1 < 0) fail("explained_l1", "must be >= 0");
   if (!(growth_fraction >= 0 && growth_fraction <= 1)) fail("growth_fraction", "must be in [0, 1]");

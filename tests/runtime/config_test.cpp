@@ -199,6 +199,9 @@ TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
   // A key name the message shares with another section's key: the one under the section
   // the message names wins (densify.interval, not a top-level interval).
   expect("t12.yaml", "train:\n  densify:\n    start_iteration: 10\n    interval: 0\n", train, ":4: ", "interval must be >= 1");
+  // The options' checks name the key as the YAML spells it, not the struct field.
+  expect("t13.yaml", "train:\n  densify:\n    interval: 100\n    prune_min_opacity: 2\n", train, ":4: ",
+         "train.densify.prune_min_opacity must be in [0, 1)");
 }
 
 // Commands load with load_checked_config: a bad value in a section the command does not
