@@ -18,6 +18,7 @@
 #include "odgs/splat/trainer.h"
 #include "odgs/synth/synth.h"
 #include "json.h"
+#include "map_depth_eval.h"
 #include "training_floor.h"
 #include "training_report.h"
 
@@ -205,18 +206,24 @@ struct FloorRun {
   std::size_t moved = 0;
 };
 
-FloorRun train_floor_and_walls(bool floor_bound) {
-  odgs::synth::SynthOptions so = room_options();
-  so.width = 128;
-  so.samples_per_axis = 2;  // anti-aliased: held-out frames a fit can predict
-  so.num_frames = 17;  // 14 training views, frames 0, 8, 16 held out
-  static const Dataset ds = [&] {
-    const fs::path dir = fs::temp_directory_path() / ("odgs_floor_walls_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    odgs::synth::write_synth_log(dir.string(), so);
-    return load_dataset(dir.string(), DatasetOptions{});
+// The log (with depth/) of the floor-and-walls scene.
+const std::string& floor_walls_log() {
+  static const std::string dir = [] {
+    odgs::synth::SynthOptions so = room_options();
+    so.width = 128;
+    so.samples_per_axis = 2;  // anti-aliased: held-out frames a fit can predict
+    so.num_frames = 17;       // 14 training views, frames 0, 8, 16 held out
+    so.depth = true;
+    const fs::path d = fs::temp_directory_path() / ("odgs_floor_walls_" + std::to_string(::getpid()));
+    fs::remove_all(d);
+    odgs::synth::write_synth_log(d.string(), so);
+    return d.string();
   }();
-  const auto scene = odgs::synth::make_scene(so);
+  return dir;
+}
+
+FloorRun train_floor_and_walls(bool floor_bound) {
+  static const Dataset ds = load_dataset(floor_walls_log(), DatasetOptions{});
   PointCloud pc = room_cloud(6000);
   std::size_t lowered = 0;
   for (Eigen::Vector3f& p : pc.xyz)
@@ -234,17 +241,10 @@ FloorRun train_floor_and_walls(bool floor_bound) {
   FloorRun run;
   run.moved = t.floor_moved();
   run.psnr = t.evaluate(ds.test, ds.mode, ds.face_size).psnr;
-  odgs::splat::DepthErrorAccumulators acc;
-  RenderOptions ro = o.render;
-  odgs::splat::request_depth(DepthStatistic::kMedian, &ro);
-  for (const View& v : ds.test) {
-    RenderOutput out;
-    t.rasterizer().forward(t.model(), *v.camera, v.T_wc, ro, &out);
-    cv::Mat range;
-    odgs::synth::render_erp(*scene, v.T_wc, v.width(), 1, 2, nullptr, &range);
-    acc.add(out, range, 1.0, v.name);
-  }
-  run.depth = acc.report();
+  // The held-out frames against the log's depth/: the figure metrics.json reports.
+  const auto depth = held_out_depth(t.model(), floor_walls_log(), 8, "", 2);
+  EXPECT_TRUE(depth.has_value());
+  if (depth) run.depth = *depth;
   return run;
 }
 
