@@ -164,6 +164,7 @@ void densify_fields(V& v, O& o) {
   v("prune_max_screen_radius", o.densify.max_screen_radius);
   v("split_screen_large", o.densify.screen_split);
   v("screen_rule_with_budget", o.densify.screen_rule_with_budget);
+  v("screen_radius_from_budget", o.densify.screen_radius_from_budget);
   v("prune_max_world_size", o.densify.max_world_size);
   v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);
@@ -291,18 +292,18 @@ static void check_backend_name(const std::string& name) {
   if (name == "auto" || std::find(built.begin(), built.end(), name) != built.end()) return;
   std::string list = "auto";
   for (const auto& b : built) list += ", " + b;
-  throw odgs::InputError("train: render.backend '" + name + "' is not one of: " + list);
+  throw odgs::InputError("train.render.backend '" + name + "' is not one of: " + list);
 }
 
 // --- Binders -----------------------------------------------------------------------------------
 
 void TrainConfig::check() const {
-  if (iterations < 1) throw odgs::InputError("train: iterations must be >= 1");
-  if (!(budget_slowdown >= 1.0)) throw odgs::InputError("train: budget_slowdown must be >= 1");
-  if (progress_every < 1 || csv_every < 1) throw odgs::InputError("train: progress_every and csv_every must be >= 1");
-  if (random_points < 1) throw odgs::InputError("train: init.random_points must be >= 1");
+  if (iterations < 1) throw odgs::InputError("train.iterations must be >= 1");
+  if (!(budget_slowdown >= 1.0)) throw odgs::InputError("train.budget_slowdown must be >= 1");
+  if (progress_every < 1 || csv_every < 1) throw odgs::InputError("train.progress_every and train.csv_every must be >= 1");
+  if (random_points < 1) throw odgs::InputError("train.init.random_points must be >= 1");
   if (!(random_padding >= 0) || !std::isfinite(random_padding))
-    throw odgs::InputError("train: init.random_padding must be a finite number >= 0");
+    throw odgs::InputError("train.init.random_padding must be a finite number >= 0");
   check_backend_name(render_backend);
   trainer.check();
   dataset.check();

@@ -27,11 +27,11 @@ using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<
 void InitOptions::check() const {
   // The k-d tree query is O(n k log n) and every query keeps k neighbours: beyond a few
   // dozen the mean distance says nothing more about the local spacing.
-  if (knn < 1 || knn > 64) throw InputError("init: knn must be in 1..64, got " + std::to_string(knn));
-  if (!(initial_opacity > 0.0f && initial_opacity < 1.0f)) throw InputError("init: initial_opacity must be in (0, 1)");
-  if (!(min_scale > 0.0f)) throw InputError("init: min_scale must be > 0");
-  if (max_scale < 0.0f) throw InputError("init: max_scale must be >= 0");
-  if (max_sh_degree < 0 || max_sh_degree > kMaxShDegree) throw InputError("init: max_sh_degree must be in 0..3");
+  if (knn < 1 || knn > 64) throw InputError("train.init.knn must be in 1..64, got " + std::to_string(knn));
+  if (!(initial_opacity > 0.0f && initial_opacity < 1.0f)) throw InputError("train.init.opacity must be in (0, 1)");
+  if (!(min_scale > 0.0f)) throw InputError("train.init.min_scale must be > 0");
+  if (max_scale < 0.0f) throw InputError("train.init.max_scale must be >= 0");
+  if (max_sh_degree < 0 || max_sh_degree > kMaxShDegree) throw InputError("train.sh_degree (the initial model's SH degree) must be in 0..3");
 }
 
 GaussianModel init_from_points(const PointCloud& cloud, const InitOptions& options, const std::string& what) {

@@ -52,15 +52,15 @@ double ssim_channel(const float* x, const float* y, int c, int W, int H, const f
 }  // namespace
 
 void LossOptions::check() const {
-  if (!(ssim_lambda >= 0.0f && ssim_lambda <= 1.0f)) throw InputError("loss: ssim_lambda must be in [0, 1]");
+  if (!(ssim_lambda >= 0.0f && ssim_lambda <= 1.0f)) throw InputError("train.loss.ssim_lambda must be in [0, 1]");
   if (!(mask_top_fraction >= 0.0f && mask_bottom_fraction >= 0.0f && mask_top_fraction + mask_bottom_fraction < 1.0f))
-    throw InputError("loss: mask_top_fraction and mask_bottom_fraction must be >= 0 and sum to < 1");
-  if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("loss: depth_weight must be finite and >= 0");
-  if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("loss: depth_min_alpha must be in (0, 1]");
+    throw InputError("train.loss.mask_top_fraction and train.loss.mask_bottom_fraction must be >= 0 and sum to < 1");
+  if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("train.loss.depth_weight must be finite and >= 0");
+  if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("train.loss.depth_min_alpha must be in (0, 1]");
   if (!(distortion_weight >= 0.0f) || !std::isfinite(distortion_weight))
-    throw InputError("loss: distortion_weight must be finite and >= 0");
+    throw InputError("train.loss.distortion_weight must be finite and >= 0");
   if (!(opacity_weight >= 0.0f) || !std::isfinite(opacity_weight))
-    throw InputError("loss: opacity_weight must be finite and >= 0");
+    throw InputError("train.loss.opacity_weight must be finite and >= 0");
 }
 
 std::vector<DepthSample> depth_samples(const CameraModel& camera, const std::vector<Eigen::Vector3f>& points_c,

@@ -18,7 +18,7 @@ namespace {
 
 void check_lr(float v, const char* name) {
   if (!std::isfinite(v) || v < 0.0f)
-    throw InputError(std::string("learning rate ") + name + " must be finite and >= 0 (got " + std::to_string(v) + ")");
+    throw InputError(std::string("train.lr.") + name + " must be finite and >= 0 (got " + std::to_string(v) + ")");
 }
 
 // Plain Adam on a contiguous range; bias corrections are folded into step size / eps.
@@ -50,9 +50,9 @@ void LearningRates::check() const {
 }
 
 void AdamOptions::check() const {
-  if (!(beta1 >= 0.0f && beta1 < 1.0f)) throw InputError("adam beta1 must be in [0, 1)");
-  if (!(beta2 >= 0.0f && beta2 < 1.0f)) throw InputError("adam beta2 must be in [0, 1)");
-  if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError("adam eps must be > 0");
+  if (!(beta1 >= 0.0f && beta1 < 1.0f)) throw InputError("train.lr.adam_beta1 must be in [0, 1)");
+  if (!(beta2 >= 0.0f && beta2 < 1.0f)) throw InputError("train.lr.adam_beta2 must be in [0, 1)");
+  if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError("train.lr.adam_eps must be finite and > 0");
 }
 
 AdamOptimizer::AdamOptimizer(const AdamOptions& options) : options_(options) { options_.check(); }

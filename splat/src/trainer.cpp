@@ -27,22 +27,22 @@ void TrainerOptions::check() const {
   try {
     render.check();
   } catch (const std::invalid_argument& e) {
-    throw InputError(std::string("train: render: ") + e.what());
+    throw InputError(std::string("train.render: ") + e.what());
   }
   lr.check();
   adam.check();
   loss.check();
   densify.check();
-  if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train: mean_lr_final must be >= 0");
-  if (mean_lr_max_steps < 1) throw InputError("train: mean_lr_max_steps must be >= 1");
-  if (sh_degree < 0 || sh_degree > kMaxShDegree) throw InputError("train: sh_degree must be in 0..3");
-  if (sh_increase_interval < 1) throw InputError("train: sh_increase_interval must be >= 1");
-  if (!(extent_floor > 0)) throw InputError("train: extent_floor must be > 0");
-  if (reference_iterations < 1) throw InputError("train: reference_iterations must be >= 1");
-  if (min_densify_interval < 1) throw InputError("train: min_densify_interval must be >= 1");
-  if (min_opacity_reset_interval < 1) throw InputError("train: min_opacity_reset_interval must be >= 1");
+  if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train.lr.mean_final must be >= 0");
+  if (mean_lr_max_steps < 1) throw InputError("train.lr.mean_max_steps must be >= 1");
+  if (sh_degree < 0 || sh_degree > kMaxShDegree) throw InputError("train.sh_degree must be in 0..3");
+  if (sh_increase_interval < 1) throw InputError("train.sh_increase_interval must be >= 1");
+  if (!(extent_floor > 0)) throw InputError("train.extent_floor must be > 0");
+  if (reference_iterations < 1) throw InputError("train.reference_iterations must be >= 1");
+  if (min_densify_interval < 1) throw InputError("train.densify.min_interval must be >= 1");
+  if (min_opacity_reset_interval < 1) throw InputError("train.densify.min_opacity_reset_interval must be >= 1");
   if (weight_prune_interval < 0 || weight_prune_views < 1 || min_blend_weight < 0)
-    throw InputError("train: weight_prune_interval >= 0, weight_prune_views >= 1, min_blend_weight >= 0 required");
+    throw InputError("train.densify.weight_prune_interval >= 0, weight_prune_views >= 1 and min_blend_weight >= 0 required");
   if (!(floor_tolerance >= 0 && floor_tolerance < 1)) throw InputError("train.floor.tolerance must be in [0, 1)");
   if (!(floor_reach >= 0) || !std::isfinite(floor_reach)) throw InputError("train.floor.reach must be finite and >= 0");
 }
@@ -364,6 +364,15 @@ std::size_t Trainer::budget_now() const {
   return base + static_cast<std::size_t>(std::floor(progress * static_cast<double>(d.max_gaussians - base)));
 }
 
+float Trainer::screen_radius_for_budget() const {
+  const DensifyOptions& d = options_.densify;
+  if (d.max_gaussians == 0) return d.max_screen_radius;
+  double pixels = 0.0;
+  for (const View& v : views_) pixels = std::max(pixels, static_cast<double>(v.width()) * v.height());
+  const double f = std::max(1.0, std::sqrt(pixels / static_cast<double>(d.max_gaussians)));
+  return static_cast<float>(d.max_screen_radius * f);
+}
+
 DensifyResult Trainer::densify_and_prune(bool prune_big) {
   remove_nonfinite();
   if (!growth_base_) growth_base_ = model_.size();  // where the growth schedule starts
@@ -372,6 +381,8 @@ DensifyResult Trainer::densify_and_prune(bool prune_big) {
   // A cap that only the automatic stop set is the scene's own count, not a budget that forces
   // larger Gaussians: the screen-size rule stays as without a cap.
   if (options_.densify.max_gaussians == 0) d.screen_rule_with_budget = true;
+  if (options_.densify.max_gaussians > 0 && d.screen_rule_with_budget && d.screen_radius_from_budget)
+    d.max_screen_radius = screen_radius_for_budget();
   return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
 }
 

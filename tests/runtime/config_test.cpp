@@ -202,6 +202,11 @@ TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
   // The options' checks name the key as the YAML spells it, not the struct field.
   expect("t13.yaml", "train:\n  densify:\n    interval: 100\n    prune_min_opacity: 2\n", train, ":4: ",
          "train.densify.prune_min_opacity must be in [0, 1)");
+  expect("t14.yaml", "train:\n  loss:\n    ssim_lambda: 2\n", train, ":3: ", "train.loss.ssim_lambda must be in [0, 1]");
+  expect("t15.yaml", "train:\n  init:\n    knn: 3\n    opacity: 1.5\n", train, ":4: ", "train.init.opacity must be in (0, 1)");
+  expect("t16.yaml", "train:\n  lr:\n    adam_beta1: 1.5\n", train, ":3: ", "train.lr.adam_beta1 must be in [0, 1)");
+  expect("t17.yaml", "train:\n  lr:\n    mean_final: -1\n", train, ":3: ", "train.lr.mean_final must be >= 0");
+  expect("t18.yaml", "train:\n  densify:\n    min_interval: 0\n", train, ":3: ", "train.densify.min_interval must be >= 1");
 }
 
 // Commands load with load_checked_config: a bad value in a section the command does not

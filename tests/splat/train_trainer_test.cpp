@@ -256,6 +256,46 @@ TEST(TrainTrainer, BudgetGrowsOnItsScheduleAndIsNeverExceeded) {
   EXPECT_THROW(o.densify.check(), odgs::InputError);
 }
 
+// Screen-size rule under a budget with the budget's footprint (densify.screen_radius_from_budget):
+// the radius is max_screen_radius * sqrt(P / N) for a budget N below the P pixels of a training
+// view (64x32 here), max_screen_radius at and above it and without a budget or the option; and
+// with the larger radius fewer Gaussians are split for their screen size in the same run.
+TEST(TrainTrainer, ScreenRadiusGrowsWithWhatTheBudgetAffords) {
+  const Dataset ds = load_dataset(tiny_log(), DatasetOptions{});
+  PointCloud sparse;  // every 4th point of the cloud: room under a budget of a quarter of the pixels
+  const PointCloud cloud = tiny_cloud();
+  for (std::size_t i = 0; i < cloud.xyz.size(); i += 4) sparse.xyz.push_back(cloud.xyz[i]), sparse.rgb.push_back(cloud.rgb[i]);
+  const GaussianModel init = init_from_points(sparse, InitOptions{});
+  TrainerOptions o = fast_options(300);
+  o.densify.max_screen_radius = 4.0f;
+  o.densify.screen_rule_with_budget = true;
+  o.densify.screen_radius_from_budget = true;
+  o.weight_prune_interval = 0;
+  const double pixels = 64.0 * 32.0;
+  for (const std::size_t budget : {std::size_t(128), std::size_t(512), std::size_t(2048), std::size_t(8000)}) {
+    o.densify.max_gaussians = budget;
+    const float expected = 4.0f * static_cast<float>(std::max(1.0, std::sqrt(pixels / double(budget))));
+    EXPECT_FLOAT_EQ(tiny_trainer(ds, o, 300, &init)->screen_radius_for_budget(), expected) << "budget " << budget;
+  }
+  o.densify.max_gaussians = 0;
+  EXPECT_FLOAT_EQ(tiny_trainer(ds, o, 300, &init)->screen_radius_for_budget(), 4.0f);
+  // The same 300 iterations at a budget of a quarter of the pixels (8 px), with and without.
+  o.densify.max_gaussians = 512;  // a quarter of P: the radius doubles
+  ASSERT_LT(init.size() + 100, o.densify.max_gaussians);
+  std::size_t screen_large[2] = {0, 0};
+  for (const bool from_budget : {false, true}) {
+    o.densify.screen_radius_from_budget = from_budget;
+    const std::unique_ptr<Trainer> t = tiny_trainer(ds, o, 300, &init);
+    for (int i = 0; i < 300; ++i) {
+      const StepResult r = t->step();
+      ASSERT_LE(r.num_gaussians, o.densify.max_gaussians);
+      if (r.densified) screen_large[from_budget] += r.densify.screen_large;
+    }
+  }
+  EXPECT_GT(screen_large[0], 0u) << "the plain 4 px rule splits Gaussians for their size";
+  EXPECT_LT(screen_large[1], screen_large[0]) << "the budget's radius splits fewer";
+}
+
 // Opacity sparsity (loss.opacity_weight): the same 300 iterations end with far fewer Gaussians
 // (the ones that explain little drift transparent and are pruned) at a bounded loss cost.
 TEST(TrainTrainer, OpacitySparsityPrunesGaussiansThatExplainLittle) {

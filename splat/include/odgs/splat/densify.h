@@ -43,6 +43,12 @@ struct DensifyOptions {
   // 31.64 dB and 4.6 % without; README "Screen-size prune"); the split under a budget wins at
   // 75k on oa-ego-A (+1.5 dB at 10 minutes) and loses at 20k and on oa-roam-A (-0.1 to -1.0 dB).
   bool screen_rule_with_budget = false;
+  // With screen_rule_with_budget, the screen radius grows with what the budget affords: a budget
+  // of N Gaussians for views of P pixels gives each one sqrt(P / N) times the footprint of a
+  // pixel-dense model (N = P), the density 3DGS's 20-pixel rule was made for, so the threshold is
+  // max_screen_radius * max(1, sqrt(P / N)) (Trainer, from the largest training view and the
+  // final budget): it splits Gaussians that are large for the budget, not those the budget needs large.
+  bool screen_radius_from_budget = false;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
