@@ -149,20 +149,17 @@ void write_depth_png(const std::string& path, const cv::Mat& range_m) {
   if (!cv::imwrite(path, mm)) throw InputError(path, 0, "cannot write depth PNG");
 }
 
-Log360 read_log(const std::string& dir, const LogReadOptions& options) {
-  options.check();
-  Log360 log;
-  log.root = dir;
-  const fs::path root(dir);
+namespace {
+
+// The frames of images/ in name order: frame ids from numeric stems (else the index),
+// timestamps index / fps until a file sets them, depth/<stem>.png where present.
+std::map<std::int64_t, std::size_t> list_frames(const fs::path& root, const LogReadOptions& options, Log360* log) {
   const fs::path images = root / "images";
-  if (!fs::is_directory(root)) throw InputError(dir, 0, "log directory does not exist");
-  if (!fs::is_directory(images)) throw InputError(images.string(), 0, "log has no images/ directory");
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(images))
     if (e.is_regular_file() && is_image_file(e.path())) files.push_back(e.path());
   std::sort(files.begin(), files.end());
   if (files.empty()) throw InputError(images.string(), 0, "no .png/.jpg images");
-
   bool all_numeric = true;
   std::vector<std::int64_t> ids(files.size());
   for (std::size_t i = 0; i < files.size(); ++i) all_numeric &= numeric_stem(files[i].stem().string(), &ids[i]);
@@ -178,57 +175,70 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
     f.timestamp = static_cast<double>(i) / options.fps_without_gt;
     const fs::path depth = root / "depth" / (files[i].stem().string() + ".png");
     if (fs::exists(depth)) f.depth_path = depth.string();
-    log.frames.push_back(f);
+    log->frames.push_back(f);
   }
+  return index_of_id;
+}
 
-  // Image size from the first frame; W = 2H is the ERP invariant.
-  const cv::Mat first = read_image_checked(log.frames[0].image_path);
-  log.width = first.cols;
-  log.height = first.rows;
-  if (log.width != 2 * log.height) {
-    throw InputError(log.frames[0].image_path, 0,
-                     "ERP image must have width = 2 x height, got " + std::to_string(log.width) + "x" +
-                         std::to_string(log.height));
+// Image size from the first frame; W = 2H is the ERP invariant.
+void read_image_size(Log360* log) {
+  const cv::Mat first = read_image_checked(log->frames[0].image_path);
+  log->width = first.cols;
+  log->height = first.rows;
+  if (log->width != 2 * log->height) {
+    throw InputError(log->frames[0].image_path, 0,
+                     "ERP image must have width = 2 x height, got " + std::to_string(log->width) + "x" +
+                         std::to_string(log->height));
   }
+}
 
-  // Frames whose timestamp comes from a file (timestamps.txt or gt.txt) rather than index/fps.
-  std::vector<bool> file_time(log.frames.size(), false);
-  std::string time_source;  // the file that set the timestamps, for the image-order check
+// Timestamps from timestamps.txt and poses (with their timestamps) from gt.txt. Marks the
+// frames whose time came from a file; returns the file that set the times ("" if none).
+std::string read_times_and_poses(const fs::path& root, const LogReadOptions& options,
+                                 const std::map<std::int64_t, std::size_t>& index_of_id, Log360* log,
+                                 std::vector<bool>* file_time) {
+  const std::string images = (root / "images").string();
+  file_time->assign(log->frames.size(), false);
+  std::string time_source;
   const fs::path times = root / "timestamps.txt";
   if (fs::exists(times)) {
     const std::string path = times.string();
     time_source = path;
-    for_each_timed_row(path, 2, "timestamp frame_id", index_of_id, images.string(),
+    for_each_timed_row(path, 2, "timestamp frame_id", index_of_id, images,
                        [&](const TextRow& row, std::size_t i, double t) {
-                         if (file_time[i])
+                         if ((*file_time)[i])
                            throw InputError(path, row.line, "frame_id " + row.fields[1] + " appears twice");
-                         file_time[i] = true;
-                         log.frames[i].timestamp = t;
+                         (*file_time)[i] = true;
+                         log->frames[i].timestamp = t;
                        });
   }
-
   const fs::path gt = root / "gt.txt";
   if (fs::exists(gt)) {
     const std::string path = gt.string();
-    for_each_timed_row(path, 9, "timestamp frame_id tx ty tz qx qy qz qw", index_of_id, images.string(),
+    for_each_timed_row(path, 9, "timestamp frame_id tx ty tz qx qy qz qw", index_of_id, images,
                        [&](const TextRow& row, std::size_t i, double t) {
-                         LogFrame& f = log.frames[i];
+                         LogFrame& f = log->frames[i];
                          if (f.T_wc) throw InputError(path, row.line, "frame_id " + row.fields[1] + " appears twice");
                          f.T_wc = parse_pose_columns(path, row, 2, options.quat_order);
-                         if (file_time[i] && std::abs(f.timestamp - t) > 1e-6) {
+                         if ((*file_time)[i] && std::abs(f.timestamp - t) > 1e-6) {
                            throw InputError(path, row.line, "timestamp " + row.fields[0] + " of frame_id " +
                                                                 row.fields[1] + " disagrees with " + times.string() +
                                                                 " (" + std::to_string(f.timestamp) + ")");
                          }
                          f.timestamp = t;
-                         file_time[i] = true;
+                         (*file_time)[i] = true;
                        });
     if (time_source.empty()) time_source = path;
   }
-  // Timestamps must increase in image order. Frames without a file timestamp keep
-  // index / fps_without_gt; mixed with times from a file, those can collide with them (a
-  // timestamps.txt giving only frame 0 the time 0.1 s while frame 1 keeps 1 / 10 Hz: found by
-  // fuzz_log_tables), so the whole sequence is checked, not only the file's rows.
+  return time_source;
+}
+
+// Timestamps must increase in image order. Frames without a file timestamp keep
+// index / fps_without_gt; mixed with times from a file, those can collide with them (a
+// timestamps.txt giving only frame 0 the time 0.1 s while frame 1 keeps 1 / 10 Hz: found by
+// fuzz_log_tables), so the whole sequence is checked, not only the file's rows.
+void check_times_increase(const Log360& log, const std::vector<bool>& file_time, const std::string& time_source,
+                          const LogReadOptions& options) {
   for (std::size_t i = 1; i < log.frames.size(); ++i) {
     if (log.frames[i].timestamp > log.frames[i - 1].timestamp) continue;
     auto source = [&](std::size_t k) {
@@ -240,42 +250,60 @@ Log360 read_log(const std::string& dir, const LogReadOptions& options) {
                                          log.frames[i - 1].name + " (" + std::to_string(log.frames[i - 1].timestamp) +
                                          " s, " + source(i - 1) + ")");
   }
+}
+
+// One row of persp/views.txt: image, frame, pinhole intrinsics, size and pose.
+PerspectiveView parse_view_row(const fs::path& root, const std::string& path, const TextRow& row,
+                               const std::map<std::int64_t, std::size_t>& index_of_id, QuatOrder order) {
+  expect_columns(path, row, 15, "file frame_id fx fy cx cy width height tx ty tz qx qy qz qw");
+  PerspectiveView v;
+  v.name = row.fields[0];
+  v.image_path = (root / "persp" / v.name).string();
+  v.frame_id = parse_integer(path, row, 1, "frame_id");
+  if (index_of_id.find(v.frame_id) == index_of_id.end()) {
+    throw InputError(path, row.line,
+                     "frame_id " + std::to_string(v.frame_id) + " has no image in " + (root / "images").string());
+  }
+  const double fx = parse_finite(path, row, 2, "fx"), fy = parse_finite(path, row, 3, "fy");
+  const double cx = parse_finite(path, row, 4, "cx"), cy = parse_finite(path, row, 5, "cy");
+  const long long w = parse_integer(path, row, 6, "width"), h = parse_integer(path, row, 7, "height");
+  for (const auto& [value, name] : {std::pair{w, "width"}, std::pair{h, "height"}}) {
+    if (value < 1 || value > kMaxImageSide)
+      throw InputError(path, row.line, std::string(name) + " " + std::to_string(value) + " is outside [1, " +
+                                           std::to_string(kMaxImageSide) + "]");
+  }
+  try {
+    v.camera = Pinhole(fx, fy, cx, cy, static_cast<int>(w), static_cast<int>(h));
+  } catch (const InputError& e) {
+    throw InputError(path, row.line, e.what());
+  }
+  v.T_wc = parse_pose_columns(path, row, 8, order);
+  if (!fs::exists(checked_status(v.image_path))) throw InputError(path, row.line, "view image " + v.image_path + " is missing");
+  return v;
+}
+
+}  // namespace
+
+Log360 read_log(const std::string& dir, const LogReadOptions& options) {
+  options.check();
+  Log360 log;
+  log.root = dir;
+  const fs::path root(dir);
+  if (!fs::is_directory(root)) throw InputError(dir, 0, "log directory does not exist");
+  if (!fs::is_directory(root / "images")) throw InputError((root / "images").string(), 0, "log has no images/ directory");
+  const std::map<std::int64_t, std::size_t> index_of_id = list_frames(root, options, &log);
+  read_image_size(&log);
+  std::vector<bool> file_time;
+  const std::string time_source = read_times_and_poses(root, options, index_of_id, &log, &file_time);
+  check_times_increase(log, file_time, time_source, options);
   if (options.require_poses) {
     for (const auto& f : log.frames)
       if (!f.T_wc) throw InputError((root / "gt.txt").string(), 0, "no pose for image " + f.name);
   }
-
   const fs::path views = root / "persp" / "views.txt";
   if (fs::exists(views)) {
     const std::string path = views.string();
-    for (const TextRow& row : read_text_rows(path)) {
-      expect_columns(path, row, 15, "file frame_id fx fy cx cy width height tx ty tz qx qy qz qw");
-      PerspectiveView v;
-      v.name = row.fields[0];
-      v.image_path = (root / "persp" / v.name).string();
-      v.frame_id = parse_integer(path, row, 1, "frame_id");
-      if (index_of_id.find(v.frame_id) == index_of_id.end()) {
-        throw InputError(path, row.line,
-                         "frame_id " + std::to_string(v.frame_id) + " has no image in " + images.string());
-      }
-      const double fx = parse_finite(path, row, 2, "fx"), fy = parse_finite(path, row, 3, "fy");
-      const double cx = parse_finite(path, row, 4, "cx"), cy = parse_finite(path, row, 5, "cy");
-      const long long w = parse_integer(path, row, 6, "width"), h = parse_integer(path, row, 7, "height");
-      for (const auto& [value, name] : {std::pair{w, "width"}, std::pair{h, "height"}}) {
-        if (value < 1 || value > kMaxImageSide)
-          throw InputError(path, row.line, std::string(name) + " " + std::to_string(value) + " is outside [1, " +
-                                               std::to_string(kMaxImageSide) + "]");
-      }
-      try {
-        v.camera = Pinhole(fx, fy, cx, cy, static_cast<int>(w), static_cast<int>(h));
-      } catch (const InputError& e) {
-        throw InputError(path, row.line, e.what());
-      }
-      v.T_wc = parse_pose_columns(path, row, 8, options.quat_order);
-      if (!fs::exists(checked_status(v.image_path)))
-        throw InputError(path, row.line, "view image " + v.image_path + " is missing");
-      log.views.push_back(v);
-    }
+    for (const TextRow& row : read_text_rows(path)) log.views.push_back(parse_view_row(root, path, row, index_of_id, options.quat_order));
   }
   return log;
 }

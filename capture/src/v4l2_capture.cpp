@@ -306,16 +306,26 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
     GrabStatus status = GrabStatus::kNoFrame;
     if (!reconnect(should_stop, &status)) return status;
   }
+  short revents = 0;
+  if (!wait_readable(&revents)) return GrabStatus::kNoFrame;
+  Dequeued d;
+  if (!dequeue(revents, &d)) return GrabStatus::kNoFrame;
+  copy_and_requeue(d, out);  // the buffer goes back to the driver at once
+  count_sequence_gap(d.sequence);
+  if (!accept_payload(d, out)) return GrabStatus::kNoFrame;
+  fill_frame(d, out);
+  return GrabStatus::kFrame;
+}
 
+bool V4l2Capture::wait_readable(short* revents) {
   pollfd p{};
   p.fd = fd_;
   p.events = POLLIN | POLLPRI;
   const int r = sys_.poll(&p, 1, poll_timeout_ms());
   if (r < 0) {
     const int e = errno;
-    if (e == EINTR) return GrabStatus::kNoFrame;
-    device_lost("poll: " + errno_text(e));
-    return GrabStatus::kNoFrame;
+    if (e != EINTR) device_lost("poll: " + errno_text(e));
+    return false;
   }
   if (r == 0) {
     ++counters_.poll_timeouts;
@@ -325,14 +335,18 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
         restarts_without_frame_ = 0;
         device_lost("no frames after " + std::to_string(options_.restarts_before_reopen) + " stream restarts");
         ++lost_pending_;  // we do not know how many; make sure a gap is flagged
-        return GrabStatus::kNoFrame;
+        return false;
       }
       restart_stream();
     }
-    return GrabStatus::kNoFrame;
+    return false;
   }
   consecutive_timeouts_ = 0;
+  *revents = p.revents;
+  return true;
+}
 
+bool V4l2Capture::dequeue(short revents, Dequeued* d) {
   v4l2_buffer b{};
   b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   b.memory = V4L2_MEMORY_MMAP;
@@ -340,8 +354,8 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
     const int e = errno;
     if (e == EAGAIN) {
       ++counters_.eagain;
-      if (p.revents & (POLLERR | POLLHUP)) device_lost("poll reported an error and nothing can be dequeued");
-      return GrabStatus::kNoFrame;
+      if (revents & (POLLERR | POLLHUP)) device_lost("poll reported an error and nothing can be dequeued");
+      return false;
     }
     if (e == EIO) {
       ++counters_.eio;
@@ -350,85 +364,74 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
         consecutive_eio_ = 0;
         restart_stream();
       }
-      return GrabStatus::kNoFrame;
+      return false;
     }
     device_lost("VIDIOC_DQBUF: " + errno_text(e));
-    return GrabStatus::kNoFrame;
+    return false;
   }
   consecutive_eio_ = 0;
-  const double dequeue_time = sys_.now();
+  d->dequeue_time = sys_.now();
+  d->index = b.index;
+  d->valid_index = b.index < buffers_.size();
+  d->used = d->valid_index ? std::min<std::size_t>(b.bytesused, buffers_[b.index].length) : 0;
+  d->error_flagged = (b.flags & V4L2_BUF_FLAG_ERROR) != 0;
+  d->monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  d->sequence = static_cast<std::int64_t>(b.sequence);
+  d->timestamp = timeval_seconds(b.timestamp);
+  return true;
+}
 
-  // Copy out what is needed, then give the buffer back to the driver at once.
-  const bool valid_index = b.index < buffers_.size();
-  const std::size_t used = valid_index ? std::min<std::size_t>(b.bytesused, buffers_[b.index].length) : 0;
-  const bool flagged = (b.flags & V4L2_BUF_FLAG_ERROR) != 0;
-  bool keep = valid_index && !flagged && used > 0;
-  if (keep) {
-    const auto* src = static_cast<const std::uint8_t*>(buffers_[b.index].address);
-    out->data.assign(src, src + used);
+void V4l2Capture::copy_and_requeue(const Dequeued& d, RawFrame* out) {
+  if (!d.valid_index) return;
+  if (!d.error_flagged && d.used > 0) {
+    const auto* src = static_cast<const std::uint8_t*>(buffers_[d.index].address);
+    out->data.assign(src, src + d.used);
   }
-  if (valid_index) {
-    v4l2_buffer q{};
-    q.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    q.memory = V4L2_MEMORY_MMAP;
-    q.index = b.index;
-    if (sys_.ioctl(fd_, VIDIOC_QBUF, &q) < 0) {
-      const int e = errno;
-      if (e == ENODEV) {
-        device_lost("VIDIOC_QBUF: " + errno_text(e));
-      } else {
-        note("VIDIOC_QBUF failed: " + errno_text(e));
-      }
+  v4l2_buffer q{};
+  q.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  q.memory = V4L2_MEMORY_MMAP;
+  q.index = d.index;
+  if (sys_.ioctl(fd_, VIDIOC_QBUF, &q) < 0) {
+    const int e = errno;
+    if (e == ENODEV) {
+      device_lost("VIDIOC_QBUF: " + errno_text(e));
+    } else {
+      note("VIDIOC_QBUF failed: " + errno_text(e));
     }
   }
+}
 
-  // Driver drops from sequence gaps (a restart resets the sequence).
-  const auto seq = static_cast<std::int64_t>(b.sequence);
+// Driver drops from sequence gaps (a restart resets the sequence).
+void V4l2Capture::count_sequence_gap(std::int64_t seq) {
   if (have_last_sequence_ && seq > last_sequence_ + 1) {
     counters_.driver_drops += seq - last_sequence_ - 1;
     lost_pending_ += seq - last_sequence_ - 1;
   }
   have_last_sequence_ = true;
   last_sequence_ = seq;
+}
 
-  const bool monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
-  const double stamp = timeval_seconds(b.timestamp);
-  if (!valid_index) {
-    note("driver returned buffer index " + std::to_string(b.index) + " out of range");
+bool V4l2Capture::accept_payload(const Dequeued& d, RawFrame* out) {
+  auto reject = [&](std::int64_t* counter) {
+    if (counter) ++*counter;
     ++lost_pending_;
-    return GrabStatus::kNoFrame;
+    return false;
+  };
+  if (!d.valid_index) {
+    note("driver returned buffer index " + std::to_string(d.index) + " out of range");
+    return reject(nullptr);
   }
-  if (flagged) {
-    ++counters_.error_flagged;
-    ++lost_pending_;
-    return GrabStatus::kNoFrame;
-  }
-  if (used == 0) {
-    ++counters_.empty;
-    ++lost_pending_;
-    return GrabStatus::kNoFrame;
-  }
-  if (options_.reject_stale && monotonic && stamp + 1e-3 < streamon_time_) {
-    ++counters_.stale;
-    ++lost_pending_;
-    return GrabStatus::kNoFrame;
-  }
+  if (d.error_flagged) return reject(&counters_.error_flagged);
+  if (d.used == 0) return reject(&counters_.empty);
+  if (options_.reject_stale && d.monotonic && d.timestamp + 1e-3 < streamon_time_) return reject(&counters_.stale);
+  const bool jpeg = is_jpeg_fourcc(format_.pixel_format);
   // One walk of the JPEG structure: its end tells completeness and where to cut (below).
-  const std::size_t jpeg_end =
-      is_jpeg_fourcc(format_.pixel_format) ? jpeg_end_of_image(out->data.data(), out->data.size()) : 0;
-  if (is_jpeg_fourcc(format_.pixel_format) && jpeg_end == 0) {
-    ++counters_.truncated_jpeg;
-    ++lost_pending_;
-    return GrabStatus::kNoFrame;
-  }
+  const std::size_t jpeg_end = jpeg ? jpeg_end_of_image(out->data.data(), out->data.size()) : 0;
+  if (jpeg && jpeg_end == 0) return reject(&counters_.truncated_jpeg);
   if (format_.pixel_format == kFourccYUYV &&
-      out->data.size() < static_cast<std::size_t>(format_.bytes_per_line) * static_cast<std::size_t>(format_.height)) {
-    ++counters_.truncated_jpeg;  // short packed frame: same class of rejection
-    ++lost_pending_;
-    return GrabStatus::kNoFrame;
-  }
-
-  if (is_jpeg_fourcc(format_.pixel_format)) {
+      out->data.size() < static_cast<std::size_t>(format_.bytes_per_line) * static_cast<std::size_t>(format_.height))
+    return reject(&counters_.truncated_jpeg);  // short packed frame: same class of rejection
+  if (jpeg) {
     // Keep the JPEG up to its EOI: what follows is zero padding (UVC cameras, v4l2loopback's
     // full-size first buffer) or the stale tail of an earlier, longer frame in a re-used
     // buffer (v4l2loopback reports the larger bytesused). The stored JPEG is then exactly
@@ -438,16 +441,20 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
       ++counters_.stale_tail;
     out->data.resize(jpeg_end);
   }
+  return true;
+}
+
+void V4l2Capture::fill_frame(const Dequeued& d, RawFrame* out) {
   out->pixel_format = format_.pixel_format;
   out->width = format_.width;
   out->height = format_.height;
   out->bytes_per_line = is_jpeg_fourcc(format_.pixel_format) ? 0 : format_.bytes_per_line;
-  out->sequence = seq;
-  if (monotonic) {
-    out->timestamp = stamp;
+  out->sequence = d.sequence;
+  if (d.monotonic) {
+    out->timestamp = d.timestamp;
     out->timestamp_source = TimestampSource::kDriverMonotonic;
   } else {
-    out->timestamp = dequeue_time;
+    out->timestamp = d.dequeue_time;
     out->timestamp_source = TimestampSource::kDequeueTime;
     ++counters_.timestamp_fallbacks;
   }
@@ -457,7 +464,6 @@ GrabStatus V4l2Capture::grab(RawFrame* out, const std::function<bool()>& should_
   reconnect_pending_ = false;
   restarts_without_frame_ = 0;
   ++counters_.frames;
-  return GrabStatus::kFrame;
 }
 
 }  // namespace odgs

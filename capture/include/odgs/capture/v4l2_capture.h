@@ -104,6 +104,20 @@ class V4l2Capture {
   bool reconnect(const std::function<bool()>& should_stop, GrabStatus* status);
   void device_lost(const std::string& why);
   int poll_timeout_ms() const;
+  // The steps of grab(), each applying its part of the recovery policy (capture.md §2).
+  struct Dequeued {  // what grab() keeps of a dequeued v4l2_buffer
+    std::uint32_t index = 0;
+    std::size_t used = 0;          // payload bytes (bytesused within the buffer); 0 when the index is invalid
+    bool valid_index = false, error_flagged = false, monotonic = false;
+    std::int64_t sequence = 0;
+    double timestamp = 0.0, dequeue_time = 0.0;
+  };
+  bool wait_readable(short* revents);                 // poll; timeouts restart / drop the stream
+  bool dequeue(short revents, Dequeued* d);           // VIDIOC_DQBUF; EAGAIN / EIO / loss
+  void copy_and_requeue(const Dequeued& d, RawFrame* out);
+  void count_sequence_gap(std::int64_t sequence);
+  bool accept_payload(const Dequeued& d, RawFrame* out);  // rejections counted; JPEG cut at its EOI
+  void fill_frame(const Dequeued& d, RawFrame* out);
   void note(const std::string& message) const;
   [[noreturn]] void fail(const std::string& message) const;
 
