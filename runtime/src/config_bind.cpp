@@ -165,7 +165,6 @@ void densify_fields(V& v, O& o) {
   v("split_screen_large", o.densify.screen_split);
   v("screen_rule_with_budget", o.densify.screen_rule_with_budget);
   v("screen_radius_from_budget", o.densify.screen_radius_from_budget);
-  v("screen_radius_mean", o.densify.screen_radius_mean);
   v("prune_max_world_size", o.densify.max_world_size);
   v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);

@@ -63,7 +63,6 @@ void DensifyStats::reset(std::size_t n) {
   max_radius.assign(n, 0.0f);
   threshold.assign(n, 0.0f);
   error_accum.assign(n, 0.0f);
-  radius_sum.assign(n, 0.0f);
 }
 
 void DensifyStats::append_zero(std::size_t count) {
@@ -73,7 +72,6 @@ void DensifyStats::append_zero(std::size_t count) {
   max_radius.resize(n, 0.0f);
   threshold.resize(n, 0.0f);
   error_accum.resize(n, 0.0f);
-  radius_sum.resize(n, 0.0f);
 }
 
 void DensifyStats::keep_only(const std::vector<std::uint8_t>& keep) {
@@ -83,7 +81,6 @@ void DensifyStats::keep_only(const std::vector<std::uint8_t>& keep) {
   keep_rows(&max_radius, keep);
   keep_rows(&threshold, keep);
   keep_rows(&error_accum, keep);
-  keep_rows(&radius_sum, keep);
 }
 
 void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera,
@@ -100,7 +97,6 @@ void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradient
     max_radius[i] = std::max(max_radius[i], render.radius_sphere_px[i]);
     threshold[i] = erp_camera ? latitude_threshold(render.latitude[i], options) : options.grad_threshold_pinhole;
     error_accum[i] += view_l1;
-    radius_sum[i] += render.radius_sphere_px[i];
   }
 }
 
@@ -154,16 +150,11 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
       options.max_screen_radius > 0 && (options.max_gaussians == 0 || options.screen_rule_with_budget);
   const bool screen_split = screen_rule && options.screen_split;
   const bool screen_prune = screen_rule && !options.screen_split;
-  // The radius the rule compares (max or mean over the views since the last round).
-  const auto screen_radius = [&](std::size_t i) {
-    if (!options.screen_radius_mean) return stats->max_radius[i];
-    return stats->denom[i] > 0.0f ? stats->radius_sum[i] / stats->denom[i] : 0.0f;
-  };
   if (prune_big && screen_split) {
     for (std::size_t i = 0; i < n; ++i) {
-      if (score[i] > 0.0f || !(screen_radius(i) > options.max_screen_radius)) continue;
+      if (score[i] > 0.0f || !(stats->max_radius[i] > options.max_screen_radius)) continue;
       if (max_scale_of(*model, i) <= dense_size) continue;
-      score[i] = kScreenLargeScore * screen_radius(i);
+      score[i] = kScreenLargeScore * stats->max_radius[i];
       candidates.push_back(i);
       ++result.screen_large;
     }
@@ -243,7 +234,7 @@ DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, Densi
     if (!keep[i]) continue;
     bool prune = model->opacity[i] < min_logit || !std::isfinite(model->opacity[i]);
     if (prune_big) {
-      if (screen_prune && i < n && screen_radius(i) > options.max_screen_radius) prune = true;
+      if (screen_prune && stats->max_radius[i] > options.max_screen_radius) prune = true;
       if (options.max_world_size > 0 && max_scale_of(*model, i) > options.max_world_size * extent) prune = true;
     }
     if (prune) {

@@ -374,7 +374,6 @@ std::string encode_training(const TrainingState& t, std::uint64_t n) {
     w.pod<std::uint32_t>(static_cast<std::uint32_t>(rng->size()));
     w.bytes(rng->data(), rng->size());
   }
-  float_array(w, t.densify.radius_sum);  // after the rng states: absent in the first version-1 files
   return std::move(w.str());
 }
 
@@ -396,9 +395,6 @@ TrainingState decode_training(std::string_view data, std::uint64_t n_model) {
     const auto len = r.pod<std::uint32_t>("rng state length");
     *rng = std::string(r.take(len, "rng state"));
   }
-  // Radius sums of the densification statistics: written since 2026-12-24; a file without them
-  // resumes with zero sums (the mean radius of the first round after it is too small).
-  t.densify.radius_sum = r.left() != 0 ? read_floats(r, n, "densification radius sums", true) : std::vector<float>(n, 0.0f);
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the optimiser state");
   return t;
 }
@@ -548,7 +544,7 @@ std::string check_checkpoint(const MapCheckpoint& c) {
       if (t.adam_m[p].size() != n * kParamWidth[p] || t.adam_v[p].size() != n * kParamWidth[p])
         return "the optimiser's moments do not match the model's size";
     for (const auto* a : {&t.densify.grad_accum, &t.densify.denom, &t.densify.max_radius, &t.densify.threshold,
-                          &t.densify.error_accum, &t.densify.radius_sum})
+                          &t.densify.error_accum})
       if (a->size() != n) return "the densification statistics do not match the model's size";
     if (t.trainer_rng.size() > 65536 || t.mapper_rng.size() > 65536) return "an rng state longer than 64 KiB";
   }

@@ -106,7 +106,7 @@ void Trainer::restore_optimiser(long long adam_steps, const std::array<std::vect
   adam.set_steps(adam_steps);
   if (!adam.consistent_with(model_) || stats.size() != model_.size() || stats.grad_accum.size() != model_.size() ||
       stats.max_radius.size() != model_.size() || stats.threshold.size() != model_.size() ||
-      stats.error_accum.size() != model_.size() || stats.radius_sum.size() != model_.size())
+      stats.error_accum.size() != model_.size())
     throw std::invalid_argument("Trainer::restore_optimiser: state sizes do not match the model");
   std::mt19937_64 rng;
   std::istringstream in(rng_state);

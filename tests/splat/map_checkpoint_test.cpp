@@ -3,8 +3,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <cmath>
-
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -243,8 +241,7 @@ TEST(MapCheckpoint, OptimiserAndViewStatesRoundTripAndAreChecked) {
     }
   }
   t.densify.reset(40);
-  for (std::size_t i = 0; i < 40; ++i)
-    t.densify.grad_accum[i] = u(rng), t.densify.denom[i] = float(i % 5), t.densify.radius_sum[i] = 30.0f * std::abs(u(rng));
+  for (std::size_t i = 0; i < 40; ++i) t.densify.grad_accum[i] = u(rng), t.densify.denom[i] = float(i % 5);
   std::mt19937_64 trainer_rng(11), mapper_rng(12);
   trainer_rng.discard(17);
   std::ostringstream a, b;
@@ -270,7 +267,6 @@ TEST(MapCheckpoint, OptimiserAndViewStatesRoundTripAndAreChecked) {
   }
   EXPECT_EQ(back.training->densify.grad_accum, t.densify.grad_accum);
   EXPECT_EQ(back.training->densify.denom, t.densify.denom);
-  EXPECT_EQ(back.training->densify.radius_sum, t.densify.radius_sum);
   std::mt19937_64 restored;
   std::istringstream(back.training->trainer_rng) >> restored;
   EXPECT_EQ(restored(), trainer_rng());

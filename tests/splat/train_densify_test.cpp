@@ -229,41 +229,6 @@ TEST(TrainDensify, ScreenLargeGaussiansAreSplitWhenAsked) {
     }
 }
 
-// screen_radius_mean: the rule compares the mean radius over the views that saw a Gaussian.
-// Seen at 50 px by one view that passes close and at 5 px by three others (mean 16.25 px), a
-// 2 m Gaussian is split under the max (3DGS) and left alone under the mean; one at 30 px in all
-// four views is split under both.
-TEST(TrainDensify, MeanScreenRadiusIgnoresTheOneCloseView) {
-  for (const bool mean : {false, true}) {
-    DensifyOptions o;
-    o.screen_radius_mean = mean;
-    GridState st;
-    auto& [m, adam, stats] = st;
-    m.log_scale[4 * 3] = std::log(2.0f);  // > percent_dense x extent (0.2 m): a split, not a clone
-    m.log_scale[7 * 3] = std::log(2.0f);
-    GaussianGradients gr;
-    gr.mean2d_px.assign(2 * m.size(), 0.0f);
-    for (int view = 0; view < 4; ++view) {
-      RenderOutput r;
-      r.width = 200, r.height = 100;
-      r.visible.assign(m.size(), 1);
-      r.radius_px.assign(m.size(), 5.0f);
-      r.radius_sphere_px.assign(m.size(), 5.0f);
-      r.radius_sphere_px[4] = view == 0 ? 50.0f : 5.0f;
-      r.radius_sphere_px[7] = 30.0f;
-      r.latitude.assign(m.size(), 0.0f);
-      stats.accumulate(r, gr, true, 0.1f, o);
-    }
-    EXPECT_FLOAT_EQ(stats.radius_sum[4], 65.0f);
-    EXPECT_FLOAT_EQ(stats.max_radius[4], 50.0f);
-    std::mt19937_64 rng(1);
-    const DensifyResult res = densify_and_prune(&m, &adam, &stats, o, 20.0f, true, &rng);
-    EXPECT_EQ(res.screen_large, mean ? 1u : 2u) << (mean ? "mean" : "max");
-    EXPECT_EQ(res.split, mean ? 1u : 2u);
-    EXPECT_EQ(m.size(), mean ? 10u : 11u);
-  }
-}
-
 TEST(TrainDensify, NoDensificationWhereTheErrorIsExplained) {
   DensifyOptions o;
   o.explained_l1 = 0.2f;  // the fed views have L1 0.1: already explained

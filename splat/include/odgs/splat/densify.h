@@ -49,10 +49,6 @@ struct DensifyOptions {
   // max_screen_radius * max(1, sqrt(P / N)) (Trainer, from the largest training view and the
   // final budget): it splits Gaussians that are large for the budget, not those the budget needs large.
   bool screen_radius_from_budget = false;
-  // Which radius the screen-size rule compares with its threshold: the max over the views that
-  // saw a Gaussian since the last round (3DGS's max_radii2D; false) or their mean (true): a
-  // Gaussian large only in the one view that passes close to it is not large in the others.
-  bool screen_radius_mean = false;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
@@ -91,7 +87,6 @@ struct DensifyStats {
   std::vector<float> max_radius;  // max radius on the view sphere (px, radius_sphere_px) over those views
   std::vector<float> threshold;   // gradient threshold of the last view that saw it (tau(phi))
   std::vector<float> error_accum; // sum of the L1 error of the views that saw it
-  std::vector<float> radius_sum;  // sum of the radius on the view sphere (px) over those views
 
   std::size_t size() const { return denom.size(); }
   void reset(std::size_t n);
