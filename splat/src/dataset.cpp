@@ -25,10 +25,10 @@ CameraMode parse_camera_mode(const std::string& name) {
 const char* to_string(CameraMode mode) { return mode == CameraMode::kErp ? "erp" : "cubemap"; }
 
 void DatasetOptions::check() const {
-  if (hold_out_every < 0 || hold_out_every == 1) throw InputError("train.hold_out_every (--hold-out-every) must be 0 (none) or >= 2");
+  if (hold_out_every < 0 || hold_out_every == 1) throw InputError("train.hold_out_every must be 0 (none) or >= 2 (--hold-out-every)");
   if (cubemap_face_size < 0) throw InputError("train.cubemap_face_size must be >= 0");
   if (!(trajectory_max_dt > 0)) throw InputError("train.trajectory_max_dt must be > 0");
-  if (downscale < 1 || downscale > 64) throw InputError("train.downscale (--downscale) must be in [1, 64], got " + std::to_string(downscale));
+  if (downscale < 1 || downscale > 64) throw InputError("train.downscale must be in [1, 64] (--downscale), got " + std::to_string(downscale));
 }
 
 bool is_held_out(std::size_t index, int hold_out_every) {
