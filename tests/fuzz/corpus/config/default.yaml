@@ -98,7 +98,7 @@ train:
                                 # (+1.5 dB) and loses at 20k and on oa-roam-A (-0.1 to -1.0 dB)
     screen_radius_from_budget: false  # with screen_rule_with_budget: the rule's radius is prune_max_screen_radius x
                                 # max(1, sqrt(pixels of a training view / max_gaussians)), large for the budget. 10 minutes,
-                                # 20k-90k: oa-ego-A +0.0 to +1.2 dB held-out, oa-roam-A -0.35 to -0.6 dB (README, trainer section)
+                                # 20k-100k: oa-ego-A +0.0 to +1.6 dB held-out, oa-roam-A -0.35 to -0.76 dB (README, trainer section)
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
                                 # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")
