@@ -366,7 +366,7 @@ std::size_t Trainer::budget_now() const {
 
 float Trainer::screen_radius_for_budget() const {
   const DensifyOptions& d = options_.densify;
-  if (d.max_gaussians == 0) return d.max_screen_radius;
+  if (d.max_gaussians == 0 || !d.screen_radius_from_budget) return d.max_screen_radius;
   double pixels = 0.0;
   for (const View& v : views_) pixels = std::max(pixels, static_cast<double>(v.width()) * v.height());
   const double f = std::max(1.0, std::sqrt(pixels / static_cast<double>(d.max_gaussians)));
@@ -381,8 +381,7 @@ DensifyResult Trainer::densify_and_prune(bool prune_big) {
   // A cap that only the automatic stop set is the scene's own count, not a budget that forces
   // larger Gaussians: the screen-size rule stays as without a cap.
   if (options_.densify.max_gaussians == 0) d.screen_rule_with_budget = true;
-  if (options_.densify.max_gaussians > 0 && d.screen_rule_with_budget && d.screen_radius_from_budget)
-    d.max_screen_radius = screen_radius_for_budget();
+  d.max_screen_radius = screen_radius_for_budget();
   return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
 }
 

@@ -216,8 +216,8 @@ class Trainer {
 
   // Removes first every Gaussian with a non-finite parameter (remove_nonfinite).
   DensifyResult densify_and_prune(bool prune_big);
-  // Screen radius of the densification's screen-size rule under the configured budget
-  // (DensifyOptions::screen_radius_from_budget): max_screen_radius * max(1, sqrt(P / N)).
+  // Radius of the densification's screen-size rule: max_screen_radius, times max(1, sqrt(P / N))
+  // under a budget N with DensifyOptions::screen_radius_from_budget (P: pixels of the largest view).
   float screen_radius_for_budget() const;
   // Finiteness guard: removes the Gaussians with a NaN / Inf parameter (an overflow in a
   // gradient poisons Adam's moments and then the parameter; the rasterizer culls such a
