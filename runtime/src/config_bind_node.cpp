@@ -15,6 +15,7 @@ void mapper_fields(V& v, O& o) {
   v("point_depth_max_angle_deg", o.point_depth_max_angle_deg);
   v("point_depth_neighbours", o.point_depth_neighbours);
   v("coarse_depth_max_angle_deg", o.coarse_depth_max_angle_deg);
+  v("extrapolated_opacity", o.extrapolated_opacity);
   v("floor_bound", o.floor_bound);
   v("floor_min_depression_deg", o.floor_min_depression_deg);
   v("floor_tolerance", o.floor_tolerance);

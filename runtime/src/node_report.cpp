@@ -144,6 +144,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   map["inserted"] = {{"candidates", ins.candidates},         {"unexplained", ins.unexplained},
                      {"from_map_depth", ins.from_map_depth}, {"from_point_depth", ins.from_point_depth},
                      {"from_coarse_depth", ins.from_coarse_depth},
+                     {"coarse_extrapolated", ins.coarse_extrapolated},
                      {"from_new_points", ins.from_new_points}, {"from_floor", ins.from_floor},
                      {"floor_clamped", ins.floor_clamped},     {"no_depth", ins.no_depth},
                      {"budget_limited", ins.budget_limited}};

@@ -23,6 +23,8 @@ void MapperOptions::check() const {
     throw InputError("mapper.point_depth_max_angle_deg must be in (0, 90)");
   if (!(coarse_depth_max_angle_deg >= 0 && coarse_depth_max_angle_deg < 90))
     throw InputError("mapper.coarse_depth_max_angle_deg must be in [0, 90)");
+  if (!(extrapolated_opacity >= 0 && extrapolated_opacity < 1))
+    throw InputError("mapper.extrapolated_opacity must be in [0, 1)");
   if (point_depth_neighbours < 1) throw InputError("mapper.point_depth_neighbours must be >= 1");
   if (recent_views < 1) throw InputError("mapper.recent_views must be >= 1");
   if (!(recent_share >= 0 && recent_share <= 1)) throw InputError("mapper.recent_share must be in [0, 1]");
@@ -97,6 +99,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
 InsertStats& InsertStats::operator+=(const InsertStats& o) {
   candidates += o.candidates, unexplained += o.unexplained;
   from_map_depth += o.from_map_depth, from_point_depth += o.from_point_depth, from_coarse_depth += o.from_coarse_depth;
+  coarse_extrapolated += o.coarse_extrapolated;
   no_depth += o.no_depth, from_new_points += o.from_new_points, budget_limited += o.budget_limited;
   from_floor += o.from_floor, floor_clamped += o.floor_clamped;
   return *this;

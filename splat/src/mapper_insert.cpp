@@ -47,6 +47,25 @@ double interpolated_range(const PointBearings& pb, const Eigen::Vector3d& bearin
   return r[n / 2];
 }
 
+// True when the points within the cone around `bearing` surround it: seen on the tangent
+// plane at the bearing, no half-plane through the bearing holds them all (the largest angle
+// between consecutive directions to them is below 180 deg). A range taken from points that
+// surround a ray interpolates a surface between them (a textureless wall or floor patch between
+// textured edges); from points all on one side it extrapolates past an edge, e.g. the sky above
+// a wall top at the wall's range, a floater in front of the sky for every other view.
+bool points_surround(const PointBearings& pb, const Eigen::Vector3d& bearing, double cos_max,
+                     std::vector<double>* angles) {
+  const Eigen::Vector3d e1 = bearing.unitOrthogonal(), e2 = bearing.cross(e1);
+  angles->clear();
+  for (std::size_t i = 0; i < pb.b.size(); ++i)
+    if (pb.b[i].dot(bearing) >= cos_max) angles->push_back(std::atan2(pb.b[i].dot(e2), pb.b[i].dot(e1)));
+  if (angles->size() < 3) return false;
+  std::sort(angles->begin(), angles->end());
+  double gap = angles->front() + 2.0 * M_PI - angles->back();
+  for (std::size_t i = 1; i < angles->size(); ++i) gap = std::max(gap, (*angles)[i] - (*angles)[i - 1]);
+  return gap < M_PI;
+}
+
 void append_gaussian(GaussianModel* m, const Eigen::Vector3d& X, double sigma, const float* rgb, float opacity) {
   const std::size_t i = m->size();
   m->resize(i + 1);
@@ -98,6 +117,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
   const double min_down = std::sin(options_.floor_min_depression_deg * M_PI / 180.0);
   const std::vector<Eigen::Vector3d> centres = floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>();
   std::vector<std::pair<double, double>> scratch;
+  std::vector<double> angles;
   for (int j = stride / 2; j < H; j += stride) {
     // Uniform on the sphere: an ERP row at latitude lat holds cos(lat) x W px of circumference.
     int cols = W / stride;
@@ -118,14 +138,16 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       ++st.unexplained;
       const Eigen::Vector3d b = cam.unproject({i + 0.5, j + 0.5});
       double range = 0;
-      bool from_map = false, coarse = false;
+      bool from_map = false, coarse = false, extrapolated = false;
       if (!empty && alpha >= options_.confident_alpha) {
         range = out.depth[p] / alpha;
         from_map = true;
       } else {
         range = interpolated_range(pb, b, cos_max, options_.point_depth_neighbours, &scratch);
         if (!(range > 0) && cos_coarse < 1.0) {
-          range = interpolated_range(pb, b, cos_coarse, options_.point_depth_neighbours, &scratch);
+          extrapolated = !points_surround(pb, b, cos_coarse, &angles);
+          if (!extrapolated || options_.extrapolated_opacity > 0)
+            range = interpolated_range(pb, b, cos_coarse, options_.point_depth_neighbours, &scratch);
           coarse = range > 0;
         }
       }
@@ -153,9 +175,11 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
         ++st.budget_limited;
         continue;
       }
+      const bool faint = coarse && extrapolated && !on_floor;  // a clamp onto the floor keeps the guess's alpha
       append_gaussian(&add, f.T_wc.t + R_wc * (b * range), options_.insert_size_factor * spacing * range * 0.5, target,
-                      options_.insert_opacity);
+                      faint ? options_.extrapolated_opacity : options_.insert_opacity);
       ++(on_floor ? st.from_floor : from_map ? st.from_map_depth : coarse ? st.from_coarse_depth : st.from_point_depth);
+      if (faint) ++st.coarse_extrapolated;
     }
   }
   // New triangulated points where the map is still transparent.

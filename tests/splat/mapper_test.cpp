@@ -185,6 +185,60 @@ TEST(IncrementalMapper, FloorBoundKeepsInsertedGaussiansOnOrAboveTheFloor) {
   EXPECT_GT(insert_over_floor(true, true, 15.0).lowest, -1e-4);
 }
 
+// Two rings of points 10 m away at latitude +20 and -20 deg, nothing else, coarse depth
+// reaching 40 deg: a ray within 15 deg of the equator sees both rings around it (its coarse
+// depth interpolates), a ray more than 25 deg above (below) it has points only below (above)
+// it: its depth extrapolates past the ring's edge, like the sky above a wall top. Returns the
+// inserted Gaussians' alpha by latitude band of their mean as seen from the camera.
+struct RingInsert {
+  InsertStats stats;
+  std::vector<float> alpha_between;  // |lat| < 15 deg
+  std::vector<float> alpha_beyond;   // |lat| > 25 deg
+};
+RingInsert insert_between_rings(float extrapolated_opacity) {
+  MapperOptions mo;
+  mo.coarse_depth_max_angle_deg = 40.0;
+  mo.extrapolated_opacity = extrapolated_opacity;
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  MapperFrame f = keyframe_with_far_points("rings.png", 0, 1);
+  f.points_w.clear(), f.points_rgb.clear(), f.points_new.clear();
+  for (int k = 0; k < 400; ++k) {
+    const double lon = 2 * M_PI * (k / 2) / 200.0, lat = (k % 2 ? 20.0 : -20.0) * M_PI / 180.0;
+    f.points_w.emplace_back(10 * std::cos(lat) * std::sin(lon), -10 * std::sin(lat), 10 * std::cos(lat) * std::cos(lon));
+    f.points_rgb.emplace_back(0.5f, 0.5f, 0.5f);
+    f.points_new.push_back(0);
+  }
+  RingInsert r;
+  r.stats = m.add_frame(f);
+  const GaussianModel& g = m.model();
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const Eigen::Vector3d x(g.mean[3 * i], g.mean[3 * i + 1], g.mean[3 * i + 2]);
+    const double lat = std::asin(-x.y() / x.norm()) * 180.0 / M_PI;
+    if (std::abs(lat) < 15) r.alpha_between.push_back(sigmoid(g.opacity[i]));
+    if (std::abs(lat) > 25) r.alpha_beyond.push_back(sigmoid(g.opacity[i]));
+  }
+  return r;
+}
+
+TEST(IncrementalMapper, DepthsExtrapolatedPastThePointsGoInAsFaintSeeds) {
+  const RingInsert faint = insert_between_rings(0.03f);
+  ASSERT_GT(faint.alpha_between.size(), 30u);
+  ASSERT_GT(faint.alpha_beyond.size(), 20u);
+  for (float a : faint.alpha_between) EXPECT_NEAR(a, 0.5f, 1e-4f);  // surrounded: interpolated, insert_opacity
+  for (float a : faint.alpha_beyond) EXPECT_NEAR(a, 0.03f, 1e-4f);  // one-sided: a faint seed
+  EXPECT_EQ(faint.stats.coarse_extrapolated, faint.alpha_beyond.size() + 0u);
+  EXPECT_LE(faint.stats.coarse_extrapolated, faint.stats.from_coarse_depth);
+  // 0: not inserted at all (no depth); insert_opacity: like any other coarse depth.
+  const RingInsert none = insert_between_rings(0.0f);
+  EXPECT_EQ(none.alpha_beyond.size(), 0u);
+  EXPECT_EQ(none.stats.coarse_extrapolated, 0u);
+  EXPECT_EQ(none.alpha_between.size(), faint.alpha_between.size());
+  EXPECT_EQ(none.stats.no_depth, faint.stats.no_depth + faint.stats.coarse_extrapolated);
+  const RingInsert plain = insert_between_rings(0.5f);
+  EXPECT_EQ(plain.alpha_beyond.size(), faint.alpha_beyond.size());
+  for (float a : plain.alpha_beyond) EXPECT_NEAR(a, 0.5f, 1e-4f);
+}
+
 // Gaussians inserted before the floor was known (or grown under it) are moved onto it along
 // the nearest view's ray when a keyframe brings the plane, shrunk with the range.
 TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {

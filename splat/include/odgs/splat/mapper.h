@@ -46,6 +46,15 @@ struct MapperOptions {
   // Textureless areas (floors, ceilings) have no point that close: there the median range of
   // the points within this wider angle places the Gaussian (counted apart); 0 = off.
   double coarse_depth_max_angle_deg = 20.0;
+  // A coarse depth interpolates when those points surround the ray (no half-plane through it
+  // on the tangent plane holds them all: a textureless patch between textured edges). From
+  // points all on one side it extrapolates past their edge: right where the surface goes on,
+  // a floater where the ray passes an occluding edge (the sky above a wall top placed at the
+  // wall's range covers the sky of every other view, and a map with few iterations per frame,
+  // real time, never removes it). Such Gaussians go in as faint seeds with this alpha, which
+  // the photometric fit grows where the images confirm them and prunes where not; 0 = not
+  // inserted; insert_opacity = like any other (the behaviour before 2026-12-24).
+  float extrapolated_opacity = 0.03f;
   // Floor bound (when the node hands over a floor plane, MapperFrame::floor_w): a ray more
   // than floor_min_depression_deg below the floor's horizon meets the floor at range t; no
   // inserted Gaussian goes farther than t along it (nothing is seen through the floor), and
@@ -113,6 +122,7 @@ struct InsertStats {
   std::size_t from_map_depth = 0;    // added at the map's rendered depth
   std::size_t from_point_depth = 0;  // added at a depth interpolated from the front end's points
   std::size_t from_coarse_depth = 0; // ... from points farther away (coarse_depth_max_angle_deg)
+  std::size_t coarse_extrapolated = 0;  // of those, from points all on one side (extrapolated_opacity)
   std::size_t no_depth = 0;          // unexplained but no depth available: not added
   std::size_t from_new_points = 0;   // seeded by new triangulated points
   std::size_t from_floor = 0;        // no other depth: placed where the ray meets the floor plane

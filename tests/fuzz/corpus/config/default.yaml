@@ -199,6 +199,9 @@ mapper:
   point_depth_max_angle_deg: 6.0  # elsewhere the front end's points within this angle give the depth ...
   point_depth_neighbours: 5     # ... the median range of the nearest N of them
   coarse_depth_max_angle_deg: 20.0  # textureless areas without a point that close: the points within this angle (0 = off)
+  extrapolated_opacity: 0.03    # ... where those points lie all on one side of the ray (past an edge: the sky above a wall)
+                                # the guess goes in as a faint seed of this alpha (0 = not at all; 0.5 = as before). Real time
+                                # oa-roam-A 28.4 -> 31.3 dB, deterministic 31.9 -> 32.3 / oa-ego-A 35.7 -> 35.9 (README)
   floor_bound: true             # with the front end's floor plane (fitted to its points under the cameras): no Gaussian
                                 # is inserted beyond where its ray meets the floor; rays without other depth get that range
   floor_min_depression_deg: 5.0  # ... for rays at least this far below the floor's horizon
