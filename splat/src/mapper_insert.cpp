@@ -78,6 +78,107 @@ void append_gaussian(GaussianModel* m, const Eigen::Vector3d& X, double sigma, c
   m->set_rgb(i, std::clamp(rgb[0], 0.0f, 1.0f), std::clamp(rgb[1], 0.0f, 1.0f), std::clamp(rgb[2], 0.0f, 1.0f));
 }
 
+// Where an unexplained ray's Gaussian goes, and which rule said so.
+struct RayDepth {
+  enum class Source { kNone, kMap, kPoints, kCoarse, kFloor };
+  double range = 0;
+  Source source = Source::kNone;
+  bool extrapolated = false;  // kCoarse from points all on one side of the ray
+  bool floor_clamped = false;
+};
+
+// The depth rules of one keyframe: the map's own depth where it is confident, the front end's
+// points near the ray, the coarse neighbourhood in textureless areas.
+class RayDepthRules {
+ public:
+  RayDepthRules(const MapperOptions& o, const MapperFrame& f, const RenderOutput* map_render)
+      : o_(o), pb_(bearings_of(f.points_w, f.T_wc)), map_(map_render),
+        cos_fine_(std::cos(o.point_depth_max_angle_deg * M_PI / 180.0)),
+        cos_coarse_(o.coarse_depth_max_angle_deg > o.point_depth_max_angle_deg
+                        ? std::cos(o.coarse_depth_max_angle_deg * M_PI / 180.0)
+                        : 1.0) {}
+
+  RayDepth depth(const Eigen::Vector3d& bearing, std::size_t pixel, float alpha) {
+    RayDepth d;
+    if (map_ && alpha >= o_.confident_alpha) {
+      d.range = map_->depth[pixel] / alpha;
+      d.source = RayDepth::Source::kMap;
+      return d;
+    }
+    d.range = interpolated_range(pb_, bearing, cos_fine_, o_.point_depth_neighbours, &scratch_);
+    if (d.range > 0) {
+      d.source = RayDepth::Source::kPoints;
+    } else if (cos_coarse_ < 1.0) {
+      d.extrapolated = !points_surround(pb_, bearing, cos_coarse_, &angles_);
+      if (!d.extrapolated || o_.extrapolated_opacity > 0)
+        d.range = interpolated_range(pb_, bearing, cos_coarse_, o_.point_depth_neighbours, &scratch_);
+      if (d.range > 0) d.source = RayDepth::Source::kCoarse;
+    }
+    return d;
+  }
+
+ private:
+  const MapperOptions& o_;
+  const PointBearings pb_;
+  const RenderOutput* map_;
+  const double cos_fine_, cos_coarse_;
+  std::vector<std::pair<double, double>> scratch_;
+  std::vector<double> angles_;
+};
+
+// The floor bound of insertion (MapperOptions::floor_bound): nothing beyond where a downward
+// ray meets the floor within reach, and that range for rays with no other depth.
+class FloorBound {
+ public:
+  FloorBound(const MapperOptions& o, const std::optional<FloorPlane>& floor_w, const Pose& T_wc,
+             std::vector<Eigen::Vector3d> centres)
+      : o_(o), floor_(o.floor_bound && floor_w ? &*floor_w : nullptr), T_wc_(T_wc), R_wc_(T_wc.rotation()),
+        centres_(std::move(centres)), min_down_(std::sin(o.floor_min_depression_deg * M_PI / 180.0)) {
+    if (floor_) height_ = floor_->head<3>().dot(T_wc.t) + floor_->w();
+  }
+
+  void bound(const Eigen::Vector3d& bearing, RayDepth* d) const {
+    if (!floor_ || !(height_ > 0)) return;
+    const double down = -floor_->head<3>().dot(R_wc_ * bearing);  // > 0: the ray heads down
+    if (!(down > min_down_)) return;
+    const double t = height_ / down;
+    if (!splat::floor_within_reach(*floor_, centres_, o_.floor_reach, T_wc_.t + R_wc_ * (bearing * t), &T_wc_.t)) return;
+    if (!(d->range > 0)) {
+      d->range = t;
+      d->source = RayDepth::Source::kFloor;
+    } else if (d->range > t) {
+      d->range = t;
+      d->floor_clamped = true;
+    }
+  }
+
+ private:
+  const MapperOptions& o_;
+  const FloorPlane* floor_;
+  Pose T_wc_;
+  Eigen::Matrix3d R_wc_;
+  std::vector<Eigen::Vector3d> centres_;
+  double min_down_, height_ = 0;
+};
+
+void count(const RayDepth& d, InsertStats* st) {
+  switch (d.source) {
+    case RayDepth::Source::kMap: ++st->from_map_depth; break;
+    case RayDepth::Source::kPoints: ++st->from_point_depth; break;
+    case RayDepth::Source::kCoarse: ++st->from_coarse_depth, st->coarse_extrapolated += d.extrapolated; break;
+    case RayDepth::Source::kFloor: ++st->from_floor; break;
+    case RayDepth::Source::kNone: break;
+  }
+  st->floor_clamped += d.floor_clamped;
+}
+
+// Angular spacing of one pixel: the ERP row spacing, or a pinhole's centre pixel.
+double pixel_angle(const CameraModel& cam) {
+  if (cam.type() == CameraType::kEquirectangular) return 2.0 * M_PI / cam.width();
+  const Eigen::Vector3d b = cam.unproject({cam.width() * 0.5 + 0.5, cam.height() * 0.5});
+  return std::abs(b.x() / b.z());
+}
+
 }  // namespace
 
 InsertStats IncrementalMapper::insert(const MapperFrame& f) {
@@ -91,33 +192,17 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
     ro.render_depth = true;
     trainer_.rasterizer().forward(trainer_.model(), cam, f.T_wc, ro, &out);
   }
-  const PointBearings pb = bearings_of(f.points_w, f.T_wc);
-  const double cos_max = std::cos(options_.point_depth_max_angle_deg * M_PI / 180.0);
-  const double cos_coarse = options_.coarse_depth_max_angle_deg > options_.point_depth_max_angle_deg
-                                ? std::cos(options_.coarse_depth_max_angle_deg * M_PI / 180.0)
-                                : 1.0;
   const std::size_t budget = trainer_.options().densify.max_gaussians;
   std::size_t room = options_.max_insert_per_keyframe;
   if (budget > 0) room = std::min(room, budget > trainer_.model().size() ? budget - trainer_.model().size() : 0);
 
   GaussianModel add;
   add.max_sh_degree = trainer_.model().max_sh_degree;
-  const Eigen::Matrix3d R_wc = f.T_wc.rotation();
   const int stride = options_.insert_stride_px;
-  // Angular spacing of the samples: the ERP row spacing for ERP, the centre pixel for pinhole.
-  const double pixel_angle = cam.type() == CameraType::kEquirectangular ? 2.0 * M_PI / W
-                                                                      : std::abs(cam.unproject({W * 0.5 + 0.5, H * 0.5}).x() /
-                                                                                 cam.unproject({W * 0.5 + 0.5, H * 0.5}).z());
-  const double spacing = stride * pixel_angle;
-  // Floor bound: camera height above the floor plane (map units) and the rays' downward
-  // component threshold.
+  const double spacing = stride * pixel_angle(cam);
+  RayDepthRules depth_rules(options_, f, empty ? nullptr : &out);
   const bool floor = options_.floor_bound && floor_w_.has_value();
-  const Eigen::Vector3d floor_n = floor ? Eigen::Vector3d(floor_w_->head<3>()) : Eigen::Vector3d::UnitZ();
-  const double cam_height = floor ? floor_n.dot(f.T_wc.t) + floor_w_->w() : 0.0;
-  const double min_down = std::sin(options_.floor_min_depression_deg * M_PI / 180.0);
-  const std::vector<Eigen::Vector3d> centres = floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>();
-  std::vector<std::pair<double, double>> scratch;
-  std::vector<double> angles;
+  const FloorBound floor_bound(options_, floor_w_, f.T_wc, floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>());
   for (int j = stride / 2; j < H; j += stride) {
     // Uniform on the sphere: an ERP row at latitude lat holds cos(lat) x W px of circumference.
     int cols = W / stride;
@@ -137,37 +222,9 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       if (alpha >= options_.insert_max_alpha && err <= options_.insert_min_error) continue;
       ++st.unexplained;
       const Eigen::Vector3d b = cam.unproject({i + 0.5, j + 0.5});
-      double range = 0;
-      bool from_map = false, coarse = false, extrapolated = false;
-      if (!empty && alpha >= options_.confident_alpha) {
-        range = out.depth[p] / alpha;
-        from_map = true;
-      } else {
-        range = interpolated_range(pb, b, cos_max, options_.point_depth_neighbours, &scratch);
-        if (!(range > 0) && cos_coarse < 1.0) {
-          extrapolated = !points_surround(pb, b, cos_coarse, &angles);
-          if (!extrapolated || options_.extrapolated_opacity > 0)
-            range = interpolated_range(pb, b, cos_coarse, options_.point_depth_neighbours, &scratch);
-          coarse = range > 0;
-        }
-      }
-      bool on_floor = false;
-      if (floor && cam_height > 0) {
-        const double down = -floor_n.dot(R_wc * b);  // > 0: the ray heads down
-        if (down > min_down &&
-            splat::floor_within_reach(*floor_w_, centres, options_.floor_reach,
-                                      f.T_wc.t + R_wc * (b * (cam_height / down)), &f.T_wc.t)) {
-          const double t = cam_height / down;
-          if (!(range > 0)) {
-            range = t;
-            on_floor = true;
-          } else if (range > t) {
-            range = t;
-            ++st.floor_clamped;
-          }
-        }
-      }
-      if (!(range > trainer_.options().render.near) || !std::isfinite(range)) {
+      RayDepth d = depth_rules.depth(b, p, alpha);
+      floor_bound.bound(b, &d);
+      if (!(d.range > trainer_.options().render.near) || !std::isfinite(d.range)) {
         ++st.no_depth;
         continue;
       }
@@ -175,32 +232,40 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
         ++st.budget_limited;
         continue;
       }
-      const bool faint = coarse && extrapolated && !on_floor;  // a clamp onto the floor keeps the guess's alpha
-      append_gaussian(&add, f.T_wc.t + R_wc * (b * range), options_.insert_size_factor * spacing * range * 0.5, target,
+      // A guess past the points' edge stays faint, also when the floor clamps it.
+      const bool faint = d.source == RayDepth::Source::kCoarse && d.extrapolated;
+      append_gaussian(&add, f.T_wc.t + f.T_wc.rotation() * (b * d.range),
+                      options_.insert_size_factor * spacing * d.range * 0.5, target,
                       faint ? options_.extrapolated_opacity : options_.insert_opacity);
-      ++(on_floor ? st.from_floor : from_map ? st.from_map_depth : coarse ? st.from_coarse_depth : st.from_point_depth);
-      if (faint) ++st.coarse_extrapolated;
+      count(d, &st);
     }
   }
-  // New triangulated points where the map is still transparent.
+  seed_from_new_points(f, empty ? nullptr : &out, spacing, room, &add, &st);
+  if (!add.empty()) trainer_.add_gaussians(add);
+  return st;
+}
+
+// New triangulated points where the map is still transparent.
+void IncrementalMapper::seed_from_new_points(const MapperFrame& f, const RenderOutput* map_render, double spacing,
+                                             std::size_t room, GaussianModel* add, InsertStats* st) const {
+  const CameraModel& cam = *f.camera;
+  const Eigen::Matrix3d R_wc = f.T_wc.rotation();
   for (std::size_t k = 0; k < f.points_w.size() && k < f.points_new.size(); ++k) {
     if (!f.points_new[k]) continue;
     const Eigen::Vector3d pc = R_wc.transpose() * (f.points_w[k] - f.T_wc.t);
     Eigen::Vector2d px;
     const double r = pc.norm();
     if (!(r > trainer_.options().render.near) || !cam.project(pc, &px) || !cam.in_image(px)) continue;
-    const std::size_t p = static_cast<std::size_t>(px.y()) * W + static_cast<std::size_t>(px.x());
-    if (!empty && out.alpha[p] >= options_.insert_max_alpha) continue;
-    if (add.size() >= room) {
-      ++st.budget_limited;
+    const std::size_t p = static_cast<std::size_t>(px.y()) * cam.width() + static_cast<std::size_t>(px.x());
+    if (map_render && map_render->alpha[p] >= options_.insert_max_alpha) continue;
+    if (add->size() >= room) {
+      ++st->budget_limited;
       continue;
     }
     const float* c = f.points_rgb.size() > k ? f.points_rgb[k].data() : &f.rgb[p * 3];
-    append_gaussian(&add, f.points_w[k], options_.insert_size_factor * spacing * r * 0.5, c, options_.insert_opacity);
-    ++st.from_new_points;
+    append_gaussian(add, f.points_w[k], options_.insert_size_factor * spacing * r * 0.5, c, options_.insert_opacity);
+    ++st->from_new_points;
   }
-  if (!add.empty()) trainer_.add_gaussians(add);
-  return st;
 }
 
 }  // namespace odgs::splat

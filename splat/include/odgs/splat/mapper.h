@@ -197,6 +197,8 @@ class IncrementalMapper {
 
  private:
   InsertStats insert(const MapperFrame& frame);
+  void seed_from_new_points(const MapperFrame& f, const RenderOutput* map_render, double spacing, std::size_t room,
+                            GaussianModel* add, InsertStats* st) const;
   // A training view and its state; the view's pose is s.T_frontend * s.T_correction.
   void append_view(const std::string& name, std::shared_ptr<const CameraModel> camera, std::vector<float> rgb,
                    std::vector<Eigen::Vector3f> depth_points, const MapperViewState& s);
