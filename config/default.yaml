@@ -190,7 +190,8 @@ capture:
 # optimisation replays older views by loss and staleness; view poses are refined through
 # the rasterizer's pose gradient. The trainer's options (train:) apply to every step.
 mapper:
-  insert_stride_px: 3           # sample spacing at the equator (ERP px); columns widen by 1/cos(lat): uniform on the sphere
+  insert_spacing_deg: 2.109375  # sample spacing at the equator, degrees (3 px at 512 x 256, 6 at 1024); columns widen by
+                                # 1/cos(lat): uniform on the sphere. oa-roam-A-1k: 28.26 -> 29.60 dB, depth 4.3 -> 2.1 % vs 3 px
   insert_max_alpha: 0.7         # a sample the map covers with less accumulated alpha is unexplained ...
   insert_min_error: 0.2         # ... or one whose mean absolute colour error exceeds this
   insert_opacity: 0.5           # alpha of inserted Gaussians

@@ -6,7 +6,7 @@ namespace {
 
 template <class V, class O>
 void mapper_fields(V& v, O& o) {
-  v("insert_stride_px", o.insert_stride_px);
+  v("insert_spacing_deg", o.insert_spacing_deg);
   v("insert_max_alpha", o.insert_max_alpha);
   v("insert_min_error", o.insert_min_error);
   v("insert_opacity", o.insert_opacity);

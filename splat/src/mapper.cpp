@@ -13,7 +13,7 @@
 namespace odgs::splat {
 
 void MapperOptions::check() const {
-  if (insert_stride_px < 1) throw InputError("mapper.insert_stride_px must be >= 1");
+  if (!(insert_spacing_deg > 0 && insert_spacing_deg <= 45)) throw InputError("mapper.insert_spacing_deg must be in (0, 45]");
   if (!(insert_max_alpha >= 0 && insert_max_alpha <= 1)) throw InputError("mapper.insert_max_alpha must be in [0, 1]");
   if (!(insert_min_error > 0)) throw InputError("mapper.insert_min_error must be > 0");
   if (!(insert_opacity > 0 && insert_opacity < 1)) throw InputError("mapper.insert_opacity must be in (0, 1)");

@@ -198,8 +198,9 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
 
   GaussianModel add;
   add.max_sh_degree = trainer_.model().max_sh_degree;
-  const int stride = options_.insert_stride_px;
-  const double spacing = stride * pixel_angle(cam);
+  const double angle = pixel_angle(cam);
+  const int stride = std::max(1, static_cast<int>(std::lround(options_.insert_spacing_deg * M_PI / 180.0 / angle)));
+  const double spacing = stride * angle;
   RayDepthRules depth_rules(options_, f, empty ? nullptr : &out);
   const bool floor = options_.floor_bound && floor_w_.has_value();
   const FloorBound floor_bound(options_, floor_w_, f.T_wc, floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>());

@@ -70,7 +70,7 @@ TrainerOptions trainer_options() {
 
 TEST(IncrementalMapper, InsertsOnlyWhereTheMapDoesNotExplainTheKeyframe) {
   MapperOptions mo;
-  mo.insert_stride_px = 2;
+  mo.insert_spacing_deg = 2 * 360.0 / kW;  // 2 px
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
   const InsertStats first = m.add_frame(frame_at(0, true));
   // An empty map explains nothing: every sample is unexplained and gets a depth from the points.
@@ -198,6 +198,7 @@ struct RingInsert {
 RingInsert insert_between_rings(float extrapolated_opacity) {
   MapperOptions mo;
   mo.coarse_depth_max_angle_deg = 40.0;
+  mo.insert_spacing_deg = 3 * 360.0 / 64;  // every 3rd pixel of the 64-px keyframe: rows at 14, -3, 31, 48 deg ...
   mo.extrapolated_opacity = extrapolated_opacity;
   IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
   MapperFrame f = keyframe_with_far_points("rings.png", 0, 1);
@@ -237,6 +238,26 @@ TEST(IncrementalMapper, DepthsExtrapolatedPastThePointsGoInAsFaintSeeds) {
   const RingInsert plain = insert_between_rings(0.5f);
   EXPECT_EQ(plain.alpha_beyond.size(), faint.alpha_beyond.size());
   for (float a : plain.alpha_beyond) EXPECT_NEAR(a, 0.5f, 1e-4f);
+}
+
+// The candidate spacing is an angle: a keyframe at 64, 128 or 256 px is sampled at the same
+// rays per steradian (strides 1, 2, 4 px for 5.625 deg), not 4x as many per doubling.
+TEST(IncrementalMapper, InsertionSamplesTheSphereAlikeAtAnyResolution) {
+  std::vector<std::size_t> candidates;
+  for (int w : {64, 128, 256}) {
+    MapperOptions mo;
+    mo.insert_spacing_deg = 5.625;
+    IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+    MapperFrame f;
+    f.name = "grey.png";
+    f.camera = std::make_shared<Equirectangular>(w, w / 2);
+    f.rgb.assign(static_cast<std::size_t>(w) * (w / 2) * 3, 0.5f);
+    f.keyframe = true;
+    candidates.push_back(m.add_frame(f).candidates);
+  }
+  EXPECT_NEAR(double(candidates[0]), 64.0 * 32 * 2 / M_PI, 0.05 * candidates[0]);  // the sphere at one sample per pixel
+  EXPECT_NEAR(double(candidates[1]), double(candidates[0]), 0.05 * candidates[0]);
+  EXPECT_NEAR(double(candidates[2]), double(candidates[0]), 0.05 * candidates[0]);
 }
 
 // Gaussians inserted before the floor was known (or grown under it) are moved onto it along

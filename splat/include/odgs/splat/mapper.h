@@ -35,7 +35,11 @@ namespace odgs::splat {
 
 struct MapperOptions {
   // Insertion.
-  int insert_stride_px = 3;           // candidate spacing at the equator (ERP px); columns widen by 1/cos(lat)
+  // Candidate spacing at the equator, an angle, so that a keyframe is sampled alike at any
+  // resolution (the stride in pixels is this over the pixel's angle, at least 1; columns widen by
+  // 1/cos(lat)). 2.109375 deg = 3 px at 512 x 256; a pixel stride would sample a 1024-px log 4x as
+  // densely and fill the budget by insertion (README "Extrapolated depths as faint seeds").
+  double insert_spacing_deg = 2.109375;
   float insert_max_alpha = 0.7f;      // a pixel with less accumulated alpha is unexplained
   float insert_min_error = 0.2f;      // ... or one whose mean absolute colour error exceeds this
   float insert_opacity = 0.5f;        // alpha of inserted Gaussians
