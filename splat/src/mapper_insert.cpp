@@ -29,37 +29,49 @@ PointBearings bearings_of(const std::vector<Eigen::Vector3d>& points_w, const Po
   return pb;
 }
 
-// Median range of the `k` points closest in angle to `bearing`, within `max_angle`;
-// 0 when none is that close. Brute force: a keyframe sees a few hundred points.
-double interpolated_range(const PointBearings& pb, const Eigen::Vector3d& bearing, double cos_max, int k,
-                          std::vector<std::pair<double, double>>* scratch) {
-  scratch->clear();
+// A front-end point within the cone around a ray: -cos of its angle to the ray (nearest
+// first), its range, its index in PointBearings.
+struct ConePoint {
+  double neg_cos, range;
+  std::size_t index;
+};
+
+// The points within the cone cos(angle) >= cos_max around `bearing`. Brute force: a keyframe
+// sees a few hundred points.
+void gather_cone(const PointBearings& pb, const Eigen::Vector3d& bearing, double cos_max, std::vector<ConePoint>* cone) {
+  cone->clear();
   for (std::size_t i = 0; i < pb.b.size(); ++i) {
     const double c = pb.b[i].dot(bearing);
-    if (c >= cos_max) scratch->emplace_back(-c, pb.range[i]);
+    if (c >= cos_max) cone->push_back({-c, pb.range[i], i});
   }
-  if (scratch->empty()) return 0.0;
-  const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(k), scratch->size());
-  std::partial_sort(scratch->begin(), scratch->begin() + n, scratch->end());
-  std::vector<double> r(n);
-  for (std::size_t i = 0; i < n; ++i) r[i] = (*scratch)[i].second;
-  std::nth_element(r.begin(), r.begin() + n / 2, r.end());
-  return r[n / 2];
 }
 
-// True when the points within the cone around `bearing` surround it: seen on the tangent
-// plane at the bearing, no half-plane through the bearing holds them all (the largest angle
-// between consecutive directions to them is below 180 deg). A range taken from points that
-// surround a ray interpolates a surface between them (a textureless wall or floor patch between
-// textured edges); from points all on one side it extrapolates past an edge, e.g. the sky above
-// a wall top at the wall's range, a floater in front of the sky for every other view.
-bool points_surround(const PointBearings& pb, const Eigen::Vector3d& bearing, double cos_max,
-                     std::vector<double>* angles) {
+// Median range of the `k` cone points closest in angle to the ray (ties: the nearer range
+// first); 0 for an empty cone. Reorders `cone`.
+double median_range_of_nearest(std::vector<ConePoint>* cone, int k, std::vector<double>* ranges) {
+  if (cone->empty()) return 0.0;
+  const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(k), cone->size());
+  std::partial_sort(cone->begin(), cone->begin() + n, cone->end(), [](const ConePoint& a, const ConePoint& b) {
+    return a.neg_cos < b.neg_cos || (a.neg_cos == b.neg_cos && a.range < b.range);
+  });
+  ranges->resize(n);
+  for (std::size_t i = 0; i < n; ++i) (*ranges)[i] = (*cone)[i].range;
+  std::nth_element(ranges->begin(), ranges->begin() + n / 2, ranges->end());
+  return (*ranges)[n / 2];
+}
+
+// True when the cone's points surround the ray: seen on the tangent plane at `bearing`, no
+// half-plane through the ray holds them all (the largest angle between consecutive directions
+// to them is below 180 deg). A range taken from points that surround a ray interpolates a
+// surface between them (a textureless wall or floor patch between textured edges); from points
+// all on one side it extrapolates past an edge, e.g. the sky above a wall top at the wall's
+// range, a floater in front of the sky for every other view.
+bool cone_surrounds(const PointBearings& pb, const Eigen::Vector3d& bearing, const std::vector<ConePoint>& cone,
+                    std::vector<double>* angles) {
+  if (cone.size() < 3) return false;
   const Eigen::Vector3d e1 = bearing.unitOrthogonal(), e2 = bearing.cross(e1);
   angles->clear();
-  for (std::size_t i = 0; i < pb.b.size(); ++i)
-    if (pb.b[i].dot(bearing) >= cos_max) angles->push_back(std::atan2(pb.b[i].dot(e2), pb.b[i].dot(e1)));
-  if (angles->size() < 3) return false;
+  for (const ConePoint& q : cone) angles->push_back(std::atan2(pb.b[q.index].dot(e2), pb.b[q.index].dot(e1)));
   std::sort(angles->begin(), angles->end());
   double gap = angles->front() + 2.0 * M_PI - angles->back();
   for (std::size_t i = 1; i < angles->size(); ++i) gap = std::max(gap, (*angles)[i] - (*angles)[i - 1]);
@@ -105,13 +117,15 @@ class RayDepthRules {
       d.source = RayDepth::Source::kMap;
       return d;
     }
-    d.range = interpolated_range(pb_, bearing, cos_fine_, o_.point_depth_neighbours, &scratch_);
+    gather_cone(pb_, bearing, cos_fine_, &cone_);
+    d.range = median_range_of_nearest(&cone_, o_.point_depth_neighbours, &ranges_);
     if (d.range > 0) {
       d.source = RayDepth::Source::kPoints;
     } else if (cos_coarse_ < 1.0) {
-      d.extrapolated = !points_surround(pb_, bearing, cos_coarse_, &angles_);
+      gather_cone(pb_, bearing, cos_coarse_, &cone_);
+      d.extrapolated = !cone_surrounds(pb_, bearing, cone_, &angles_);
       if (!d.extrapolated || o_.extrapolated_opacity > 0)
-        d.range = interpolated_range(pb_, bearing, cos_coarse_, o_.point_depth_neighbours, &scratch_);
+        d.range = median_range_of_nearest(&cone_, o_.point_depth_neighbours, &ranges_);
       if (d.range > 0) d.source = RayDepth::Source::kCoarse;
     }
     return d;
@@ -122,19 +136,20 @@ class RayDepthRules {
   const PointBearings pb_;
   const RenderOutput* map_;
   const double cos_fine_, cos_coarse_;
-  std::vector<std::pair<double, double>> scratch_;
-  std::vector<double> angles_;
+  std::vector<ConePoint> cone_;                    // scratch, reused across rays
+  std::vector<double> ranges_, angles_;
 };
 
 // The floor bound of insertion (MapperOptions::floor_bound): nothing beyond where a downward
 // ray meets the floor within reach, and that range for rays with no other depth.
 class FloorBound {
  public:
-  FloorBound(const MapperOptions& o, const std::optional<FloorPlane>& floor_w, const Pose& T_wc,
-             std::vector<Eigen::Vector3d> centres)
+  FloorBound(const MapperOptions& o, const std::optional<FloorPlane>& floor_w, const Pose& T_wc, const Trainer& trainer)
       : o_(o), floor_(o.floor_bound && floor_w ? &*floor_w : nullptr), T_wc_(T_wc), R_wc_(T_wc.rotation()),
-        centres_(std::move(centres)), min_down_(std::sin(o.floor_min_depression_deg * M_PI / 180.0)) {
-    if (floor_) height_ = floor_->head<3>().dot(T_wc.t) + floor_->w();
+        min_down_(std::sin(o.floor_min_depression_deg * M_PI / 180.0)) {
+    if (!floor_) return;
+    height_ = floor_->head<3>().dot(T_wc.t) + floor_->w();
+    centres_ = trainer.view_centres();
   }
 
   void bound(const Eigen::Vector3d& bearing, RayDepth* d) const {
@@ -202,8 +217,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
   const int stride = std::max(1, static_cast<int>(std::lround(options_.insert_spacing_deg * M_PI / 180.0 / angle)));
   const double spacing = stride * angle;
   RayDepthRules depth_rules(options_, f, empty ? nullptr : &out);
-  const bool floor = options_.floor_bound && floor_w_.has_value();
-  const FloorBound floor_bound(options_, floor_w_, f.T_wc, floor ? trainer_.view_centres() : std::vector<Eigen::Vector3d>());
+  const FloorBound floor_bound(options_, floor_w_, f.T_wc, trainer_);
   for (int j = stride / 2; j < H; j += stride) {
     // Uniform on the sphere: an ERP row at latitude lat holds cos(lat) x W px of circumference.
     int cols = W / stride;
