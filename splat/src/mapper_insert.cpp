@@ -187,11 +187,13 @@ void count(const RayDepth& d, InsertStats* st) {
   st->floor_clamped += d.floor_clamped;
 }
 
-// Angular spacing of one pixel: the ERP row spacing, or a pinhole's centre pixel.
+// Angular spacing of one pixel: the ERP row spacing, or the angle between the two pixel
+// centres nearest a pinhole's image centre.
 double pixel_angle(const CameraModel& cam) {
   if (cam.type() == CameraType::kEquirectangular) return 2.0 * M_PI / cam.width();
-  const Eigen::Vector3d b = cam.unproject({cam.width() * 0.5 + 0.5, cam.height() * 0.5});
-  return std::abs(b.x() / b.z());
+  const double u = std::floor(cam.width() * 0.5) - 0.5, v = cam.height() * 0.5;
+  const Eigen::Vector3d a = cam.unproject({u, v}), b = cam.unproject({u + 1.0, v});
+  return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
 }  // namespace

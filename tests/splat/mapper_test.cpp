@@ -260,6 +260,25 @@ TEST(IncrementalMapper, InsertionSamplesTheSphereAlikeAtAnyResolution) {
   EXPECT_NEAR(double(candidates[2]), double(candidates[0]), 0.05 * candidates[0]);
 }
 
+// A pinhole keyframe's spacing is measured by its centre pixel's angle (1/32 rad for f = 32
+// px): that spacing samples every pixel, twice it every second one in each direction.
+TEST(IncrementalMapper, PinholeKeyframesAreSampledByTheirPixelAngle) {
+  std::vector<std::size_t> candidates;
+  for (double pixels : {1.0, 2.0}) {
+    MapperOptions mo;
+    mo.insert_spacing_deg = pixels * std::atan(1.0 / 32) * 180.0 / M_PI;
+    IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+    MapperFrame f;
+    f.name = "pinhole.png";
+    f.camera = std::make_shared<Pinhole>(32, 32, 32, 32, 64, 64);
+    f.rgb.assign(64 * 64 * 3, 0.5f);
+    f.keyframe = true;
+    candidates.push_back(m.add_frame(f).candidates);
+  }
+  EXPECT_EQ(candidates[0], 64u * 64u);
+  EXPECT_EQ(candidates[1], 32u * 32u);
+}
+
 // Gaussians inserted before the floor was known (or grown under it) are moved onto it along
 // the nearest view's ray when a keyframe brings the plane, shrunk with the range.
 TEST(IncrementalMapper, GaussiansUnderALaterFloorAreMovedOntoIt) {
