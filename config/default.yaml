@@ -214,7 +214,11 @@ mapper:
   recent_views: 4               # the newest views ...
   recent_share: 0.5             # ... get this share of the iterations (the least-fitted of them first)
   staleness_iterations: 200     # older views are replayed with weight loss x (1 + iterations since fitted / this)
-  mean_lr_factor: 1.0           # position learning rate while mapping = train.lr.mean x extent x this (decays in refinement)
+  mean_lr_factor: 4.0           # position learning rate while mapping = train.lr.mean x length x this (decays in refinement)
+  mean_lr_per_range: true       # the length: false = the scene extent; true = the scene's depth (median range of the front end's
+                                # points in the views), and each Gaussian's rate x max(1, its range from the fitted view / it).
+                                # 1 / false -> 4 / true: oa-roam-A 32.26 -> 32.74 dB, depth 2.28 -> 2.06 %; oa-ego-A 35.95 -> 36.54,
+                                # 2.90 -> 1.67 % (README "Position rate")
   densify_interval: 100         # mapper iterations between clone / split / prune rounds (train.densify thresholds)
   densify_start: 200            # first round after this many mapper iterations
   sh_increase_interval: 400     # raise the active SH degree every N mapper iterations

@@ -34,8 +34,9 @@ odgs::runtime::Json errors_json(const odgs::slam::TrajectoryErrors& e) {
 
 // One row: the median-depth and expected-depth errors of the same rays.
 void print_summary(const char* label, const odgs::splat::DepthErrorSummary& m, const odgs::splat::DepthErrorSummary& e) {
-  std::printf("  %-16s %9zu px  median %6.2f %%  p90 %7.2f %%   | %9zu px  median %6.2f %%  p90 %7.2f %%\n", label,
-              m.pixels, 100.0 * m.median, 100.0 * m.p90, e.pixels, 100.0 * e.median, 100.0 * e.p90);
+  std::printf("  %-16s %9zu px  median %6.2f %%  p90 %7.2f %%  bias %+6.2f %%  | median %6.2f %%  p90 %7.2f %%  bias %+6.2f %%\n",
+              label, m.pixels, 100.0 * m.median, 100.0 * m.p90, 100.0 * m.median_signed, 100.0 * e.median,
+              100.0 * e.p90, 100.0 * e.median_signed);
 }
 
 int run_eval_depth(odgs::runtime::Args& a) {
@@ -60,7 +61,7 @@ int run_eval_depth(odgs::runtime::Args& a) {
   std::printf("depth of %s (%zu Gaussians) at %zu frames of %s, %s poses: relative range error, alpha >= %.2f\n",
               map_path.c_str(), model.size(), m.frames, log_dir.c_str(), o.poses_tum.empty() ? "ground-truth" : "TUM",
               o.min_alpha);
-  std::printf("  %-16s %-44s | %s\n", "", "median depth (transmittance crosses 0.5)", "expected depth (depth / alpha)");
+  std::printf("  %-16s %-59s | %s\n", "", "median depth (transmittance crosses 0.5)", "expected depth (depth / alpha)");
   print_summary("all", m.all, e.all);
   print_summary("below -30 deg", m.below_30, e.below_30);
   for (int b = 0; b < static_cast<int>(odgs::splat::LatBand::kCount); ++b)
@@ -138,8 +139,9 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  log's ground-truth poses (or the TUM file's, nearest stamp within --max-dt) and compares\n"
     "  its range times --scale with the log's depth/ (rays with alpha >= min-alpha), for both\n"
     "  median depth (where transmittance crosses 0.5, what navigation outputs use) and expected\n"
-    "  depth (depth / alpha): median and p90 relative error, overall, below -30 deg, by latitude\n"
-    "  band, near / far (2 m), at depth edges / on surfaces, per frame. --error-images writes\n"
+    "  depth (depth / alpha): median and p90 relative error and the median signed error (bias,\n"
+    "  negative = too near), overall, below -30 deg, by latitude band, near / far (2 m), at depth\n"
+    "  edges / on surfaces, per frame. --error-images writes\n"
     "  DIR/<frame>.depth_error.png (median depth's signed error: dark blue <= -error-max, too near;\n"
     "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
     "  ray empty).",

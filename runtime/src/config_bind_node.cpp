@@ -25,6 +25,7 @@ void mapper_fields(V& v, O& o) {
   v("recent_share", o.recent_share);
   v("staleness_iterations", o.staleness_iterations);
   v("mean_lr_factor", o.mean_lr_factor);
+  v("mean_lr_per_range", o.mean_lr_per_range);
   v("densify_interval", o.densify_interval);
   v("densify_start", o.densify_start);
   v("sh_increase_interval", o.sh_increase_interval);

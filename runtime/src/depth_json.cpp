@@ -8,6 +8,7 @@ Json summary_json(const splat::DepthErrorSummary& s) {
   j["pixels"] = s.pixels;
   j["median_rel_error"] = number_or_null(s.median);
   j["p90_rel_error"] = number_or_null(s.p90);
+  j["median_signed_rel_error"] = number_or_null(s.median_signed);
   return j;
 }
 }  // namespace

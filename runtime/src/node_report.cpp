@@ -138,6 +138,7 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   map["nonfinite_gaussians_removed"] = m.trainer().nonfinite_removed();
   map["views_resumed"] = n.resumed_views;
   map["mapper_iterations"] = m.iterations();
+  map["position_rate_length"] = m.mean_lr_length();  // map units: the scene's depth or its extent (mapper.mean_lr_per_range)
   std::vector<double> ipk(n.iterations_per_keyframe.begin(), n.iterations_per_keyframe.end());
   map["iterations_per_keyframe_median"] = number_or_null(quantile(ipk, 0.5));
   const splat::InsertStats& ins = m.total_inserted();
@@ -212,8 +213,9 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
     for (splat::DepthStatistic s : {splat::DepthStatistic::kMedian, splat::DepthStatistic::kExpected}) {
       const splat::DepthErrorReport& d = rep.depth->of(s);
       md << "| depth (" << splat::to_string(s) << (s == splat::kNavigationDepth ? ", navigation" : "")
-         << ") median / p90 relative error (below -30 deg) | " << fmt(100 * d.all.median) << " % / "
-         << fmt(100 * d.all.p90) << " % (" << fmt(100 * d.below_30.median) << " %) |\n";
+         << ") median / p90 relative error (below -30 deg), bias | " << fmt(100 * d.all.median) << " % / "
+         << fmt(100 * d.all.p90) << " % (" << fmt(100 * d.below_30.median) << " %), " << fmt(100 * d.all.median_signed)
+         << " % |\n";
     }
   md << "| scale | " << j["scale"]["note"].get<std::string>() << " |\n";
   md << "| online wall time / FPS | " << fmt(j["stages"]["online_wall_s"].get<double>(), 1) << " s / "

@@ -94,6 +94,20 @@ float camera_extent(const std::vector<View>& views) {
   return static_cast<float>(1.1 * r);
 }
 
+float scene_depth(const std::vector<View>& views) {
+  std::vector<float> per_view, ranges;
+  for (const View& v : views) {
+    if (v.depth_points.empty()) continue;
+    ranges.clear();
+    for (const Eigen::Vector3f& p : v.depth_points) ranges.push_back(p.norm());
+    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
+    per_view.push_back(ranges[ranges.size() / 2]);
+  }
+  if (per_view.empty()) return 0.0f;
+  std::nth_element(per_view.begin(), per_view.begin() + per_view.size() / 2, per_view.end());
+  return per_view[per_view.size() / 2];
+}
+
 Eigen::AlignedBox3f camera_bounds(const std::vector<View>& views) {
   Eigen::AlignedBox3f box;
   for (const auto& v : views) box.extend(v.T_wc.t.cast<float>());

@@ -8,11 +8,12 @@ namespace odgs::splat {
 
 namespace {
 
+// `e` holds signed relative errors.
 DepthErrorSummary summarise(std::vector<float> e) {
   DepthErrorSummary s;
   s.pixels = e.size();
   if (e.empty()) {
-    s.median = s.p90 = std::nan("");
+    s.median = s.p90 = s.median_signed = std::nan("");
     return s;
   }
   auto at = [&](double q) {
@@ -20,6 +21,8 @@ DepthErrorSummary summarise(std::vector<float> e) {
     std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(k), e.end());
     return static_cast<double>(e[k]);
   };
+  s.median_signed = at(0.5);
+  for (float& v : e) v = std::abs(v);
   s.median = at(0.5);
   s.p90 = at(0.9);
   return s;
@@ -90,7 +93,7 @@ void DepthErrorAccumulator::add(const RenderOutput& out, const cv::Mat& range_m,
         continue;
       }
       const double r = scale * depth[p];
-      error_.push_back(static_cast<float>(std::abs(r - gt[x]) / gt[x]));
+      error_.push_back(static_cast<float>((r - gt[x]) / gt[x]));  // signed
       range_.push_back(gt[x]);
       band_.push_back(band);
       edge_.push_back(edge[p]);

@@ -88,6 +88,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
     for (std::size_t i = 1; i + 1 < state_.size(); ++i)
       if (!state_[i].keyframe) {
         trainer_.remove_view(static_cast<int>(i));
+        update_scene_depth();
         state_.erase(state_.begin() + static_cast<std::ptrdiff_t>(i));
         ++views_removed_;
         break;
@@ -117,6 +118,7 @@ void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<con
   v.frame = static_cast<int>(s.frame_index);
   trainer_.add_view(std::move(v));
   state_.push_back(s);
+  update_scene_depth();
 }
 
 void IncrementalMapper::update_frontend_pose(std::int64_t frame_index, const Pose& T_wc) {
@@ -129,8 +131,12 @@ void IncrementalMapper::update_frontend_pose(std::int64_t frame_index, const Pos
   trainer_.set_view_pose(static_cast<int>(it - state_.begin()), T_wc * it->T_correction);
 }
 
+float IncrementalMapper::mean_lr_length() const {
+  return options_.mean_lr_per_range && scene_depth_ > 0 ? scene_depth_ : trainer_.extent();
+}
+
 float IncrementalMapper::mapping_mean_lr() const {
-  return trainer_.options().lr.mean * trainer_.extent() * options_.mean_lr_factor;
+  return trainer_.options().lr.mean * mean_lr_length() * options_.mean_lr_factor;
 }
 
 int IncrementalMapper::pick_view() {
@@ -162,7 +168,9 @@ int IncrementalMapper::pick_view() {
 }
 
 void IncrementalMapper::fit(int vi, float mean_lr, bool accumulate) {
-  const StepResult r = trainer_.fit_view(vi, FitPlan{mean_lr, accumulate});
+  FitPlan plan{mean_lr, accumulate};
+  if (options_.mean_lr_per_range) plan.mean_lr_reference = mean_lr_length();
+  const StepResult r = trainer_.fit_view(vi, plan);
   MapperViewState& s = state_[vi];
   s.last_loss = r.loss;
   s.last_fitted = iterations_;
@@ -221,7 +229,7 @@ void IncrementalMapper::optimise(int iterations) {
 
 void IncrementalMapper::refine(int iterations, int done_before, int total) {
   if (state_.empty() || trainer_.model().empty()) return;
-  const float lr0 = mapping_mean_lr(), lr1 = trainer_.options().mean_lr_final * trainer_.extent();
+  const float lr0 = mapping_mean_lr(), lr1 = trainer_.options().mean_lr_final * mean_lr_length();
   const double saved_share = options_.recent_share;
   options_.recent_share = 0.0;  // no newest views any more: replay by loss and staleness
   for (int k = 0; k < iterations && !trainer_.model().empty(); ++k) {
@@ -309,6 +317,7 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
 
 void IncrementalMapper::apply_scale(double s) {
   trainer_.apply_scale(s);
+  update_scene_depth();
   if (floor_w_) floor_w_->w() *= s;
   for (MapperViewState& v : state_) {
     v.T_frontend.t *= s;

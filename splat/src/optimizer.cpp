@@ -65,7 +65,8 @@ void AdamOptimizer::reset(std::size_t n) {
   }
 }
 
-void AdamOptimizer::step(GaussianModel* model, const GaussianGradients& grads, const LearningRates& lr) {
+void AdamOptimizer::step(GaussianModel* model, const GaussianGradients& grads, const LearningRates& lr,
+                         const std::vector<float>* mean_lr_scale) {
   const std::size_t n = model->size();
   if (!consistent_with(*model)) throw std::invalid_argument("AdamOptimizer::step: moments do not match the model size");
   ++steps_;
@@ -80,6 +81,13 @@ void AdamOptimizer::step(GaussianModel* model, const GaussianGradients& grads, c
     if (g.size() != buf.size())
       throw std::invalid_argument("AdamOptimizer::step: gradient buffer " + std::to_string(p) + " has " +
                                   std::to_string(g.size()) + " floats, model " + std::to_string(buf.size()));
+    if (param == Param::kMean && mean_lr_scale) {
+      if (mean_lr_scale->size() != n) throw std::invalid_argument("AdamOptimizer::step: mean_lr_scale size differs from the model");
+      for (std::size_t i = 0; i < n; ++i)
+        adam_range(buf.data() + 3 * i, g.data() + 3 * i, exp_avg_[p].data() + 3 * i, exp_avg_sq_[p].data() + 3 * i, 3,
+                   lrs[p] * (*mean_lr_scale)[i], b1, b2, bc1, bc2_sqrt, options_.eps);
+      continue;
+    }
     if (param != Param::kSh) {
       adam_range(buf.data(), g.data(), exp_avg_[p].data(), exp_avg_sq_[p].data(), buf.size(), lrs[p], b1, b2, bc1,
                  bc2_sqrt, options_.eps);

@@ -206,6 +206,18 @@ StepResult Trainer::step() {
   return r;
 }
 
+void Trainer::range_lr_scale(const Eigen::Vector3d& centre, float reference, std::vector<float>* scale) const {
+  const std::size_t n = model_.size();
+  scale->resize(n);
+  const float cx = static_cast<float>(centre.x()), cy = static_cast<float>(centre.y()), cz = static_cast<float>(centre.z());
+  const float inv = 1.0f / reference;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float* m = &model_.mean[3 * i];
+    const float dx = m[0] - cx, dy = m[1] - cy, dz = m[2] - cz;
+    (*scale)[i] = std::max(1.0f, std::sqrt(dx * dx + dy * dy + dz * dz) * inv);
+  }
+}
+
 StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::fit_view: bad view index");
   if (model_.empty()) throw std::logic_error("Trainer::fit_view: the model has no Gaussians");
@@ -276,7 +288,12 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
 
   t0 = Clock::now();
   if (plan.accumulate_stats) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), options_.densify);
-  adam_.step(&model_, grads_, lr);
+  if (plan.mean_lr_reference > 0.0f) {
+    range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
+    adam_.step(&model_, grads_, lr, &mean_lr_scale_);
+  } else {
+    adam_.step(&model_, grads_, lr);
+  }
   timings_.optimizer += seconds_since(t0);
   r.view = vi;
   r.num_gaussians = model_.size();

@@ -55,7 +55,13 @@ TEST(DepthEval, SplitsByLatitudeAndRange) {
   EXPECT_NEAR(r.bands[int(splat::LatBand::kEquator30)].median, 0.08, 1e-6);
   EXPECT_NEAR(r.bands[int(splat::LatBand::kEquator30)].p90, 0.08, 1e-6);
   EXPECT_NEAR(r.bands[int(splat::LatBand::kBelow30to60)].median, 0.16, 1e-6);
+  EXPECT_NEAR(r.bands[int(splat::LatBand::kBelow30to60)].median_signed, -0.16, 1e-6);  // too near
   EXPECT_NEAR(r.bands[int(splat::LatBand::kBelow60)].median, 0.32, 1e-6);
+  EXPECT_NEAR(r.bands[int(splat::LatBand::kBelow60)].median_signed, 0.32, 1e-6);  // too far
+  // The bias keeps the sign the median error drops: all rays, signed -0.16 .. 0.32, sorted
+  // -0.16 (12) -0.04 (11) 0.02 (12) 0.08 (12) 0.32 (12): the 30th of 59 is 0.02.
+  EXPECT_NEAR(r.all.median_signed, 0.02, 1e-6);
+  EXPECT_NEAR(r.all.median, 0.08, 1e-6);  // |e|: 0.02 (12) 0.04 (11) 0.08 (12) 0.16 (12) 0.32 (12)
   EXPECT_EQ(r.below_30.pixels, static_cast<std::size_t>(2 * W));
   EXPECT_NEAR(r.near.median, 0.08, 1e-6);
   EXPECT_EQ(r.near.pixels, static_cast<std::size_t>(W));
@@ -76,6 +82,8 @@ TEST(DepthEval, SplitsByLatitudeAndRange) {
   const Json j = depth_report_json(r, "test");
   EXPECT_EQ(j["latitude_bands"]["below_60"]["pixels"].get<std::size_t>(), static_cast<std::size_t>(W));
   EXPECT_TRUE(j["latitude_bands"]["above_60"]["median_rel_error"].is_null());
+  EXPECT_TRUE(j["latitude_bands"]["above_60"]["median_signed_rel_error"].is_null());
+  EXPECT_NEAR(j["latitude_bands"]["below_30_60"]["median_signed_rel_error"].get<double>(), -0.16, 1e-6);
   EXPECT_EQ(j["per_frame"][0]["frame"].get<std::string>(), "f0");
   EXPECT_EQ(j["statistic"].get<std::string>(), "expected");
   EXPECT_EQ(j["edges"]["pixels"].get<std::size_t>(), r.edges.pixels);

@@ -66,6 +66,19 @@ TEST(TrainDataset, HoldOutEveryEighthFrame) {
   EXPECT_NEAR(camera_extent(ds.train), 1.1 * (0.9 - 3.7 / 8), 1e-5);  // mean x of frames 1..7, 9 is 3.7 / 8
 }
 
+TEST(TrainDataset, SceneDepthIsTheMedianOfTheViewsMedianRanges) {
+  std::vector<View> views(4);
+  EXPECT_EQ(scene_depth(views), 0.0f);  // no range samples at all
+  // View 0: ranges 1, 2, 9 (median 2); view 1: 4, 5, 100 (5); view 2: 3 (3); view 3: none.
+  views[0].depth_points = {{1, 0, 0}, {0, 2, 0}, {0, 0, 9}};
+  views[1].depth_points = {{0, 0, -4}, {3, 4, 0}, {0, 100, 0}};
+  views[2].depth_points = {{0, 3, 0}};
+  EXPECT_FLOAT_EQ(scene_depth(views), 3.0f);  // median of 2, 5, 3; view 3 does not count
+  // Independent of where the cameras are (the samples are in each camera's frame).
+  views[1].T_wc.t = {50, 0, 0};
+  EXPECT_FLOAT_EQ(scene_depth(views), 3.0f);
+}
+
 TEST(TrainDataset, CubemapModeMakesSixFacesPerTrainingFrame) {
   DatasetOptions o;
   o.camera_mode = CameraMode::kCubemap;

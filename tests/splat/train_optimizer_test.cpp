@@ -1,9 +1,13 @@
 // Adam over the SoA buffers and the learning-rate schedule.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <memory>
 
+#include "odgs/capture/camera_model.h"
 #include "odgs/splat/optimizer.h"
+#include "odgs/splat/trainer.h"
 
 using namespace odgs::splat;
 
@@ -45,6 +49,72 @@ TEST(TrainOptimizer, FirstStepMovesByLearningRate) {
   EXPECT_NEAR(m.sh[kShFloats + 1], before.sh[kShFloats + 1] - 0.5f, 1e-6);  // DC
   EXPECT_NEAR(m.sh[kShFloats + 5], before.sh[kShFloats + 5] - 0.05f, 1e-6);  // rest
   EXPECT_EQ(adam.steps(), 1);
+}
+
+TEST(TrainOptimizer, PerGaussianPositionRateScalesOnlyThatGaussiansMean) {
+  GaussianModel m = model_of(3);
+  AdamOptimizer adam;
+  adam.reset(m.size());
+  const GaussianModel before = m;
+  LearningRates lr;
+  lr.mean = 0.1f, lr.opacity = 0.4f;
+  const std::vector<float> scale = {1.0f, 4.0f, 0.5f};
+  adam.step(&m, grads_of(m, 2.0f), lr, &scale);
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(m.mean[3 * i + k], before.mean[3 * i + k] - 0.1f * scale[i], 1e-6) << "Gaussian " << i;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(m.opacity[i], before.opacity[i] - 0.4f, 1e-6);  // other families unscaled
+  const std::vector<float> wrong_size = {1.0f};
+  EXPECT_THROW(adam.step(&m, grads_of(m, 2.0f), lr, &wrong_size), std::invalid_argument);
+}
+
+// Through the trainer: with FitPlan::mean_lr_reference 1 a Gaussian at range 4 from the view's
+// centre takes a 4x longer first step (Adam's first step is lr x sign(g) per coordinate), one
+// nearer than the reference the plain step.
+TEST(TrainOptimizer, FarGaussiansMoveFasterWithTheRangeScaledPositionRate) {
+  auto displacements = [](bool per_range) {
+    GaussianModel m;
+    m.resize(2);
+    const float pos[2][3] = {{0.1f, 0.05f, 0.5f}, {4.0f, 0.3f, 0.2f}};  // ranges ~0.5 and ~4
+    for (std::size_t i = 0; i < 2; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        m.mean[3 * i + k] = pos[i][k];
+        m.log_scale[3 * i + k] = std::log(0.12f * (i == 0 ? 0.5f : 4.0f));
+      }
+      m.quat[4 * i] = 1.0f;
+      m.opacity[i] = inverse_sigmoid(0.8f);
+      m.set_rgb(i, 0.8f, 0.3f, 0.2f);
+    }
+    m.active_sh_degree = m.max_sh_degree = 0;
+    TrainerOptions to;
+    to.render.threads = 1;
+    to.render.near = 0.1f;
+    Trainer tr(to, make_cpu_rasterizer());
+    tr.set_model(m);
+    View v;
+    v.name = "v.png";
+    v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
+    // The target: the same Gaussians a little to the side, so each mean has a gradient.
+    GaussianModel shifted = m;
+    for (std::size_t i = 0; i < 2; ++i) shifted.mean[3 * i + 1] += 0.02f * (i == 0 ? 0.5f : 4.0f);
+    tr.set_model(shifted);
+    v.rgb = tr.render_rgb(*v.camera, v.T_wc);
+    tr.set_model(m);
+    tr.add_view(v);
+    FitPlan plan{0.01f, false};
+    plan.mean_lr_reference = per_range ? 1.0f : 0.0f;
+    tr.fit_view(0, plan);
+    std::array<double, 2> d{};
+    for (std::size_t i = 0; i < 2; ++i)
+      for (int k = 0; k < 3; ++k) d[i] = std::max(d[i], double(std::abs(tr.model().mean[3 * i + k] - pos[i][k])));
+    return d;
+  };
+  const std::array<double, 2> plain = displacements(false), scaled = displacements(true);
+  EXPECT_NEAR(plain[0], 0.01, 1e-5);  // Adam's first step: lr per coordinate
+  EXPECT_NEAR(plain[1], 0.01, 1e-5);
+  EXPECT_NEAR(scaled[0], 0.01, 1e-5);                // range 0.5 < reference: unchanged
+  const double range_far = std::sqrt(4.0 * 4.0 + 0.3 * 0.3 + 0.2 * 0.2);
+  EXPECT_NEAR(scaled[1], 0.01 * range_far, 1e-4);  // range / reference = 4.02
 }
 
 TEST(TrainOptimizer, MatchesReferenceAdamOverSteps) {

@@ -75,6 +75,11 @@ Dataset load_dataset(const std::string& path, const DatasetOptions& options);
 
 // 1.1 x the largest distance of a camera centre from the mean centre (3DGS / NeRF++).
 float camera_extent(const std::vector<View>& views);
+// How far the scene is: the median over the views that carry range samples
+// (View::depth_points) of the median range of each view's samples; 0 when none has any.
+// Unlike camera_extent it does not shrink to nothing for a camera turning on the spot, and
+// it is in the map's own units, whatever scale a monocular front end picked.
+float scene_depth(const std::vector<View>& views);
 // Bounding box of the camera centres.
 Eigen::AlignedBox3f camera_bounds(const std::vector<View>& views);
 

@@ -5,7 +5,7 @@
 // Per pixel: the range of the chosen statistic (expected = RenderOutput::depth / alpha,
 // median = RenderOutput::median_depth; alpha >= min_alpha, else the ray is empty and not
 // counted) times `scale` (map units -> metres), relative error
-// |r - r_gt| / r_gt where the ray hit something (r_gt > 0). Errors are kept per pixel with
+// |r - r_gt| / r_gt (and its sign) where the ray hit something (r_gt > 0). Errors are kept per pixel with
 // the pixel's latitude (ERP row) and ground-truth range, so any split can be summarised.
 // Used by the mapping node's report and by `odgs eval depth`.
 #include <array>
@@ -22,6 +22,9 @@ namespace odgs::splat {
 struct DepthErrorSummary {
   std::size_t pixels = 0;
   double median = 0.0, p90 = 0.0;  // relative errors (0.05 = 5 %); NaN when pixels == 0
+  // Median of the signed error (r - r_gt) / r_gt: negative = the map is too near. A bias as
+  // large as the median error says the map is off by a scale, not scattered around the truth.
+  double median_signed = 0.0;
 };
 
 // Latitude bands of the ERP sphere (degrees, camera frame).

@@ -83,7 +83,11 @@ struct MapperOptions {
   int recent_views = 4;               // "newest" views
   float recent_share = 0.5f;          // share of iterations spent on them
   double staleness_iterations = 200;  // replay weight = loss x (1 + iterations since fitted / this)
-  float mean_lr_factor = 1.0f;        // position rate while mapping = train.lr.mean x extent x this
+  float mean_lr_factor = 4.0f;        // position rate while mapping = train.lr.mean x length x this
+  // The length: false = the trainer's extent (camera spread, floored); true = the scene's
+  // depth (splat::scene_depth of the views), and each Gaussian's rate also grows with its
+  // range beyond it (FitPlan::mean_lr_reference).
+  bool mean_lr_per_range = true;
   int densify_interval = 100;         // mapper iterations between densify / prune rounds
   int densify_start = 200;            // first round after this many mapper iterations
   int sh_increase_interval = 400;     // raise the active SH degree every N mapper iterations
@@ -178,6 +182,8 @@ class IncrementalMapper {
   void apply_scale(double s);
   // Fixes the scene extent (learning rates, densification) instead of the cameras' spread.
   void set_extent(float extent) { trainer_.set_extent(extent); }
+  // The length the position rate is measured in (MapperOptions::mean_lr_per_range), map units.
+  float mean_lr_length() const;
 
   const GaussianModel& model() const { return trainer_.model(); }
   Trainer& trainer() { return trainer_; }
@@ -212,6 +218,7 @@ class IncrementalMapper {
   void update_pose(int view, const std::array<double, 6>& dL_dxi);
   void housekeeping();
   float mapping_mean_lr() const;
+  void update_scene_depth() { scene_depth_ = scene_depth(trainer_.views()); }
 
   MapperOptions options_;
   Trainer trainer_;
@@ -221,6 +228,7 @@ class IncrementalMapper {
   InsertStats total_;
   std::size_t views_removed_ = 0;
   std::optional<Eigen::Vector4d> floor_w_;  // latest MapperFrame::floor_w (scaled with the map)
+  float scene_depth_ = 0.0f;                // scene_depth(trainer_.views()), kept when the views change
   std::size_t floor_moved_ = 0;
 };
 

@@ -43,7 +43,9 @@ class AdamOptimizer {
 
   // One Adam update of every parameter of `model` with `grads` (same layout).
   // Throws std::invalid_argument when sizes disagree.
-  void step(GaussianModel* model, const GaussianGradients& grads, const LearningRates& lr);
+  // mean_lr_scale (optional, [model.size()]): a per-Gaussian factor on lr.mean.
+  void step(GaussianModel* model, const GaussianGradients& grads, const LearningRates& lr,
+            const std::vector<float>* mean_lr_scale = nullptr);
 
   // New Gaussians start with zero moments (as 3DGS's cat_tensors_to_optimizer).
   void append_zero(std::size_t count);

@@ -111,6 +111,11 @@ struct StepResult {
 struct FitPlan {
   float mean_lr = 0.0f;        // absolute position learning rate (already times the extent)
   bool accumulate_stats = true;  // densification statistics
+  // > 0: each Gaussian's position rate times max(1, its range from the view's centre / this
+  // length). Adam steps have a fixed length, so with one rate a Gaussian 5 lengths away moves
+  // 5x slower on screen and in relative range than one at 1 (360-degree logs see walls far
+  // beyond the camera spread). Nearer ones keep the rate as it is. 0 = one rate for all.
+  float mean_lr_reference = 0.0f;
 };
 
 struct ViewMetrics {
@@ -246,6 +251,8 @@ class Trainer {
  private:
   const std::vector<float>* weights_for(const View& view);
   int next_view();
+  // FitPlan::mean_lr_reference: max(1, |mean - centre| / reference) per Gaussian.
+  void range_lr_scale(const Eigen::Vector3d& centre, float reference, std::vector<float>* scale) const;
 
   TrainerOptions options_;
   std::unique_ptr<Rasterizer> raster_;
@@ -261,6 +268,7 @@ class Trainer {
   GaussianGradients grads_;
   RenderOutput render_;
   std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_, dL_ddepth_sq_;
+  std::vector<float> mean_lr_scale_;  // per-Gaussian position-rate factor (scratch)
   std::vector<int> order_;
   std::mt19937_64 rng_;
   long long iteration_ = 0;
