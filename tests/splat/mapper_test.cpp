@@ -116,6 +116,27 @@ TEST(IncrementalMapper, FrontEndUpdatesKeepTheCorrectionAndRescaleScalesEverythi
   EXPECT_LT(rotation_angle(m.view_pose(1).q, pose_before.q), 1e-12);
 }
 
+TEST(IncrementalMapper, PositionRateIsMeasuredInTheScenesDepth) {
+  MapperOptions mo;
+  ASSERT_TRUE(mo.mean_lr_per_range);  // the default
+  IncrementalMapper m(mo, trainer_options(), make_rasterizer("cpu"));
+  m.add_frame(frame_at(0, true));
+  m.add_frame(frame_at(4, true));
+  // The median over the views of the median range of the points each sees.
+  const float depth = scene_depth(m.trainer().views());
+  EXPECT_GT(depth, 0.5f);
+  EXPECT_FLOAT_EQ(m.mean_lr_length(), depth);
+  EXPECT_NE(m.mean_lr_length(), m.trainer().extent());  // not the camera spread
+  m.apply_scale(2.0);  // metric scaling scales the views' points, and so the length
+  EXPECT_NEAR(m.mean_lr_length(), 2.0f * depth, 1e-5f * depth);
+  // Off: the extent, as the trainer's rate.
+  mo.mean_lr_per_range = false;
+  IncrementalMapper plain(mo, trainer_options(), make_rasterizer("cpu"));
+  plain.add_frame(frame_at(0, true));
+  plain.add_frame(frame_at(4, true));
+  EXPECT_FLOAT_EQ(plain.mean_lr_length(), plain.trainer().extent());
+}
+
 // A camera 1 m above a floor (world = camera axes, y down: floor n = -y, d = 1) whose only
 // points are 10 m away and all above the horizon: without the floor bound the downward rays
 // get the coarse depth of those points (far below the floor); with it every Gaussian is on
