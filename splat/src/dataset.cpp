@@ -94,18 +94,23 @@ float camera_extent(const std::vector<View>& views) {
   return static_cast<float>(1.1 * r);
 }
 
+namespace {
+// The upper median of a non-empty vector (reorders it).
+float upper_median(std::vector<float>* v) {
+  std::nth_element(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(v->size() / 2), v->end());
+  return (*v)[v->size() / 2];
+}
+}  // namespace
+
 float scene_depth(const std::vector<View>& views) {
   std::vector<float> per_view, ranges;
   for (const View& v : views) {
     if (v.depth_points.empty()) continue;
     ranges.clear();
     for (const Eigen::Vector3f& p : v.depth_points) ranges.push_back(p.norm());
-    std::nth_element(ranges.begin(), ranges.begin() + ranges.size() / 2, ranges.end());
-    per_view.push_back(ranges[ranges.size() / 2]);
+    per_view.push_back(upper_median(&ranges));
   }
-  if (per_view.empty()) return 0.0f;
-  std::nth_element(per_view.begin(), per_view.begin() + per_view.size() / 2, per_view.end());
-  return per_view[per_view.size() / 2];
+  return per_view.empty() ? 0.0f : upper_median(&per_view);
 }
 
 Eigen::AlignedBox3f camera_bounds(const std::vector<View>& views) {

@@ -288,12 +288,9 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
 
   t0 = Clock::now();
   if (plan.accumulate_stats) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), options_.densify);
-  if (plan.mean_lr_reference > 0.0f) {
-    range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
-    adam_.step(&model_, grads_, lr, &mean_lr_scale_);
-  } else {
-    adam_.step(&model_, grads_, lr);
-  }
+  const bool per_range = plan.mean_lr_reference > 0.0f;
+  if (per_range) range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
+  adam_.step(&model_, grads_, lr, per_range ? &mean_lr_scale_ : nullptr);
   timings_.optimizer += seconds_since(t0);
   r.view = vi;
   r.num_gaussians = model_.size();
