@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <limits>
+#include <string>
 #include <type_traits>
 #include <vector>
 
@@ -47,8 +50,20 @@ void ConfigReader::operator()(const char* key, std::uint64_t& value) {
   value = static_cast<std::uint64_t>(v);
 }
 
+// A finite number beyond float's range would become inf in the options struct, and no
+// check() that tests "> 0" would see it.
+float ConfigReader::to_float(const char* key, double v) const {
+  if (std::isfinite(v) && std::abs(v) > std::numeric_limits<float>::max()) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", v);
+    throw odgs::InputError(section_.file(), section_.line(key),
+                           section_.where(key) + " is out of range (" + text + "; at most 3.4e38)");
+  }
+  return static_cast<float>(v);
+}
+
 void ConfigReader::operator()(const char* key, float& value) {
-  if (take(key)) value = static_cast<float>(section_.get_double(key));
+  if (take(key)) value = to_float(key, section_.get_double(key));
 }
 
 void ConfigReader::operator()(const char* key, double& value) {
@@ -62,7 +77,7 @@ void ConfigReader::operator()(const char* key, std::string& value) {
 void ConfigReader::operator()(const char* key, std::array<float, 3>& value) {
   if (!take(key)) return;
   const std::vector<double> v = section_.get_doubles(key, value.size());
-  for (std::size_t k = 0; k < value.size(); ++k) value[k] = static_cast<float>(v[k]);
+  for (std::size_t k = 0; k < value.size(); ++k) value[k] = to_float(key, v[k]);
 }
 
 namespace {

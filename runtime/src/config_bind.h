@@ -102,6 +102,7 @@ class ConfigReader {
   const ConfigSection& section() const { return section_; }
 
  private:
+  float to_float(const char* key, double v) const;  // InputError beyond float's range
   bool take(const char* key);  // marks the key as allowed; true when the file sets it
   [[noreturn]] void bad_choice(const char* key, const std::string& got, std::initializer_list<const char*> names) const;
   ConfigSection section_;

@@ -29,7 +29,7 @@ void MapperOptions::check() const {
   if (recent_views < 1) throw InputError("mapper.recent_views must be >= 1");
   if (!(recent_share >= 0 && recent_share <= 1)) throw InputError("mapper.recent_share must be in [0, 1]");
   if (!(staleness_iterations > 0)) throw InputError("mapper.staleness_iterations must be > 0");
-  if (!(mean_lr_factor > 0)) throw InputError("mapper.mean_lr_factor must be > 0");
+  if (!(mean_lr_factor > 0) || !std::isfinite(mean_lr_factor)) throw InputError("mapper.mean_lr_factor must be finite and > 0");
   if (densify_interval < 1 || densify_start < 0) throw InputError("mapper.densify_interval >= 1 and densify_start >= 0 required");
   if (sh_increase_interval < 1) throw InputError("mapper.sh_increase_interval must be >= 1");
   if (!(pose_lr_rotation >= 0) || !(pose_lr_translation >= 0)) throw InputError("mapper.pose_lr_* must be >= 0");

@@ -207,12 +207,15 @@ TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
   expect("t16.yaml", "train:\n  lr:\n    adam_beta1: 1.5\n", train, ":3: ", "train.lr.adam_beta1 must be in [0, 1)");
   expect("t17.yaml", "train:\n  lr:\n    mean_final: -1\n", train, ":3: ", "train.lr.mean_final must be >= 0");
   expect("t18.yaml", "train:\n  densify:\n    min_interval: 0\n", train, ":3: ", "train.densify.min_interval must be >= 1");
+  // A number beyond float's range would become inf, which "> 0" checks let through.
+  expect("t19.yaml", "train:\n  lr:\n    mean: 1e40\n", train, ":3:", "'train.lr.mean' is out of range (1e+40");
+  expect("t20.yaml", "train:\n  render:\n    background: [0, -1e39, 0]\n", train, ":3:", "'train.render.background' is out of range");
 }
 
 // Commands load with load_checked_config: a bad value in a section the command does not
 // bind itself (capture: for `odgs train`) is still an error, with its line.
 TEST(ConfigBind, CheckedLoadRejectsBadValuesInEverySection) {
-  for (const char* text : {"capture:\n  fps: -3\n", "mapper:\n  floor_tolerance: 2\n", "node:\n  refine_iterations: -1\n", "node:\n  serve_nice: 20\n",
+  for (const char* text : {"capture:\n  fps: -3\n", "mapper:\n  floor_tolerance: 2\n", "node:\n  refine_iterations: -1\n", "mapper:\n  mean_lr_factor: .inf\n", "node:\n  serve_nice: 20\n",
                            "slam:\n  ba_window: 0\n", "log:\n  fps_without_gt: -1\n", "train:\n  sh_degree: 9\n"}) {
     const auto path = write_yaml("checked.yaml", text);
     EXPECT_NO_THROW(load_config(path)) << text;
