@@ -21,7 +21,8 @@ option(ODGS_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" 
 option(ODGS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(ODGS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
-add_compile_options(-Wall -Wextra)
+# (CXX only: nvcc takes host warnings through -Xcompiler, see splat/CMakeLists.txt.)
+add_compile_options("$<$<COMPILE_LANGUAGE:CXX>:-Wall;-Wextra>")
 option(ODGS_FUZZ "Build the parsers' fuzz targets as libFuzzer fuzzers (clang; tools/fuzz.sh)" OFF)
 if(ODGS_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
@@ -58,6 +59,35 @@ pkg_check_modules(LIBCAMERA IMPORTED_TARGET libcamera)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+# CUDA backend of the rasterizer (issue 15): AUTO builds it when a CUDA compiler is found
+# (nvcc on PATH, CUDACXX, or the toolkit's default /usr/local/cuda), ON requires it, OFF
+# never builds it. A GPU is needed only to run it: "auto" falls back to the CPU at run time.
+# Not with the sanitizer / fuzz builds (their flags are for the host compiler).
+set(ODGS_CUDA AUTO CACHE STRING "CUDA rasterizer backend: AUTO (when nvcc is found), ON, OFF")
+set_property(CACHE ODGS_CUDA PROPERTY STRINGS AUTO ON OFF)
+set(ODGS_WITH_CUDA OFF)
+if(ODGS_CUDA STREQUAL "ON" OR (ODGS_CUDA STREQUAL "AUTO" AND NOT ODGS_SANITIZE AND NOT ODGS_TSAN AND NOT ODGS_FUZZ))
+  include(CheckLanguage)
+  if(NOT DEFINED ENV{CUDACXX} AND NOT CMAKE_CUDA_COMPILER AND EXISTS /usr/local/cuda/bin/nvcc)
+    set(ENV{CUDACXX} /usr/local/cuda/bin/nvcc)
+  endif()
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    # Ampere (80, 86), Jetson Orin (87), Ada (89), Hopper (90, with PTX for newer GPUs).
+    if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+      set(CMAKE_CUDA_ARCHITECTURES "80-real;86-real;87-real;89-real;90")
+    endif()
+    enable_language(CUDA)
+    find_package(CUDAToolkit REQUIRED)
+    set(ODGS_WITH_CUDA ON)
+  elseif(ODGS_CUDA STREQUAL "ON")
+    message(FATAL_ERROR "ODGS_CUDA=ON but no CUDA compiler was found: put nvcc on PATH or set CUDACXX")
+  endif()
+elseif(NOT ODGS_CUDA MATCHES "^(AUTO|ON|OFF)$")
+  message(FATAL_ERROR "ODGS_CUDA must be AUTO, ON or OFF (got '${ODGS_CUDA}')")
+endif()
+message(STATUS "odgs: CUDA rasterizer backend ${ODGS_WITH_CUDA} (ODGS_CUDA=${ODGS_CUDA}, architectures ${CMAKE_CUDA_ARCHITECTURES})")
 include(OdgsLibrary)
 
 add_subdirectory(capture)

@@ -17,6 +17,8 @@ if(ODGS_BUILD_BENCH)
     target_link_libraries(bench_${_n} PRIVATE odgs_runtime benchmark::benchmark)
     set_target_properties(bench_${_n} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
   endforeach()
+  # Carried to GPU machines by tools/cuda_device_check.sh: only the shared libraries it uses.
+  target_link_options(bench_rasterizer_cuda PRIVATE -Wl,--as-needed)
   # bench_serve is an HTTP client of the render service.
   target_link_libraries(bench_serve PRIVATE PkgConfig::HTTPLIB)
 endif()

@@ -18,6 +18,15 @@ odgs_add_test_suite(slam odgs_slam odgs_synth)
 odgs_add_test_suite(splat odgs_splat odgs_synth)
 odgs_add_test_suite(runtime odgs_runtime PkgConfig::HTTPLIB)
 odgs_add_test_suite(bench odgs_bench)
+# The CUDA-against-CPU tests alone, linked with only the shared libraries they use
+# (--as-needed), for tools/cuda_device_check.sh to carry to a GPU machine without Debian's
+# packages. Not a ctest entry: test_splat runs the same tests.
+if(ODGS_WITH_CUDA)
+  add_executable(test_cuda_check splat/raster_cuda_test.cpp test_main.cpp child_role.cpp)
+  target_include_directories(test_cuda_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/splat)
+  target_link_libraries(test_cuda_check PRIVATE odgs_splat odgs_synth GTest::gtest GTest::gmock)
+  target_link_options(test_cuda_check PRIVATE -Wl,--as-needed)
+endif()
 target_include_directories(test_bench PRIVATE ${PROJECT_SOURCE_DIR}/bench/src)  # its internal headers
 
 # Parser fuzz targets; their seed corpora run in the default suite (label fuzz).

@@ -56,7 +56,7 @@ int run_map(odgs::runtime::Args& a) {
   const long long max_frames = a.get_int("max-frames", 0, 0, 1000000000);
   const long long seed = a.get_int("seed", -1, -1, 1LL << 62);
   const long long threads = a.get_int("threads", -1, -1, 1024);
-  const std::string backend = a.get("backend", "auto");
+  const std::string backend_flag = a.get("backend", "");
   const std::string resume = a.get("resume", "");
   const std::optional<std::string> serve = a.flag_or_value("serve");
   const bool has_bind = a.has("bind");
@@ -102,6 +102,8 @@ int run_map(odgs::runtime::Args& a) {
 
   std::unique_ptr<odgs::FrameSource> source = open_source(log, device, node.realtime, speed, root, quiet);
   const odgs::runtime::SignalStopGuard signals;
+  // --backend, else the config's train.render.backend (the mapper and the node's render service).
+  const std::string backend = backend_flag.empty() ? train.render_backend : backend_flag;
   odgs::runtime::MappingNode n(node, tracker, mapper, train.trainer, backend);
   if (!resume.empty()) {
     if (node.realtime)
@@ -128,7 +130,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "map", "the mapping node: front end + incremental ODGS mapper on a log, a replay or a live camera",
     "odgs map [--log DIR | --device /dev/videoN] [--out DIR=out/map] [--poses track|gt] [--realtime [--speed X]]\n"
     "         [--refine-seconds S | --refine-iterations N] [--camera-height M] [--config YAML] [--seed N]\n"
-    "         [--threads N] [--backend cpu|auto] [--max-frames N] [--resume OUT] [--no-images] [--quiet]\n"
+    "         [--threads N] [--backend auto|cpu|cuda] [--max-frames N] [--resume OUT] [--no-images] [--quiet]\n"
     "         [--serve [PORT=8090] [--bind ADDR]]\n"
     "  --log DIR         any replay source: 360VO log, EuRoC folder (odgs record), folder with\n"
     "                    timestamps.txt, ERP video; default: the bundled synthetic room (rendered into\n"

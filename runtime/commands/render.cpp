@@ -179,5 +179,5 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --depth-statistic  median (default: the depth where the ray's transmittance crosses 0.5, the\n"
     "            first surface; none where alpha stays below 0.5) or expected (depth / alpha, which\n"
     "            blends semi-transparent layers with what is behind)\n"
-    "  --backend rasterizer backend: auto (default: the best one built) or cpu",
+    "  --backend rasterizer backend: auto (default: cuda when built and a GPU answers, else cpu), cpu, cuda",
     [](odgs::runtime::Args& a) -> int { return run_render(a); }});

@@ -44,7 +44,7 @@ struct TrainConfig {
   // cloud under the training cameras (slam::estimate_ground_plane) and keep the Gaussians
   // above it (TrainerOptions::floor_tolerance / floor_reach).
   bool fit_floor = false;  // off: -1.4 dB on oa-roam-A for a better floor (README "Floor bound in odgs train")
-  std::string render_backend = "auto";  // splat::make_rasterizer(): auto | cpu (| later backends)
+  std::string render_backend = "auto";  // splat::make_rasterizer(): auto | cpu | cuda | cuda-emulated
   void check() const;             // throws InputError naming the field
 };
 

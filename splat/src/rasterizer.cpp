@@ -1,13 +1,16 @@
 // The rasterizer contract's own code, shared by every backend: option checks, the dilation
 // matching rule, gradient buffers, depth normalisation and the backend factory.
-// Backends live in splat/src/raster/ (CPU) and register in kBackends below.
+// Backends live in splat/src/raster/ (CPU, the CUDA program's host side) and splat/src/cuda/.
 #include "odgs/splat/rasterizer.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <mutex>
 #include <stdexcept>
 
 #include "odgs/capture/error.h"
+#include "raster/raster_device.h"
 
 namespace odgs::splat {
 
@@ -37,15 +40,39 @@ double pixels_per_radian(const CameraModel& c) {
   return std::sqrt(p.fx() * p.fy());
 }
 
-// Built backends, best first: "auto" takes the first. A new backend (CUDA) is one entry
-// here, ahead of "cpu", behind its build flag.
+// Backends by name. "cuda" is listed when built (usable only with a device: make_rasterizer
+// says why not); "cuda-emulated" is the CUDA backend's program run serially on the CPU
+// (tests and diagnosis, never chosen by "auto").
 struct Backend {
   const char* name;
   std::unique_ptr<Rasterizer> (*make)();
 };
-const Backend kBackends[] = {
-    {"cpu", &make_cpu_rasterizer},
-};
+const Backend kCpu{"cpu", &make_cpu_rasterizer};
+const Backend kCuda{"cuda", &make_cuda_rasterizer};
+const Backend kCudaEmulated{"cuda-emulated", &make_emulated_cuda_rasterizer};
+
+std::vector<Backend> built_backends() {
+  std::vector<Backend> b;
+  if (raster::cuda_backend_built()) b.push_back(kCuda);
+  b.push_back(kCpu);
+  b.push_back(kCudaEmulated);
+  return b;
+}
+
+// "auto": CUDA when built and a device answers (said once on stderr), else the CPU backend.
+std::unique_ptr<Rasterizer> make_auto() {
+  static std::once_flag said;
+  if (raster::cuda_backend_built()) {
+    std::string device;
+    const std::string why = raster::cuda_unavailable_reason(&device);
+    if (why.empty()) {
+      std::call_once(said, [&] { std::fprintf(stderr, "[odgs] rasterizer auto: cuda on %s\n", device.c_str()); });
+      return make_cuda_rasterizer();
+    }
+    std::call_once(said, [&] { std::fprintf(stderr, "[odgs] rasterizer auto: cpu (cuda: %s)\n", why.c_str()); });
+  }
+  return make_cpu_rasterizer();
+}
 
 }  // namespace
 
@@ -112,18 +139,25 @@ std::vector<float> view_depth(const RenderOutput& out, DepthStatistic statistic,
   return d;
 }
 
+std::string cuda_unavailable_reason(std::string* device) { return raster::cuda_unavailable_reason(device); }
+
 std::vector<std::string> rasterizer_backends() {
   std::vector<std::string> names;
-  for (const Backend& b : kBackends) names.emplace_back(b.name);
+  for (const Backend& b : built_backends()) names.emplace_back(b.name);
   return names;
 }
 
 std::unique_ptr<Rasterizer> make_rasterizer(const std::string& name) {
-  if (name == "auto") return kBackends[0].make();
-  for (const Backend& b : kBackends)
+  if (name == "auto") return make_auto();
+  if (name == "cuda") {
+    const std::string why = raster::cuda_unavailable_reason();
+    if (!why.empty()) throw InputError("rasterizer backend 'cuda': " + why);
+    return make_cuda_rasterizer();
+  }
+  for (const Backend& b : built_backends())
     if (name == b.name) return b.make();
   std::string valid = "auto";
-  for (const Backend& b : kBackends) valid += std::string(", ") + b.name;
+  for (const Backend& b : built_backends()) valid += std::string(", ") + b.name;
   throw InputError("rasterizer backend '" + name + "' is not available (valid: " + valid + ")");
 }
 

@@ -1,4 +1,4 @@
-// Rasterizer backend factory: make_rasterizer("cpu" | "auto"), rasterizer_backends(), and
+// Rasterizer backend factory: make_rasterizer("cpu" | "cuda" | "cuda-emulated" | "auto"), rasterizer_backends(), and
 // the error for an unknown name.
 #include <gtest/gtest.h>
 
@@ -16,13 +16,19 @@ TEST(RasterFactory, BuildsTheListedBackends) {
   const std::vector<std::string> names = rasterizer_backends();
   ASSERT_FALSE(names.empty());
   EXPECT_NE(std::find(names.begin(), names.end(), "cpu"), names.end());
+  const bool cuda_usable = cuda_unavailable_reason().empty();
   for (const std::string& n : names) {
+    if (n == "cuda" && !cuda_usable) {  // built, but this machine has no device: a clear error
+      EXPECT_THROW(make_rasterizer(n), InputError);
+      continue;
+    }
     auto r = make_rasterizer(n);
     ASSERT_TRUE(r) << n;
     EXPECT_EQ(r->name().rfind(n, 0), 0u) << r->name() << " does not start with " << n;
   }
-  // "auto" is the best built backend: the first listed.
-  EXPECT_EQ(make_rasterizer("auto")->name().rfind(names.front(), 0), 0u);
+  // "auto" is the best usable backend: the first listed, or the CPU where CUDA has no device.
+  const std::string best = names.front() == "cuda" && !cuda_usable ? "cpu" : names.front();
+  EXPECT_EQ(make_rasterizer("auto")->name().rfind(best, 0), 0u);
 }
 
 // The name logs and reports print before any render is the one a default render uses (it

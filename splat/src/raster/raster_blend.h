@@ -8,7 +8,10 @@
 // alpha < 1/255 are skipped; a pixel stops before the entry that would bring its
 // transmittance below 1e-4. ERP: dx = u - px is wrapped into [-W/2, W/2) per pixel.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+
+#include "odgs/splat/projection.h"  // ODGS_HD
 
 namespace odgs::splat::raster {
 
@@ -72,9 +75,12 @@ struct TileBackwardArgs {
 };
 
 // ---------------------------------------------------------------------------------------
-// Scalar reference kernels (also the double-precision path).
+// One pixel's blend, forward and backward, over the entries of its tile front to back.
+// Host and device: the scalar kernels below and the CUDA backend (raster_device_pipeline.h)
+// run these same functions. `E` reads entry j's fields: u(j) v(j) ca(j) cb(j) cc(j) op(j)
+// col(j, c) depth(j).
 template <typename T>
-inline T wrap_dx(T dx, T w) {
+ODGS_HD inline T wrap_dx(T dx, T w) {
   if (w > T(0)) {
     const T half = T(0.5) * w;
     if (dx >= half)
@@ -86,46 +92,123 @@ inline T wrap_dx(T dx, T w) {
 }
 
 template <typename T>
+struct PixelBlend {
+  T C[3] = {0, 0, 0}, D = 0, D2 = 0, M = 0;  // colour, depth moments, median depth (no background)
+  T Tr = 1;                                   // final transmittance
+  std::int32_t last = 0, count = 0;           // 1 + index of the last blended entry; entries blended
+  std::int32_t evaluated = 0;                 // entries looked at (the pairs statistic)
+};
+
+template <typename T, class E>
+ODGS_HD inline void blend_pixel_forward(const E& e, int n, T fx, T fy, T wrap_w, PixelBlend<T>* r) {
+  T Tr = 1;
+  int j = 0;
+  for (; j < n; ++j) {
+    const T dx = wrap_dx(e.u(j) - fx, wrap_w), dy = e.v(j) - fy;
+    const T power = T(-0.5) * (e.ca(j) * dx * dx + e.cc(j) * dy * dy) - e.cb(j) * dx * dy;
+    if (power > T(0) || power < T(kPowerMin)) continue;
+    const T araw = e.op(j) * std::exp(power);
+    const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+    if (alpha < T(kAlphaMin)) continue;
+    const T test = Tr * (T(1) - alpha);
+    if (test < T(kTransmittanceMin)) {
+      ++j;
+      break;
+    }
+    const T w = alpha * Tr;
+    for (int c = 0; c < 3; ++c) r->C[c] += w * e.col(j, c);
+    const T z = e.depth(j);
+    r->D += w * z;
+    r->D2 += w * z * z;
+    if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) r->M = z;
+    Tr = test;
+    r->last = j + 1;
+    ++r->count;
+  }
+  r->evaluated = j;
+  r->Tr = Tr;
+}
+
+// Back-to-front replay of one pixel (3DGS): calls sink(j, slot, value) for every gradient
+// slot (GradSlot) of entry j the pixel contributes to. dLc: dL/d(pixel colour), dLA / dLD /
+// dLD2: of its alpha, expected depth and second depth moment.
+template <typename T, class E, class Sink>
+ODGS_HD inline void blend_pixel_backward(const E& e, int last, T fx, T fy, T wrap_w, T T_final, const T* dLc, T dLA,
+                                         T dLD, T dLD2, const T* bg, Sink& sink) {
+  // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
+  // dA/dalpha_j = T_final / (1 - alpha_j).
+  const T kk = T_final * (dLA - (bg[0] * dLc[0] + bg[1] * dLc[1] + bg[2] * dLc[2]));
+  T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0, accD2 = 0;
+  for (int j = last - 1; j >= 0; --j) {
+    const T dx = wrap_dx(e.u(j) - fx, wrap_w), dy = e.v(j) - fy;
+    const T ca = e.ca(j), cb = e.cb(j), cc = e.cc(j);
+    const T power = T(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy;
+    if (power > T(0) || power < T(kPowerMin)) continue;
+    const T G = std::exp(power);
+    const T araw = e.op(j) * G;
+    const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+    if (alpha < T(kAlphaMin)) continue;
+    const T om = T(1) - alpha, inv_om = T(1) / om;
+    const T Tj = Tr * inv_om;
+    const T w = alpha * Tj;
+    const T col[3] = {e.col(j, 0), e.col(j, 1), e.col(j, 2)};
+    sink(j, kGr, w * dLc[0]), sink(j, kGg, w * dLc[1]), sink(j, kGbl, w * dLc[2]);
+    const T z = e.depth(j);
+    sink(j, kGdepth, w * (dLD + T(2) * z * dLD2));
+    T dal = (col[0] - acc[0]) * dLc[0] + (col[1] - acc[1]) * dLc[1] + (col[2] - acc[2]) * dLc[2] +
+            (z - accD) * dLD + (z * z - accD2) * dLD2;
+    dal = dal * Tj + kk * inv_om;
+    for (int c = 0; c < 3; ++c) acc[c] = alpha * col[c] + om * acc[c];
+    accD = alpha * z + om * accD;
+    accD2 = alpha * z * z + om * accD2;
+    Tr = Tj;
+    if (araw < T(kAlphaMax)) {
+      const T dpow = alpha * dal;
+      sink(j, kGop, G * dal);
+      sink(j, kGu, dpow * -(ca * dx + cb * dy));
+      sink(j, kGv, dpow * -(cc * dy + cb * dx));
+      sink(j, kGa, dpow * T(-0.5) * dx * dx);
+      sink(j, kGb, dpow * -(dx * dy));
+      sink(j, kGc, dpow * T(-0.5) * dy * dy);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Scalar reference kernels (also the double-precision path): the per-pixel functions over
+// a tile's records.
+template <typename T>
+struct TileListEntries {
+  const TileList<T>& L;
+  T u(int j) const { return L.u[kEntryStride * j]; }
+  T v(int j) const { return L.v[kEntryStride * j]; }
+  T ca(int j) const { return L.ca[kEntryStride * j]; }
+  T cb(int j) const { return L.cb[kEntryStride * j]; }
+  T cc(int j) const { return L.cc[kEntryStride * j]; }
+  T op(int j) const { return L.op[kEntryStride * j]; }
+  T col(int j, int c) const { return (c == 0 ? L.cr : c == 1 ? L.cg : L.cbl)[kEntryStride * j]; }
+  T depth(int j) const { return L.depth[kEntryStride * j]; }
+};
+
+template <typename T>
 void blend_forward_scalar(const TileList<T>& L, TileForwardArgs<T>* a) {
+  const TileListEntries<T> e{L};
   std::uint64_t pairs = 0;
   for (int py = 0; py < a->th; ++py) {
     for (int px = 0; px < a->tw; ++px) {
       const int x = a->x0 + px, y = a->y0 + py;
-      const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
-      T Tr = 1, C[3] = {0, 0, 0}, D = 0, D2 = 0, M = 0;
-      std::int32_t last = 0, cnt = 0;
-      int j = 0;
-      for (; j < L.n; ++j) {
-        const T dx = wrap_dx(L.u[kEntryStride * j] - fx, a->wrap_w), dy = L.v[kEntryStride * j] - fy;
-        const T power = T(-0.5) * (L.ca[kEntryStride * j] * dx * dx + L.cc[kEntryStride * j] * dy * dy) - L.cb[kEntryStride * j] * dx * dy;
-        if (power > T(0) || power < T(kPowerMin)) continue;
-        const T araw = L.op[kEntryStride * j] * std::exp(power);
-        const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
-        if (alpha < T(kAlphaMin)) continue;
-        const T test = Tr * (T(1) - alpha);
-        if (test < T(kTransmittanceMin)) {
-          ++j;
-          break;
-        }
-        const T w = alpha * Tr;
-        C[0] += w * L.cr[kEntryStride * j], C[1] += w * L.cg[kEntryStride * j], C[2] += w * L.cbl[kEntryStride * j];
-        D += w * L.depth[kEntryStride * j];
-        D2 += w * L.depth[kEntryStride * j] * L.depth[kEntryStride * j];
-        if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) M = L.depth[kEntryStride * j];
-        Tr = test;
-        last = j + 1;
-        ++cnt;
-      }
-      pairs += static_cast<std::uint64_t>(j);
+      PixelBlend<T> r;
+      blend_pixel_forward(e, L.n, T(x) + T(0.5), T(y) + T(0.5), a->wrap_w, &r);
+      pairs += static_cast<std::uint64_t>(r.evaluated);
       const std::size_t i = static_cast<std::size_t>(y) * a->stride + x;
-      for (int c = 0; c < 3; ++c) a->rgb[3 * i + c] = C[c] + Tr * a->bg[c];
-      a->alpha[i] = T(1) - Tr;
-      if (a->depth) a->depth[i] = D;
-      if (a->depth_sq) a->depth_sq[i] = D2;
-      if (a->median_depth) a->median_depth[i] = M;
-      a->n_contrib[i] = cnt;
-      a->last[i] = last;
-      a->final_T[i] = Tr;
+      for (int c = 0; c < 3; ++c) a->rgb[3 * i + c] = r.C[c] + r.Tr * a->bg[c];
+      a->alpha[i] = T(1) - r.Tr;
+      if (a->depth) a->depth[i] = r.D;
+      if (a->depth_sq) a->depth_sq[i] = r.D2;
+      if (a->median_depth) a->median_depth[i] = r.M;
+      a->n_contrib[i] = r.count;
+      a->last[i] = r.last;
+      a->final_T[i] = r.Tr;
     }
   }
   a->pairs = pairs;
@@ -136,6 +219,8 @@ void blend_backward_scalar(const TileList<T>& L, TileBackwardArgs<T>* a) {
   for (int k = 0; k < kNumGradSlots; ++k)
     for (int j = 0; j < L.n; ++j) a->grad[k][j] = 0;
   T* const* g = a->grad;
+  auto sink = [g](int j, int slot, T value) { g[slot][j] += value; };
+  const TileListEntries<T> e{L};
   std::uint64_t pairs = 0;
   for (int py = 0; py < a->th; ++py) {
     for (int px = 0; px < a->tw; ++px) {
@@ -143,51 +228,15 @@ void blend_backward_scalar(const TileList<T>& L, TileBackwardArgs<T>* a) {
       const std::size_t i = static_cast<std::size_t>(y) * a->stride + x;
       const int last = a->last[i];
       if (last == 0) continue;
-      const T fx = T(x) + T(0.5), fy = T(y) + T(0.5);
-      const T T_final = a->final_T[i];
       T dLc[3] = {0, 0, 0};
       if (a->dL_drgb)
         for (int c = 0; c < 3; ++c) dLc[c] = a->dL_drgb[3 * i + c];
       const T dLA = a->dL_dalpha ? a->dL_dalpha[i] : T(0);
       const T dLD = a->dL_ddepth ? a->dL_ddepth[i] : T(0);
       const T dLD2 = a->dL_ddepth_sq ? a->dL_ddepth_sq[i] : T(0);
-      // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
-      // dA/dalpha_j = T_final / (1 - alpha_j).
-      const T kk = T_final * (dLA - (a->bg[0] * dLc[0] + a->bg[1] * dLc[1] + a->bg[2] * dLc[2]));
-      T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0, accD2 = 0;
       pairs += static_cast<std::uint64_t>(last);
-      for (int j = last - 1; j >= 0; --j) {
-        const T dx = wrap_dx(L.u[kEntryStride * j] - fx, a->wrap_w), dy = L.v[kEntryStride * j] - fy;
-        const T power = T(-0.5) * (L.ca[kEntryStride * j] * dx * dx + L.cc[kEntryStride * j] * dy * dy) - L.cb[kEntryStride * j] * dx * dy;
-        if (power > T(0) || power < T(kPowerMin)) continue;
-        const T G = std::exp(power);
-        const T araw = L.op[kEntryStride * j] * G;
-        const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
-        if (alpha < T(kAlphaMin)) continue;
-        const T om = T(1) - alpha, inv_om = T(1) / om;
-        const T Tj = Tr * inv_om;
-        const T w = alpha * Tj;
-        const T col[3] = {L.cr[kEntryStride * j], L.cg[kEntryStride * j], L.cbl[kEntryStride * j]};
-        g[kGr][j] += w * dLc[0], g[kGg][j] += w * dLc[1], g[kGbl][j] += w * dLc[2];
-        const T z = L.depth[kEntryStride * j];
-        g[kGdepth][j] += w * (dLD + T(2) * z * dLD2);
-        T dal = (col[0] - acc[0]) * dLc[0] + (col[1] - acc[1]) * dLc[1] + (col[2] - acc[2]) * dLc[2] +
-                (z - accD) * dLD + (z * z - accD2) * dLD2;
-        dal = dal * Tj + kk * inv_om;
-        for (int c = 0; c < 3; ++c) acc[c] = alpha * col[c] + om * acc[c];
-        accD = alpha * z + om * accD;
-        accD2 = alpha * z * z + om * accD2;
-        Tr = Tj;
-        if (araw < T(kAlphaMax)) {
-          const T dpow = alpha * dal;
-          g[kGop][j] += G * dal;
-          g[kGu][j] += dpow * -(L.ca[kEntryStride * j] * dx + L.cb[kEntryStride * j] * dy);
-          g[kGv][j] += dpow * -(L.cc[kEntryStride * j] * dy + L.cb[kEntryStride * j] * dx);
-          g[kGa][j] += dpow * T(-0.5) * dx * dx;
-          g[kGb][j] += dpow * -(dx * dy);
-          g[kGc][j] += dpow * T(-0.5) * dy * dy;
-        }
-      }
+      blend_pixel_backward(e, last, T(x) + T(0.5), T(y) + T(0.5), a->wrap_w, a->final_T[i], dLc, dLA, dLD, dLD2, a->bg,
+                           sink);
     }
   }
   a->pairs = pairs;

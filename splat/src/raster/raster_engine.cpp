@@ -11,6 +11,7 @@
 #include <type_traits>
 
 #include "raster/raster_blend.h"
+#include "raster/raster_tiles.h"
 #include "raster/raster_thread_pool.h"
 
 namespace odgs::splat {
@@ -18,6 +19,11 @@ namespace odgs::splat {
 using raster::CameraParams;
 using raster::ProjectStatus;
 using raster::Projected;
+using raster::TileRect;
+using raster::tile_rect;
+using raster::footprint_radius_px;
+using raster::sphere_radius_px;
+using raster::depth_key;
 
 namespace {
 
@@ -52,13 +58,6 @@ bool cpu_has(BlendKernel k) {
   }
 }
 
-// Tile rectangle of one Gaussian: rows [ty0, ty0 + nty), columns tx0 + k modulo gx for
-// k in [0, ntx) (no wrap for pinhole).
-struct TileRect {
-  std::int32_t tx0 = 0, ntx = 0, ty0 = 0, nty = 0;
-  std::int64_t count() const { return static_cast<std::int64_t>(ntx) * nty; }
-};
-
 // True when a pinhole camera's tile test would surely reject the Gaussian, decided before its
 // covariance is projected (most of a map lies outside a pinhole's view; the projection is
 // the costly part of the forward pass). Conservative: Sigma2D[0][0] = J0 Sigma J0^T + d <=
@@ -82,58 +81,6 @@ bool surely_outside_pinhole(const CameraParams<T>& cam, const T* mean, const T* 
   const double ext_v = raster::kExtentSigma * std::sqrt(var_v) * 1.001 + 2.0;
   const double u = fx * x + double(cam.cx), v = fy * y + double(cam.cy);
   return u + ext_u < 0 || u - ext_u > W || v + ext_v < 0 || v - ext_v > H;
-}
-
-// floor / ceil without libm calls (the baseline x86-64 ISA has no roundsd); |x| < 2^62.
-inline double floor_fast(double x) {
-  const double t = static_cast<double>(static_cast<std::int64_t>(x));
-  return t > x ? t - 1.0 : t;
-}
-inline double ceil_fast(double x) {
-  const double t = static_cast<double>(static_cast<std::int64_t>(x));
-  return t < x ? t + 1.0 : t;
-}
-
-bool tile_rect(double u, double v, double ext_u, double ext_v, int W, int H, bool erp, TileRect* r) {
-  const int gx = (W + kTileSize - 1) / kTileSize;
-  ext_u = std::min(ext_u, 4.0 * W + 64.0);
-  ext_v = std::min(ext_v, 4.0 * H + 64.0);
-  // Pixel centres (i + 0.5) within [u - ext, u + ext].
-  const double r0 = std::max(0.0, ceil_fast(v - ext_v - 0.5));
-  const double r1 = std::min(double(H - 1), floor_fast(v + ext_v - 0.5));
-  if (!(r0 <= r1)) return false;
-  r->ty0 = static_cast<int>(r0) / kTileSize;
-  r->nty = static_cast<int>(r1) / kTileSize - r->ty0 + 1;
-  double c0 = ceil_fast(u - ext_u - 0.5), c1 = floor_fast(u + ext_u - 0.5);
-  if (!erp) {
-    c0 = std::max(0.0, c0);
-    c1 = std::min(double(W - 1), c1);
-    if (!(c0 <= c1)) return false;
-    r->tx0 = static_cast<int>(c0) / kTileSize;
-    r->ntx = static_cast<int>(c1) / kTileSize - r->tx0 + 1;
-    return true;
-  }
-  if (!(c0 <= c1)) return false;
-  if (c1 - c0 + 1 >= W) {  // wider than the image: one full lap
-    r->tx0 = 0, r->ntx = gx;
-    return true;
-  }
-  const std::int64_t span = static_cast<std::int64_t>(c1 - c0);
-  std::int64_t c0w = static_cast<std::int64_t>(c0) % W;
-  if (c0w < 0) c0w += W;
-  const std::int64_t c1w = c0w + span;
-  const int s = static_cast<int>(c0w / kTileSize);
-  if (c1w < W) {
-    r->tx0 = s, r->ntx = static_cast<int>(c1w / kTileSize) - s + 1;
-    return true;
-  }
-  const int e = static_cast<int>((c1w - W) / kTileSize);  // last tile of the wrapped part
-  if (e >= s) {
-    r->tx0 = 0, r->ntx = gx;
-  } else {
-    r->tx0 = s, r->ntx = (gx - s) + e + 1;
-  }
-  return true;
 }
 
 // Stable LSD radix sort of (key, payload) by 32-bit key; small lists use insertion sort.
@@ -175,28 +122,6 @@ void sort_tile(std::uint32_t* keys, std::uint32_t* a, std::uint32_t* b, std::siz
   }
 }
 
-// kExtentSigma sigma of the largest axis of a 2D covariance with diagonal (a, d), determinant det.
-float footprint_radius_px(double a, double d, double det) {
-  const double mid = 0.5 * (a + d);
-  const double lmax = mid + std::sqrt(std::max(0.1, mid * mid - det));
-  return static_cast<float>(raster::kExtentSigma * std::sqrt(lmax));
-}
-
-// The same for an ERP footprint with u's sec(lat) stretch divided out: Sigma_uu cos^2,
-// Sigma_uv cos, Sigma_vv (cos clamped as in the projection's Jacobian).
-template <typename T>
-float sphere_radius_px(const T* cov2d, double lat) {
-  const double c = std::max(std::cos(lat), raster::kMinCosLat);
-  const double a = double(cov2d[0]) * c * c, b = double(cov2d[1]) * c, d = double(cov2d[2]);
-  return footprint_radius_px(a, d, a * d - b * b);
-}
-
-std::uint32_t depth_key(float d) {
-  std::uint32_t k;
-  std::memcpy(&k, &d, 4);
-  return k;  // d > 0: the bit pattern is monotonic
-}
-
 }  // namespace
 
 GaussianSet<float> view_of(const GaussianModel& m) {
@@ -231,6 +156,22 @@ CameraParams<T> make_camera_params(const CameraModel& camera, const Pose& T_wc) 
 }
 template CameraParams<float> make_camera_params<float>(const CameraModel&, const Pose&);
 template CameraParams<double> make_camera_params<double>(const CameraModel&, const Pose&);
+
+template <typename T>
+void configure_camera(const RenderOptions& options, CameraParams<T>* cam) {
+  cam->dilation = T(options.dilation);
+  cam->ref_erp_width = cam->erp ? 0 : options.ref_erp_width;
+  if (cam->ref_erp_width > 0) {
+    cam->ref_dilation = T(options.ref_dilation);
+    const auto& u = options.ref_up_world;
+    const double norm = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (int i = 0; i < 3; ++i)  // R_cw * up
+      cam->ref_up[i] =
+          T((double(cam->R[3 * i]) * u[0] + double(cam->R[3 * i + 1]) * u[1] + double(cam->R[3 * i + 2]) * u[2]) / norm);
+  }
+}
+template void configure_camera<float>(const RenderOptions&, CameraParams<float>*);
+template void configure_camera<double>(const RenderOptions&, CameraParams<double>*);
 
 const char* to_string(BlendKernel k) {
   switch (k) {
@@ -357,15 +298,7 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("rasterizer: camera has an empty image");
   opt = options;
   cam = camera;
-  cam.dilation = T(options.dilation);
-  cam.ref_erp_width = cam.erp ? 0 : options.ref_erp_width;
-  if (cam.ref_erp_width > 0) {
-    cam.ref_dilation = T(options.ref_dilation);
-    const auto& u = options.ref_up_world;
-    const double norm = std::sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
-    for (int i = 0; i < 3; ++i)  // R_cw * up
-      cam.ref_up[i] = T((double(cam.R[3 * i]) * u[0] + double(cam.R[3 * i + 1]) * u[1] + double(cam.R[3 * i + 2]) * u[2]) / norm);
-  }
+  configure_camera(options, &cam);
   pool.set_threads(options.threads);
   const int nthreads = pool.threads();
   scratch.resize(nthreads);

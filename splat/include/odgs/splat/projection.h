@@ -20,6 +20,14 @@
 #include <cstring>
 #include <type_traits>
 
+// Host and device: the CUDA backend's kernels call these same functions (issue 15), so every
+// finite-difference test of the CPU path covers the GPU maths. Empty for the host compiler.
+#if defined(__CUDACC__)
+#define ODGS_HD __host__ __device__
+#else
+#define ODGS_HD
+#endif
+
 namespace odgs::splat::raster {
 
 // 3DGS low-pass dilation added to Sigma2D, in pixels^2.
@@ -62,7 +70,7 @@ struct CameraParams {
   // (3DGS's 1.3 tan(fov) guard, computed from the actual image bounds).
   T lim_x_lo = 0, lim_x_hi = 0, lim_y_lo = 0, lim_y_hi = 0;
 
-  void set_pinhole_limits() {
+  ODGS_HD void set_pinhole_limits() {
     const T m = T(0.15);
     lim_x_lo = -(cx + m * T(width)) / fx;
     lim_x_hi = (T(width) - cx + m * T(width)) / fx;
@@ -74,14 +82,14 @@ struct CameraParams {
 // ---------------------------------------------------------------------------------------
 // Small matrix helpers (row-major).
 template <typename T>
-inline void mat3_vec(const T* M, const T* x, T* y) {
+ODGS_HD inline void mat3_vec(const T* M, const T* x, T* y) {
   const T a = M[0] * x[0] + M[1] * x[1] + M[2] * x[2];
   const T b = M[3] * x[0] + M[4] * x[1] + M[5] * x[2];
   const T c = M[6] * x[0] + M[7] * x[1] + M[8] * x[2];
   y[0] = a, y[1] = b, y[2] = c;
 }
 template <typename T>
-inline void mat3t_vec(const T* M, const T* x, T* y) {
+ODGS_HD inline void mat3t_vec(const T* M, const T* x, T* y) {
   const T a = M[0] * x[0] + M[3] * x[1] + M[6] * x[2];
   const T b = M[1] * x[0] + M[4] * x[1] + M[7] * x[2];
   const T c = M[2] * x[0] + M[5] * x[1] + M[8] * x[2];
@@ -92,7 +100,7 @@ inline void mat3t_vec(const T* M, const T* x, T* y) {
 // Quaternion (w x y z, unnormalised) -> rotation. A quaternion of (near) zero norm or a
 // non-finite norm acts as the identity; its gradient is then taken at the unit identity.
 template <typename T>
-inline void quat_normalise(const T* q, T* qn, T* inv_norm) {
+ODGS_HD inline void quat_normalise(const T* q, T* qn, T* inv_norm) {
   const T n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
   if (!(n2 > T(1e-24)) || !std::isfinite(n2)) {
     qn[0] = 1, qn[1] = 0, qn[2] = 0, qn[3] = 0;
@@ -105,7 +113,7 @@ inline void quat_normalise(const T* q, T* qn, T* inv_norm) {
 }
 
 template <typename T>
-inline void quat_to_rotation(const T* qn, T* R) {
+ODGS_HD inline void quat_to_rotation(const T* qn, T* R) {
   const T w = qn[0], x = qn[1], y = qn[2], z = qn[3];
   R[0] = 1 - 2 * (y * y + z * z), R[1] = 2 * (x * y - w * z), R[2] = 2 * (x * z + w * y);
   R[3] = 2 * (x * y + w * z), R[4] = 1 - 2 * (x * x + z * z), R[5] = 2 * (y * z - w * x);
@@ -114,7 +122,7 @@ inline void quat_to_rotation(const T* qn, T* R) {
 
 // dL/dR (3x3) -> dL/dq for the raw quaternion (through the normalisation).
 template <typename T>
-inline void quat_to_rotation_vjp(const T* qn, T inv_norm, const T* g, T* dL_dq) {
+ODGS_HD inline void quat_to_rotation_vjp(const T* qn, T inv_norm, const T* g, T* dL_dq) {
   const T w = qn[0], x = qn[1], y = qn[2], z = qn[3];
   // dR/dw, dR/dx, dR/dy, dR/dz contracted with g.
   const T gw = 2 * (-z * g[1] + y * g[2] + z * g[3] - x * g[5] - y * g[6] + x * g[7]);
@@ -140,7 +148,7 @@ struct Cov3d {
 };
 
 template <typename T>
-inline void compute_cov3d(const T* log_scale, const T* quat, Cov3d<T>* c) {
+ODGS_HD inline void compute_cov3d(const T* log_scale, const T* quat, Cov3d<T>* c) {
   quat_normalise(quat, c->qn, &c->inv_norm);
   quat_to_rotation(c->qn, c->R);
   for (int k = 0; k < 3; ++k) c->s[k] = std::exp(log_scale[k]);
@@ -153,7 +161,7 @@ inline void compute_cov3d(const T* log_scale, const T* quat, Cov3d<T>* c) {
 
 // dL/dSigma3D (symmetric 3x3) -> dL/dlog_scale, dL/dquat (raw).
 template <typename T>
-inline void compute_cov3d_vjp(const Cov3d<T>& c, const T* dL_dcov, T* dL_dlog_scale, T* dL_dquat) {
+ODGS_HD inline void compute_cov3d_vjp(const Cov3d<T>& c, const T* dL_dcov, T* dL_dlog_scale, T* dL_dquat) {
   // Sigma = L L^T: dL/dL = 2 G L (G symmetric).
   T dL_dL[9];
   for (int i = 0; i < 3; ++i)
@@ -175,8 +183,8 @@ inline void compute_cov3d_vjp(const Cov3d<T>& c, const T* dL_dcov, T* dL_dlog_sc
 // ---------------------------------------------------------------------------------------
 // atan2: std::atan2 for double; for float a Cephes-style atanf (rel. error ~1e-7, no libm
 // call), which is a noticeable share of the per-Gaussian cost otherwise.
-inline double fast_atan2(double y, double x) { return std::atan2(y, x); }
-inline float fast_atan2(float y, float x) {
+ODGS_HD inline double fast_atan2(double y, double x) { return std::atan2(y, x); }
+ODGS_HD inline float fast_atan2(float y, float x) {
   const float ax = std::fabs(x), ay = std::fabs(y);
   const float mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
   if (!(mx > 0.0f)) return std::atan2(y, x);  // zeros (and NaN): the library's conventions
@@ -195,7 +203,7 @@ inline float fast_atan2(float y, float x) {
 
 // ERP projection of a camera-frame point t (r > 0).
 template <typename T>
-inline void erp_project(const T* t, int width, int height, T* u, T* v, T* lat) {
+ODGS_HD inline void erp_project(const T* t, int width, int height, T* u, T* v, T* lat) {
   const T rho = std::sqrt(t[0] * t[0] + t[2] * t[2]);
   const T lon = fast_atan2(t[0], t[2]);
   const T la = fast_atan2(-t[1], rho);
@@ -213,7 +221,7 @@ struct ErpGeom {
 };
 
 template <typename T>
-inline ErpGeom<T> erp_geom(const T* t) {
+ODGS_HD inline ErpGeom<T> erp_geom(const T* t) {
   ErpGeom<T> g;
   g.x = t[0], g.y = t[1], g.z = t[2];
   const T rho2 = g.x * g.x + g.z * g.z;
@@ -233,7 +241,7 @@ inline ErpGeom<T> erp_geom(const T* t) {
 // Exact pixel Jacobian d(u, v)/dt (2x3), used for the mean. Within kPoleAxisEps of the
 // pole axis rho is floored so the (true, ~1/rho) u-derivative stays finite.
 template <typename T>
-inline void erp_mean_jacobian(const T* t, int width, int height, T* P) {
+ODGS_HD inline void erp_mean_jacobian(const T* t, int width, int height, T* P) {
   const ErpGeom<T> g = erp_geom(t);
   const T a = T(width) / (T(2) * kPiT<T>), b = T(height) / kPiT<T>;
   const T rho_s = g.on_axis ? T(kPoleAxisEps) * g.r : g.rho;
@@ -245,7 +253,7 @@ inline void erp_mean_jacobian(const T* t, int width, int height, T* P) {
 // Jacobian used for the covariance: the exact one (method notes 1.3) with cos(lat)
 // clamped to kMinCosLat in the u-row. Sets *clamped.
 template <typename T>
-inline void erp_cov_jacobian(const T* t, int width, int height, T* J, bool* clamped) {
+ODGS_HD inline void erp_cov_jacobian(const T* t, int width, int height, T* J, bool* clamped) {
   const ErpGeom<T> g = erp_geom(t);
   const T a = T(width) / (T(2) * kPiT<T>), b = T(height) / kPiT<T>;
   if (!g.clamped) {
@@ -264,13 +272,13 @@ inline void erp_cov_jacobian(const T* t, int width, int height, T* J, bool* clam
 // derivatives of method notes 2.4. Clamped (near the poles): the chain through
 // k = a / (r cmin), cos(lon), sin(lon) and s = -b y / r^2, which stays finite as rho -> 0.
 template <typename T>
-inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt);
+ODGS_HD inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt);
 
 // Every derivative of J is homogeneous of degree -2 in t: evaluated on the unit vector
 // t / r and divided by r^2, the powers r^4 rho^3 of the closed forms cannot overflow (they
 // did for r >~ 1e8 in float: NaN mean gradients).
 template <typename T>
-inline void erp_cov_jacobian_vjp(const T* t, int width, int height, const T* gJ, T* dL_dt) {
+ODGS_HD inline void erp_cov_jacobian_vjp(const T* t, int width, int height, const T* gJ, T* dL_dt) {
   const T m = std::max(std::abs(t[0]), std::max(std::abs(t[1]), std::abs(t[2])));
   if (!(m > T(0)) || !std::isfinite(m)) {
     dL_dt[0] = dL_dt[1] = dL_dt[2] = T(0);
@@ -285,7 +293,7 @@ inline void erp_cov_jacobian_vjp(const T* t, int width, int height, const T* gJ,
 }
 
 template <typename T>
-inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt) {
+ODGS_HD inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T* gJ, T* dL_dt) {
   const ErpGeom<T> g = erp_geom(t);
   const T a = T(width) / (T(2) * kPiT<T>), b = T(height) / kPiT<T>;
   const T x = g.x, y = g.y, z = g.z, rho = g.rho, r2 = g.r2;
@@ -331,14 +339,14 @@ inline void erp_cov_jacobian_vjp_unit(const T* t, int width, int height, const T
 // ---------------------------------------------------------------------------------------
 // Pinhole projection (z > 0).
 template <typename T>
-inline void pinhole_project(const CameraParams<T>& cam, const T* t, T* u, T* v) {
+ODGS_HD inline void pinhole_project(const CameraParams<T>& cam, const T* t, T* u, T* v) {
   const T iz = T(1) / t[2];
   *u = cam.fx * t[0] * iz + cam.cx;
   *v = cam.fy * t[1] * iz + cam.cy;
 }
 
 template <typename T>
-inline void pinhole_mean_jacobian(const CameraParams<T>& cam, const T* t, T* P) {
+ODGS_HD inline void pinhole_mean_jacobian(const CameraParams<T>& cam, const T* t, T* P) {
   const T iz = T(1) / t[2];
   P[0] = cam.fx * iz, P[1] = 0, P[2] = -cam.fx * t[0] * iz * iz;
   P[3] = 0, P[4] = cam.fy * iz, P[5] = -cam.fy * t[1] * iz * iz;
@@ -346,7 +354,7 @@ inline void pinhole_mean_jacobian(const CameraParams<T>& cam, const T* t, T* P) 
 
 // EWA Jacobian with the 3DGS frustum guard (x/z, y/z clamped to the camera's limits).
 template <typename T>
-inline void pinhole_cov_jacobian(const CameraParams<T>& cam, const T* t, T* J) {
+ODGS_HD inline void pinhole_cov_jacobian(const CameraParams<T>& cam, const T* t, T* J) {
   const T z = t[2], iz = T(1) / z;
   const T X = std::fmin(std::fmax(t[0] * iz, cam.lim_x_lo), cam.lim_x_hi) * z;
   const T Y = std::fmin(std::fmax(t[1] * iz, cam.lim_y_lo), cam.lim_y_hi) * z;
@@ -355,7 +363,7 @@ inline void pinhole_cov_jacobian(const CameraParams<T>& cam, const T* t, T* J) {
 }
 
 template <typename T>
-inline void pinhole_cov_jacobian_vjp(const CameraParams<T>& cam, const T* t, const T* gJ, T* dL_dt) {
+ODGS_HD inline void pinhole_cov_jacobian_vjp(const CameraParams<T>& cam, const T* t, const T* gJ, T* dL_dt) {
   const T z = t[2], iz = T(1) / z, iz2 = iz * iz, iz3 = iz2 * iz;
   const T qx = t[0] * iz, qy = t[1] * iz;
   const bool cx = qx < cam.lim_x_lo || qx > cam.lim_x_hi;
@@ -374,7 +382,7 @@ inline void pinhole_cov_jacobian_vjp(const CameraParams<T>& cam, const T* t, con
 // ---------------------------------------------------------------------------------------
 // Sigma2D = M Sigma3D M^T + 0.3 I with M = J R_cw (2x3). Output (a, b, c) = (xx, xy, yy).
 template <typename T>
-inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* cov2d, T dilation = T(kCovDilation)) {
+ODGS_HD inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* cov2d, T dilation = T(kCovDilation)) {
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 3; ++j) M[3 * i + j] = J[3 * i] * R_cw[j] + J[3 * i + 1] * R_cw[3 + j] + J[3 * i + 2] * R_cw[6 + j];
   T MS[6];
@@ -393,7 +401,7 @@ inline void compute_cov2d(const T* J, const T* R_cw, const T* cov3d, T* M, T* co
 // A = |t| J [e n]. Eigenvalues are floored at `dilation` (the camera's own anti-aliasing).
 // Adds the result to cov2d (a, b, c).
 template <typename T>
-inline void add_reference_dilation(const CameraParams<T>& cam, const T* t, const T* J, T* cov2d) {
+ODGS_HD inline void add_reference_dilation(const CameraParams<T>& cam, const T* t, const T* J, T* cov2d) {
   const T r = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
   const T b[3] = {t[0] / r, t[1] / r, t[2] / r};
   const T* up = cam.ref_up;
@@ -438,7 +446,7 @@ inline void add_reference_dilation(const CameraParams<T>& cam, const T* t, const
 // dL/d(a, b, c) (b = the single off-diagonal parameter) -> dL/dSigma3D (full symmetric),
 // dL/dJ (through M = J R_cw).
 template <typename T>
-inline void compute_cov2d_vjp(const T* M, const T* R_cw, const T* cov3d, const T* dL_dcov2d, T* dL_dcov3d, T* dL_dJ) {
+ODGS_HD inline void compute_cov2d_vjp(const T* M, const T* R_cw, const T* cov3d, const T* dL_dcov2d, T* dL_dcov3d, T* dL_dJ) {
   const T G[4] = {dL_dcov2d[0], T(0.5) * dL_dcov2d[1], T(0.5) * dL_dcov2d[1], dL_dcov2d[2]};
   // dL/dSigma3D = M^T G M.
   T GM[6];
@@ -458,7 +466,7 @@ inline void compute_cov2d_vjp(const T* M, const T* R_cw, const T* cov3d, const T
 
 // Conic (A, B, C) of Sigma2D (a, b, c); returns det.
 template <typename T>
-inline T compute_conic(const T* cov2d, T* conic) {
+ODGS_HD inline T compute_conic(const T* cov2d, T* conic) {
   const T det = cov2d[0] * cov2d[2] - cov2d[1] * cov2d[1];
   const T inv = T(1) / det;
   conic[0] = cov2d[2] * inv, conic[1] = -cov2d[1] * inv, conic[2] = cov2d[0] * inv;
@@ -471,7 +479,7 @@ inline T compute_conic(const T* cov2d, T* conic) {
 // the cofactor form (entries / det^2) overflows for large footprints (det^2 > FLT_MAX from
 // det ~ 2e19, i.e. sigma ~ 7e4 px) and silently gave zero or NaN gradients.
 template <typename T>
-inline void compute_conic_vjp(const T* conic, const T* dL_dconic, T* dL_dcov2d) {
+ODGS_HD inline void compute_conic_vjp(const T* conic, const T* dL_dconic, T* dL_dcov2d) {
   const T A = conic[0], B = conic[1], C = conic[2];
   const T gA = dL_dconic[0], hB = T(0.5) * dL_dconic[1], gC = dL_dconic[2];
   const T qg00 = A * gA + B * hB, qg01 = A * hB + B * gC;  // (Q G) row 0
@@ -485,19 +493,24 @@ inline void compute_conic_vjp(const T* conic, const T* dL_dconic, T* dL_dcov2d) 
 // Spherical harmonics (3DGS constants and basis order), evaluated on a unit direction.
 template <typename T>
 struct ShConst {
+  // Functions, not static arrays: a static constexpr array has no definition in device code.
   static constexpr T C0 = T(0.28209479177387814);
   static constexpr T C1 = T(0.4886025119029199);
-  static constexpr T C2[5] = {T(1.0925484305920792), T(-1.0925484305920792), T(0.31539156525252005),
-                              T(-1.0925484305920792), T(0.5462742152960396)};
-  static constexpr T C3[7] = {T(-0.5900435899266435), T(2.890611442640554), T(-0.4570457994644658),
-                              T(0.3731763325901154),  T(-0.4570457994644658), T(1.445305721320277),
-                              T(-0.5900435899266435)};
+  ODGS_HD static constexpr T C2(int k) {
+    return k == 0 ? T(1.0925484305920792) : k == 1 ? T(-1.0925484305920792) : k == 2 ? T(0.31539156525252005)
+         : k == 3 ? T(-1.0925484305920792) : T(0.5462742152960396);
+  }
+  ODGS_HD static constexpr T C3(int k) {
+    return k == 0 ? T(-0.5900435899266435) : k == 1 ? T(2.890611442640554) : k == 2 ? T(-0.4570457994644658)
+         : k == 3 ? T(0.3731763325901154) : k == 4 ? T(-0.4570457994644658) : k == 5 ? T(1.445305721320277)
+         : T(-0.5900435899266435);
+  }
 };
 
 // Basis values Y[k] and their partial derivatives dY[k][0..2] w.r.t. (x, y, z) treated
 // as independent (the normalisation is applied by the caller). Fills (deg+1)^2 entries.
 template <typename T>
-inline void sh_basis(int deg, const T* d, T* Y, T (*dY)[3]) {
+ODGS_HD inline void sh_basis(int deg, const T* d, T* Y, T (*dY)[3]) {
   using C = ShConst<T>;
   const T x = d[0], y = d[1], z = d[2];
   Y[0] = C::C0;
@@ -511,35 +524,35 @@ inline void sh_basis(int deg, const T* d, T* Y, T (*dY)[3]) {
   }
   if (deg < 2) return;
   const T xx = x * x, yy = y * y, zz = z * z;
-  Y[4] = C::C2[0] * x * y;
-  Y[5] = C::C2[1] * y * z;
-  Y[6] = C::C2[2] * (2 * zz - xx - yy);
-  Y[7] = C::C2[3] * x * z;
-  Y[8] = C::C2[4] * (xx - yy);
+  Y[4] = C::C2(0) * x * y;
+  Y[5] = C::C2(1) * y * z;
+  Y[6] = C::C2(2) * (2 * zz - xx - yy);
+  Y[7] = C::C2(3) * x * z;
+  Y[8] = C::C2(4) * (xx - yy);
   if (dY) {
-    dY[4][0] = C::C2[0] * y, dY[4][1] = C::C2[0] * x, dY[4][2] = 0;
-    dY[5][0] = 0, dY[5][1] = C::C2[1] * z, dY[5][2] = C::C2[1] * y;
-    dY[6][0] = -2 * C::C2[2] * x, dY[6][1] = -2 * C::C2[2] * y, dY[6][2] = 4 * C::C2[2] * z;
-    dY[7][0] = C::C2[3] * z, dY[7][1] = 0, dY[7][2] = C::C2[3] * x;
-    dY[8][0] = 2 * C::C2[4] * x, dY[8][1] = -2 * C::C2[4] * y, dY[8][2] = 0;
+    dY[4][0] = C::C2(0) * y, dY[4][1] = C::C2(0) * x, dY[4][2] = 0;
+    dY[5][0] = 0, dY[5][1] = C::C2(1) * z, dY[5][2] = C::C2(1) * y;
+    dY[6][0] = -2 * C::C2(2) * x, dY[6][1] = -2 * C::C2(2) * y, dY[6][2] = 4 * C::C2(2) * z;
+    dY[7][0] = C::C2(3) * z, dY[7][1] = 0, dY[7][2] = C::C2(3) * x;
+    dY[8][0] = 2 * C::C2(4) * x, dY[8][1] = -2 * C::C2(4) * y, dY[8][2] = 0;
   }
   if (deg < 3) return;
-  Y[9] = C::C3[0] * y * (3 * xx - yy);
-  Y[10] = C::C3[1] * x * y * z;
-  Y[11] = C::C3[2] * y * (4 * zz - xx - yy);
-  Y[12] = C::C3[3] * z * (2 * zz - 3 * xx - 3 * yy);
-  Y[13] = C::C3[4] * x * (4 * zz - xx - yy);
-  Y[14] = C::C3[5] * z * (xx - yy);
-  Y[15] = C::C3[6] * x * (xx - 3 * yy);
+  Y[9] = C::C3(0) * y * (3 * xx - yy);
+  Y[10] = C::C3(1) * x * y * z;
+  Y[11] = C::C3(2) * y * (4 * zz - xx - yy);
+  Y[12] = C::C3(3) * z * (2 * zz - 3 * xx - 3 * yy);
+  Y[13] = C::C3(4) * x * (4 * zz - xx - yy);
+  Y[14] = C::C3(5) * z * (xx - yy);
+  Y[15] = C::C3(6) * x * (xx - 3 * yy);
   if (dY) {
-    dY[9][0] = C::C3[0] * 6 * x * y, dY[9][1] = C::C3[0] * (3 * xx - 3 * yy), dY[9][2] = 0;
-    dY[10][0] = C::C3[1] * y * z, dY[10][1] = C::C3[1] * x * z, dY[10][2] = C::C3[1] * x * y;
-    dY[11][0] = C::C3[2] * (-2 * x * y), dY[11][1] = C::C3[2] * (4 * zz - xx - 3 * yy), dY[11][2] = C::C3[2] * 8 * y * z;
-    dY[12][0] = C::C3[3] * (-6 * x * z), dY[12][1] = C::C3[3] * (-6 * y * z),
-    dY[12][2] = C::C3[3] * (6 * zz - 3 * xx - 3 * yy);
-    dY[13][0] = C::C3[4] * (4 * zz - 3 * xx - yy), dY[13][1] = C::C3[4] * (-2 * x * y), dY[13][2] = C::C3[4] * 8 * x * z;
-    dY[14][0] = C::C3[5] * 2 * x * z, dY[14][1] = C::C3[5] * (-2 * y * z), dY[14][2] = C::C3[5] * (xx - yy);
-    dY[15][0] = C::C3[6] * (3 * xx - 3 * yy), dY[15][1] = C::C3[6] * (-6 * x * y), dY[15][2] = 0;
+    dY[9][0] = C::C3(0) * 6 * x * y, dY[9][1] = C::C3(0) * (3 * xx - 3 * yy), dY[9][2] = 0;
+    dY[10][0] = C::C3(1) * y * z, dY[10][1] = C::C3(1) * x * z, dY[10][2] = C::C3(1) * x * y;
+    dY[11][0] = C::C3(2) * (-2 * x * y), dY[11][1] = C::C3(2) * (4 * zz - xx - 3 * yy), dY[11][2] = C::C3(2) * 8 * y * z;
+    dY[12][0] = C::C3(3) * (-6 * x * z), dY[12][1] = C::C3(3) * (-6 * y * z),
+    dY[12][2] = C::C3(3) * (6 * zz - 3 * xx - 3 * yy);
+    dY[13][0] = C::C3(4) * (4 * zz - 3 * xx - yy), dY[13][1] = C::C3(4) * (-2 * x * y), dY[13][2] = C::C3(4) * 8 * x * z;
+    dY[14][0] = C::C3(5) * 2 * x * z, dY[14][1] = C::C3(5) * (-2 * y * z), dY[14][2] = C::C3(5) * (xx - yy);
+    dY[15][0] = C::C3(6) * (3 * xx - 3 * yy), dY[15][1] = C::C3(6) * (-6 * x * y), dY[15][2] = 0;
   }
 }
 
@@ -548,7 +561,7 @@ inline void sh_basis(int deg, const T* d, T* Y, T (*dY)[3]) {
 // Straight-line (basis values stay in registers: a vectorised read of a just-written Y
 // array stalls on store forwarding and cost ~3x the arithmetic).
 template <typename T>
-inline void sh_to_color(int deg, const T* sh, const T* d, T* rgb, std::uint8_t* clamp_mask) {
+ODGS_HD inline void sh_to_color(int deg, const T* sh, const T* d, T* rgb, std::uint8_t* clamp_mask) {
   using C = ShConst<T>;
   T r = C::C0 * sh[0], g = C::C0 * sh[1], b = C::C0 * sh[2];
   auto acc = [&](int k, T y) {
@@ -559,13 +572,13 @@ inline void sh_to_color(int deg, const T* sh, const T* d, T* rgb, std::uint8_t* 
     acc(1, -C::C1 * y), acc(2, C::C1 * z), acc(3, -C::C1 * x);
     if (deg >= 2) {
       const T xx = x * x, yy = y * y, zz = z * z;
-      acc(4, C::C2[0] * x * y), acc(5, C::C2[1] * y * z), acc(6, C::C2[2] * (2 * zz - xx - yy));
-      acc(7, C::C2[3] * x * z), acc(8, C::C2[4] * (xx - yy));
+      acc(4, C::C2(0) * x * y), acc(5, C::C2(1) * y * z), acc(6, C::C2(2) * (2 * zz - xx - yy));
+      acc(7, C::C2(3) * x * z), acc(8, C::C2(4) * (xx - yy));
       if (deg >= 3) {
-        acc(9, C::C3[0] * y * (3 * xx - yy)), acc(10, C::C3[1] * x * y * z);
-        acc(11, C::C3[2] * y * (4 * zz - xx - yy)), acc(12, C::C3[3] * z * (2 * zz - 3 * xx - 3 * yy));
-        acc(13, C::C3[4] * x * (4 * zz - xx - yy)), acc(14, C::C3[5] * z * (xx - yy));
-        acc(15, C::C3[6] * x * (xx - 3 * yy));
+        acc(9, C::C3(0) * y * (3 * xx - yy)), acc(10, C::C3(1) * x * y * z);
+        acc(11, C::C3(2) * y * (4 * zz - xx - yy)), acc(12, C::C3(3) * z * (2 * zz - 3 * xx - 3 * yy));
+        acc(13, C::C3(4) * x * (4 * zz - xx - yy)), acc(14, C::C3(5) * z * (xx - yy));
+        acc(15, C::C3(6) * x * (xx - 3 * yy));
       }
     }
   }
@@ -582,7 +595,7 @@ inline void sh_to_color(int deg, const T* sh, const T* d, T* rgb, std::uint8_t* 
 // dL/drgb -> dL/dsh (first (deg+1)^2 coefficients, rest untouched) and dL/dmean through
 // the direction dir = (mean - centre) / dist.
 template <typename T>
-inline void sh_to_color_vjp(int deg, const T* sh, const T* dir_unit, T dist, std::uint8_t clamp_mask, const T* dL_drgb,
+ODGS_HD inline void sh_to_color_vjp(int deg, const T* sh, const T* dir_unit, T dist, std::uint8_t clamp_mask, const T* dL_drgb,
                             T* dL_dsh, T* dL_dmean) {
   T Y[16], dY[16][3];
   sh_basis<T>(deg, dir_unit, Y, dY);
@@ -623,7 +636,7 @@ struct Projected {
 
 // Branch-free: an exponent field of all ones marks Inf / NaN.
 template <typename T>
-inline bool all_finite(const T* p, int n) {
+ODGS_HD inline bool all_finite(const T* p, int n) {
   using U = typename std::conditional<sizeof(T) == 4, std::uint32_t, std::uint64_t>::type;
   constexpr U kExp = sizeof(T) == 4 ? U(0x7f800000u) : U(0x7ff0000000000000ull);
   U bad = 0;
@@ -643,7 +656,7 @@ inline bool all_finite(const T* p, int n) {
 // held-out views). So it is culled like a Gaussian behind the near plane.
 constexpr double kInsideSigma = 1.0;
 template <typename T>
-inline bool camera_inside(const CameraParams<T>& cam, const Projected<T>& p) {
+ODGS_HD inline bool camera_inside(const CameraParams<T>& cam, const Projected<T>& p) {
   T w[3], g[3];
   mat3t_vec(cam.R, p.t, w);    // mean - camera centre, world frame
   mat3t_vec(p.c3.R, w, g);     // ... in the Gaussian's axes
@@ -656,7 +669,7 @@ inline bool camera_inside(const CameraParams<T>& cam, const Projected<T>& p) {
 // inside the Gaussian (camera_inside).
 // with_pixel = false skips (u, v, lat) (the backward needs only the rest).
 template <typename T>
-inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean, const T* log_scale, const T* quat,
+ODGS_HD inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean, const T* log_scale, const T* quat,
                                       T near, Projected<T>* p, bool with_pixel = true) {
   if (!all_finite(mean, 3) || !all_finite(log_scale, 3) || !all_finite(quat, 4)) return ProjectStatus::kNonFinite;
   T tc[3];
@@ -703,7 +716,7 @@ inline ProjectStatus project_gaussian(const CameraParams<T>& cam, const T* mean,
 // vee([a]x) = a. The translation half needs no per-Gaussian term: everything depends on
 // mean - centre, so dL/drho = -R_cw sum dL/dmean (rasterizer backward).
 template <typename T>
-inline void camera_rotation_vjp(const T* t, const T* dL_dt, const T* J, const T* dL_dJ, T* dL_dphi) {
+ODGS_HD inline void camera_rotation_vjp(const T* t, const T* dL_dt, const T* J, const T* dL_dJ, T* dL_dphi) {
   auto B = [&](int i, int j) { return dL_dJ[i] * J[j] + dL_dJ[3 + i] * J[3 + j]; };
   dL_dphi[0] = dL_dt[1] * t[2] - dL_dt[2] * t[1] + B(2, 1) - B(1, 2);
   dL_dphi[1] = dL_dt[2] * t[0] - dL_dt[0] * t[2] + B(0, 2) - B(2, 0);
@@ -714,7 +727,7 @@ inline void camera_rotation_vjp(const T* t, const T* dL_dt, const T* J, const T*
 // dL/dmean and writes dL/dlog_scale, dL/dquat, and (when dL_dphi is not null) this
 // Gaussian's camera-rotation gradient (camera_rotation_vjp).
 template <typename T>
-inline void project_gaussian_vjp(const CameraParams<T>& cam, const Projected<T>& p, const T* dL_duv, const T* dL_dconic,
+ODGS_HD inline void project_gaussian_vjp(const CameraParams<T>& cam, const Projected<T>& p, const T* dL_duv, const T* dL_dconic,
                                  T dL_dr, T* dL_dmean, T* dL_dlog_scale, T* dL_dquat, T* dL_dphi = nullptr) {
   T dL_dt[3];
   T P[6];

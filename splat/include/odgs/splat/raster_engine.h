@@ -17,48 +17,25 @@
 #include <vector>
 
 #include "odgs/splat/projection.h"
+#include "odgs/splat/raster_types.h"
 #include "odgs/splat/rasterizer.h"
 
 namespace odgs::splat {
 
-constexpr int kTileSize = 16;
-
-// Non-owning view of raw Gaussian parameters (same layout as GaussianModel).
-template <typename T>
-struct GaussianSet {
-  std::size_t n = 0;
-  const T* mean = nullptr;       // 3n
-  const T* log_scale = nullptr;  // 3n
-  const T* quat = nullptr;       // 4n, w x y z
-  const T* opacity = nullptr;    // n, logit
-  const T* sh = nullptr;         // 48n
-  int sh_degree = 0;
-};
 GaussianSet<float> view_of(const GaussianModel& model);
 
 // Camera + pose in rasterizer form (world->camera rotation etc.).
 template <typename T>
 raster::CameraParams<T> make_camera_params(const CameraModel& camera, const Pose& T_wc);
-
+// The render options' part of the camera: its dilation and, for pinhole evaluation renders,
+// the reference ERP filter (RenderOptions::ref_erp_width). Every backend's forward applies it.
 template <typename T>
-struct RasterOutputT {
-  int width = 0, height = 0;
-  std::vector<T> rgb, alpha, depth;
-  std::vector<T> median_depth;  // empty unless RenderOptions::render_median_depth
-  std::vector<T> depth_sq;      // empty unless RenderOptions::render_depth_sq
-  std::vector<std::int32_t> n_contrib;
-  std::vector<float> radius_px, radius_sphere_px, latitude;
-  std::vector<std::uint8_t> visible;
-  RenderStats stats;
-};
+void configure_camera(const RenderOptions& options, raster::CameraParams<T>* cam);
 
-template <typename T>
-struct RasterGradsT {
-  std::vector<T> mean, log_scale, quat, opacity, sh, mean2d_px;
-  // dL/dxi of the camera pose (GaussianGradients::pose): rho (translation) then phi
-  // (rotation), both in the camera frame, T_wc' = T_wc Exp(xi). Double accumulation.
-  std::array<double, 6> pose{};
-};
+// Swap the image buffers of a Rasterizer's output with an engine's (backends render into
+// the caller's vectors this way, reusing their capacity), and the gradient buffers likewise.
+void swap_image_buffers(RenderOutput* out, RasterOutputT<float>* engine_out);
+void swap_gradient_buffers(GaussianGradients* grads, RasterGradsT<float>* engine_grads);
 
 const char* to_string(BlendKernel k);
 // The kernel that kAuto resolves to on this CPU.

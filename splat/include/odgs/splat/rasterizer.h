@@ -1,5 +1,5 @@
 #pragma once
-// Rasterizer contract shared by every backend (CPU now, CUDA later): forward renders a
+// Rasterizer contract shared by every backend (CPU, CUDA): forward renders a
 // GaussianModel through a camera model at a pose; backward turns image gradients into
 // parameter gradients using state kept from the last forward.
 #include <array>
@@ -11,67 +11,14 @@
 #include "odgs/capture/camera_model.h"
 #include "odgs/capture/pose.h"
 #include "odgs/splat/gaussian_model.h"
+#include "odgs/splat/raster_types.h"
 
 namespace odgs::splat {
-
-// Which blend kernel the float CPU rasterizer uses. kAuto = the best the CPU supports
-// (AVX-512, else AVX2, else scalar). The SIMD kernels use a polynomial exp and differ
-// from the scalar kernel by ~1e-6 relative; each kernel alone is deterministic and
-// bit-identical for any thread count. (Added by the rasterizer helper; additive.)
-enum class BlendKernel { kAuto = 0, kScalar, kAvx2, kAvx512 };
-
-struct RenderOptions {
-  float near = 0.2f;                        // cull Gaussians with radial distance r <= near (pinhole: z <= near)
-  std::array<float, 3> background{0, 0, 0};  // RGB in [0, 1]
-  int threads = 0;                          // 0 = hardware concurrency; results identical for any value
-  bool render_depth = true;                 // false: depth output left empty (and no depth gradient)
-  // Also output median depth (RenderOutput::median_depth). Forward only: it has no gradient.
-  bool render_median_depth = false;
-  // Also output the second depth moment sum_i w_i r_i^2 (RenderOutput::depth_sq; needs
-  // render_depth): with alpha and depth it gives the blend-weighted depth variance along
-  // each ray, the depth-distortion regulariser's input (depth_distortion.h).
-  bool render_depth_sq = false;
-  // --- added by the rasterizer helper (additive) ---
-  // Per-Gaussian tile cap as a fraction of the tile grid: a footprint covering more tiles
-  // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
-  float max_tile_fraction = 0.5f;
-  BlendKernel kernel = BlendKernel::kAuto;
-  // Low-pass dilation added to every projected covariance, in pixels^2 (3DGS: 0.3). It is
-  // part of what a model learns: rendering at a finer angular resolution than the training
-  // images (e.g. 256x256 90-degree views of a model trained on 512x256 ERP) should scale it
-  // by (training pixel size / render pixel size)^2, see matched_dilation().
-  float dilation = 0.3f;
-  // Reference dilation for pinhole renders of a model trained on ERP frames (evaluation and
-  // perspective views): when ref_erp_width > 0 every Gaussian gets the low-pass filter that
-  // ref_dilation px^2 was in a ref_erp_width-wide ERP training frame at its direction
-  // (latitude about ref_up_world), mapped into this camera and floored at `dilation`. This is
-  // matched_dilation() per Gaussian: exact away from the view centre and at any latitude.
-  // Forward only: backward() refuses a render made with it. Ignored for ERP cameras.
-  int ref_erp_width = 0;
-  float ref_dilation = 0.3f;
-  std::array<double, 3> ref_up_world{0, 0, 1};
-  // Pinhole views: Gaussians whose footprint surely misses the image are dropped before their
-  // covariance is projected (a conservative bound; the image is the same either way). False
-  // only for tests and A/B benchmarks.
-  bool pinhole_early_cull = true;
-  // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
-  void check() const;  // throws std::invalid_argument naming the field
-};
 
 // Dilation (pixels^2 of `render`) that matches a 0.3 px^2 dilation at the angular pixel
 // size of a `trained` camera, compared at the image centre (ERP: W/2pi px per radian,
 // pinhole: f px per radian); never below `base` (rendering coarser keeps the usual filter).
 float matched_dilation(const CameraModel& trained, const CameraModel& render, float base = 0.3f);
-
-struct RenderStats {
-  std::size_t visible = 0;            // Gaussians that touched at least one tile
-  std::size_t culled_near = 0;        // r <= near
-  std::size_t culled_nonfinite = 0;   // a NaN/Inf parameter
-  std::size_t culled_degenerate = 0;  // det <= 0 and similar
-  std::size_t pole_clamped = 0;       // cos(lat) clamped near the poles
-  std::size_t tile_capped = 0;        // tile count hit the per-Gaussian cap
-  std::uint64_t pairs_evaluated = 0;  // Gaussian-pixel evaluations in the blend
-};
 
 struct RenderOutput {
   int width = 0, height = 0;
@@ -134,9 +81,21 @@ class Rasterizer {
 // seam wrap, multithreaded and bit-identical for any thread count (docs/rasterizer.md).
 std::unique_ptr<Rasterizer> make_cpu_rasterizer();
 
-// Backend by name: "cpu", or "auto" = the best backend built (today the CPU one; a CUDA
-// backend will come first once it is built). Any other name throws odgs::InputError
-// listing the valid names.
+// The CUDA backend (splat/src/cuda/, issue 15): the same projection, binning and blend code
+// as the CPU backend, run as kernels. Throws std::runtime_error saying why when it is not
+// built or no CUDA device answers. Gradients are accumulated with atomics: their last bits
+// vary from run to run (the CPU backend is bit-deterministic).
+std::unique_ptr<Rasterizer> make_cuda_rasterizer();
+// The CUDA backend's program run serially on the CPU (no GPU needed): what the tests check
+// against the CPU backend on machines without a GPU. Slow; deterministic.
+std::unique_ptr<Rasterizer> make_emulated_cuda_rasterizer();
+// Empty when the CUDA backend is built and a device answers; otherwise why not, in words
+// (not built / no device / driver error). `device` gets the device's name when usable.
+std::string cuda_unavailable_reason(std::string* device = nullptr);
+
+// Backend by name: "cpu", "cuda", "cuda-emulated", or "auto" = CUDA when it is built and a
+// device answers (said once on stderr), otherwise the CPU. "cuda" without a device, or in a
+// build without it, and any other name throw odgs::InputError saying why / listing the names.
 std::unique_ptr<Rasterizer> make_rasterizer(const std::string& name);
 // Names of the backends built into this binary, best first (without "auto").
 std::vector<std::string> rasterizer_backends();

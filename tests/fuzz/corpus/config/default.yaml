@@ -53,7 +53,7 @@ train:
                                 # Off: 0.5 took oa-ego-A's floor error below -30 deg from 35 to 79 % (3000 iterations;
                                 # README "Depth distortion")
   render:
-    backend: auto               # rasterizer: auto (the best backend built; today the CPU one) | cpu
+    backend: auto               # rasterizer: auto (cuda when built and a GPU answers, else cpu) | cpu | cuda
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
     background: [0.0, 0.0, 0.0] # RGB in [0, 1]
     threads: 0                  # rasterizer threads; 0 = all cores

@@ -1,0 +1,467 @@
+#pragma once
+// The CUDA backend's program (issue 15), written once over an executor `Exec`:
+//   HostExec (raster_device_host.cpp) runs every step serially on the CPU: the backend
+//     "cuda-emulated", with which the tests check this program against the CPU engine on
+//     machines without a GPU;
+//   CudaExec (raster_cuda.cu) launches every step as a kernel over the same functors.
+// The per-Gaussian maths is projection.h's, the per-pixel blend raster_blend.h's and the tile
+// binning raster_tiles.h's: the code the CPU engine runs and the finite-difference tests check.
+//
+// Forward: per-Gaussian preprocessing (projection, SH colour, tile rectangle with the seam
+// wrap and the tile cap) -> exclusive scan of the tile counts -> one (tile << 32 | depth)
+// key per (tile, Gaussian) -> stable radix sort (ties keep index order, as on the CPU) ->
+// tile ranges -> per-pixel front-to-back blend, pixels in tile-major order (a thread block
+// of 256 is one 16x16 tile, its threads read the same entries).
+// Backward: per-pixel back-to-front replay adding every entry's gradient slots into
+// per-Gaussian accumulators (atomics on the device: the order of the additions, and so the
+// last bits, vary from run to run; HostExec is serial and deterministic) -> per-Gaussian
+// chain (projection, SH, opacity) -> per-Gaussian pose terms, summed by the host in index
+// order in double.
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "odgs/splat/gaussian_model.h"
+#include "odgs/splat/projection.h"
+#include "odgs/splat/raster_types.h"
+#include "raster/raster_blend.h"
+#include "raster/raster_device.h"
+#include "raster/raster_tiles.h"
+
+namespace odgs::splat::raster {
+
+ODGS_HD inline void atomic_add(float* p, float v) {
+#if defined(__CUDA_ARCH__)
+  atomicAdd(p, v);
+#else
+  *p += v;
+#endif
+}
+ODGS_HD inline void atomic_add(unsigned long long* p, unsigned long long v) {
+#if defined(__CUDA_ARCH__)
+  atomicAdd(p, v);
+#else
+  *p += v;
+#endif
+}
+
+// Per-Gaussian record read by the blend: u v A B C opacity r g b depth.
+constexpr int kDevRecStride = 16;
+constexpr int kPixelsPerTile = kTileSize * kTileSize;
+enum DevStat : int { kStVisible = 0, kStNear, kStNonFinite, kStDegenerate, kStPole, kStCapped, kStPairs, kNumDevStats };
+
+// Everything a step reads or writes: executor memory and scalars, copied by value into every
+// functor (and so into every kernel's parameters).
+struct DeviceFrame {
+  std::size_t n = 0;
+  const float *mean = nullptr, *log_scale = nullptr, *quat = nullptr, *opacity = nullptr, *sh = nullptr;
+  int sh_degree = 0;
+  CameraParams<float> cam;
+  float near = 0.2f;
+  int W = 0, H = 0, gx = 0, gy = 0, ntiles = 0;
+  std::int64_t tile_cap = 1;
+  float bg[3] = {0, 0, 0};
+  // Per Gaussian.
+  float* rec = nullptr;
+  std::uint8_t *status = nullptr, *clamp_mask = nullptr, *visible = nullptr;
+  TileRect* rect = nullptr;
+  std::uint64_t *count = nullptr, *offset = nullptr;  // n + 1 each
+  float *radius_px = nullptr, *radius_sphere_px = nullptr, *latitude = nullptr;
+  unsigned long long* stats = nullptr;  // kNumDevStats
+  // (tile, Gaussian) entries, sorted by key.
+  std::uint64_t total = 0;
+  std::uint64_t* keys = nullptr;
+  std::uint32_t* vals = nullptr;                               // Gaussian index
+  std::uint32_t *tile_start = nullptr, *tile_end = nullptr;  // ntiles each
+  // Per pixel (row-major). depth / depth_sq / median may be null (not requested).
+  float *rgb = nullptr, *alpha = nullptr, *depth = nullptr, *depth_sq = nullptr, *median = nullptr;
+  std::int32_t *n_contrib = nullptr, *last = nullptr;
+  float* final_T = nullptr;
+  // Backward.
+  const float *dL_drgb = nullptr, *dL_dalpha = nullptr, *dL_ddepth = nullptr, *dL_ddepth_sq = nullptr;
+  float* acc = nullptr;  // n x kNumGradSlots
+  float *g_mean = nullptr, *g_log_scale = nullptr, *g_quat = nullptr, *g_opacity = nullptr, *g_sh = nullptr;
+  float *g_mean2d = nullptr, *g_pose = nullptr;  // g_pose: per Gaussian dL/dmean (world) then dL/dphi
+};
+
+// A pixel's tile entries, read through the sorted Gaussian indices.
+struct RecordEntries {
+  const float* rec;
+  const std::uint32_t* idx;  // the tile's first entry
+  ODGS_HD const float* r(int j) const { return rec + static_cast<std::size_t>(kDevRecStride) * idx[j]; }
+  ODGS_HD float u(int j) const { return r(j)[0]; }
+  ODGS_HD float v(int j) const { return r(j)[1]; }
+  ODGS_HD float ca(int j) const { return r(j)[2]; }
+  ODGS_HD float cb(int j) const { return r(j)[3]; }
+  ODGS_HD float cc(int j) const { return r(j)[4]; }
+  ODGS_HD float op(int j) const { return r(j)[5]; }
+  ODGS_HD float col(int j, int c) const { return r(j)[6 + c]; }
+  ODGS_HD float depth(int j) const { return r(j)[9]; }
+};
+
+// Pixel of a tile-major index; false past the image's right / bottom border.
+ODGS_HD inline bool tile_major_pixel(const DeviceFrame& f, std::size_t p, int* tile, int* x, int* y) {
+  *tile = static_cast<int>(p / kPixelsPerTile);
+  const int q = static_cast<int>(p % kPixelsPerTile);
+  *x = (*tile % f.gx) * kTileSize + q % kTileSize;
+  *y = (*tile / f.gx) * kTileSize + q / kTileSize;
+  return *x < f.W && *y < f.H;
+}
+
+// 1. Projection, colour, tile rectangle (RasterEngine's step 1, without the pinhole early cull,
+// which changes no pixel).
+struct PreprocessOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t i) const {
+    f.count[i] = 0;
+    f.visible[i] = 0;
+    f.radius_px[i] = 0, f.radius_sphere_px[i] = 0, f.latitude[i] = 0;
+    f.rect[i] = TileRect{};
+    Projected<float> p;
+    ProjectStatus s = project_gaussian(f.cam, f.mean + 3 * i, f.log_scale + 3 * i, f.quat + 4 * i, f.near, &p);
+    const float* shi = f.sh + static_cast<std::size_t>(kShFloats) * i;
+    const int nsh = 3 * (f.sh_degree + 1) * (f.sh_degree + 1);
+    if (s == ProjectStatus::kOk && (!std::isfinite(f.opacity[i]) || !all_finite(shi, nsh))) s = ProjectStatus::kNonFinite;
+    f.status[i] = static_cast<std::uint8_t>(s);
+    if (s == ProjectStatus::kNonFinite) return atomic_add(f.stats + kStNonFinite, 1ull);
+    if (s == ProjectStatus::kNear) return atomic_add(f.stats + kStNear, 1ull);
+    if (s == ProjectStatus::kDegenerate) return atomic_add(f.stats + kStDegenerate, 1ull);
+    if (p.pole_clamped) atomic_add(f.stats + kStPole, 1ull);
+    const float o = 1.0f / (1.0f + std::exp(-f.opacity[i]));
+    if (!(o >= float(kAlphaMin))) return;  // can never reach alpha >= 1/255: exact skip
+    float* q = f.rec + static_cast<std::size_t>(kDevRecStride) * i;
+    q[0] = p.u, q[1] = p.v, q[2] = p.conic[0], q[3] = p.conic[1], q[4] = p.conic[2], q[5] = o, q[9] = p.r;
+    float dir[3];
+    for (int k = 0; k < 3; ++k) dir[k] = (f.mean[3 * i + k] - f.cam.centre[k]) / p.r;
+    sh_to_color<float>(f.sh_degree, shi, dir, q + 6, &f.clamp_mask[i]);
+    const float sd_u = std::sqrt(p.cov2d[0]), sd_v = std::sqrt(p.cov2d[2]);
+    double ext_u = kExtentSigma * double(sd_u) + 0.01, ext_v = kExtentSigma * double(sd_v) + 0.01;
+    TileRect r;
+    if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, f.W, f.H, f.cam.erp, &r)) return;
+    if (r.count() > f.tile_cap) {
+      atomic_add(f.stats + kStCapped, 1ull);
+      for (int it = 0; it < 64 && r.count() > f.tile_cap; ++it) {
+        const double fr = std::min(0.95, std::sqrt(double(f.tile_cap) / double(r.count())));
+        ext_u *= fr, ext_v *= fr;
+        if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, f.W, f.H, f.cam.erp, &r)) break;
+      }
+      if (r.count() > f.tile_cap || r.count() == 0) return;
+    }
+    f.rect[i] = r;
+    f.count[i] = static_cast<std::uint64_t>(r.count());
+    f.visible[i] = 1;
+    atomic_add(f.stats + kStVisible, 1ull);
+    f.radius_px[i] = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
+    f.radius_sphere_px[i] = f.cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : f.radius_px[i];
+    f.latitude[i] = p.lat;
+  }
+};
+
+// 2. One key per (tile, Gaussian): tile in the high word, the depth's bits in the low one.
+struct EmitOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t i) const {
+    if (f.count[i] == 0) return;
+    const TileRect r = f.rect[i];
+    const std::uint64_t key_depth = depth_key(f.rec[static_cast<std::size_t>(kDevRecStride) * i + 9]);
+    std::uint64_t pos = f.offset[i];
+    for (int ty = r.ty0; ty < r.ty0 + r.nty; ++ty)
+      for (int k = 0, tx = r.tx0; k < r.ntx; ++k, tx = tx + 1 == f.gx ? 0 : tx + 1, ++pos) {
+        f.keys[pos] = (static_cast<std::uint64_t>(ty * f.gx + tx) << 32) | key_depth;
+        f.vals[pos] = static_cast<std::uint32_t>(i);
+      }
+  }
+};
+
+// 3. Each tile's range in the sorted entries (tiles without entries keep start = end = 0).
+struct RangesOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t k) const {
+    const std::uint64_t tile = f.keys[k] >> 32;
+    if (k == 0 || (f.keys[k - 1] >> 32) != tile) f.tile_start[tile] = static_cast<std::uint32_t>(k);
+    if (k + 1 == f.total || (f.keys[k + 1] >> 32) != tile) f.tile_end[tile] = static_cast<std::uint32_t>(k + 1);
+  }
+};
+
+// 4. Front-to-back blend of one pixel.
+struct BlendOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t p) const {
+    int tile, x, y;
+    if (!tile_major_pixel(f, p, &tile, &x, &y)) return;
+    const std::uint32_t b = f.tile_start[tile], e = f.tile_end[tile];
+    const RecordEntries entries{f.rec, f.vals + b};
+    PixelBlend<float> r;
+    blend_pixel_forward(entries, static_cast<int>(e - b), float(x) + 0.5f, float(y) + 0.5f,
+                        f.cam.erp ? float(f.W) : 0.0f, &r);
+    const std::size_t i = static_cast<std::size_t>(y) * f.W + x;
+    for (int c = 0; c < 3; ++c) f.rgb[3 * i + c] = r.C[c] + r.Tr * f.bg[c];
+    f.alpha[i] = 1.0f - r.Tr;
+    if (f.depth) f.depth[i] = r.D;
+    if (f.depth_sq) f.depth_sq[i] = r.D2;
+    if (f.median) f.median[i] = r.M;
+    f.n_contrib[i] = r.count;
+    f.last[i] = r.last;
+    f.final_T[i] = r.Tr;
+    atomic_add(f.stats + kStPairs, static_cast<unsigned long long>(r.evaluated));
+  }
+};
+
+// 5. Back-to-front replay of one pixel into the per-Gaussian accumulators.
+struct AccumulateSink {
+  float* acc;
+  const std::uint32_t* idx;
+  ODGS_HD void operator()(int j, int slot, float value) const {
+    atomic_add(acc + static_cast<std::size_t>(kNumGradSlots) * idx[j] + slot, value);
+  }
+};
+struct BlendBackwardOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t p) const {
+    int tile, x, y;
+    if (!tile_major_pixel(f, p, &tile, &x, &y)) return;
+    const std::size_t i = static_cast<std::size_t>(y) * f.W + x;
+    const int last = f.last[i];
+    if (last == 0) return;
+    float dLc[3] = {0, 0, 0};
+    if (f.dL_drgb)
+      for (int c = 0; c < 3; ++c) dLc[c] = f.dL_drgb[3 * i + c];
+    const float dLA = f.dL_dalpha ? f.dL_dalpha[i] : 0.0f;
+    const float dLD = f.dL_ddepth ? f.dL_ddepth[i] : 0.0f;
+    const float dLD2 = f.dL_ddepth_sq ? f.dL_ddepth_sq[i] : 0.0f;
+    const std::uint32_t b = f.tile_start[tile];
+    const RecordEntries entries{f.rec, f.vals + b};
+    AccumulateSink sink{f.acc, f.vals + b};
+    blend_pixel_backward(entries, last, float(x) + 0.5f, float(y) + 0.5f, f.cam.erp ? float(f.W) : 0.0f, f.final_T[i],
+                         dLc, dLA, dLD, dLD2, f.bg, sink);
+  }
+};
+
+// 6. Per Gaussian: the projection / SH / opacity chain of its accumulated slots.
+struct GaussianBackwardOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t i) const {
+    float* gsh = f.g_sh + static_cast<std::size_t>(kShFloats) * i;
+    float* dm = f.g_mean + 3 * i;
+    float* gp = f.g_pose + 6 * i;
+    for (int k = 0; k < 3; ++k) dm[k] = 0.0f;
+    for (int k = 0; k < 6; ++k) gp[k] = 0.0f;
+    if (f.count[i] == 0) {
+      for (int k = 0; k < 3; ++k) f.g_log_scale[3 * i + k] = 0.0f;
+      for (int k = 0; k < 4; ++k) f.g_quat[4 * i + k] = 0.0f;
+      f.g_opacity[i] = 0.0f, f.g_mean2d[2 * i] = 0.0f, f.g_mean2d[2 * i + 1] = 0.0f;
+      for (int k = 0; k < kShFloats; ++k) gsh[k] = 0.0f;
+      return;
+    }
+    for (int k = 3 * (f.sh_degree + 1) * (f.sh_degree + 1); k < kShFloats; ++k) gsh[k] = 0.0f;
+    const float* a = f.acc + static_cast<std::size_t>(kNumGradSlots) * i;
+    Projected<float> p;
+    project_gaussian(f.cam, f.mean + 3 * i, f.log_scale + 3 * i, f.quat + 4 * i, f.near, &p, false);
+    const float dL_duv[2] = {a[kGu], a[kGv]};
+    const float dL_dconic[3] = {a[kGa], a[kGb], a[kGc]};
+    f.g_mean2d[2 * i] = dL_duv[0], f.g_mean2d[2 * i + 1] = dL_duv[1];
+    float dL_dphi[3];
+    project_gaussian_vjp(f.cam, p, dL_duv, dL_dconic, a[kGdepth], dm, f.g_log_scale + 3 * i, f.g_quat + 4 * i, dL_dphi);
+    const float o = f.rec[static_cast<std::size_t>(kDevRecStride) * i + 5];
+    f.g_opacity[i] = a[kGop] * o * (1.0f - o);
+    float dir[3];
+    for (int k = 0; k < 3; ++k) dir[k] = (f.mean[3 * i + k] - f.cam.centre[k]) / p.r;
+    const float dL_drgb[3] = {a[kGr], a[kGg], a[kGbl]};
+    sh_to_color_vjp<float>(f.sh_degree, f.sh + static_cast<std::size_t>(kShFloats) * i, dir, p.r, f.clamp_mask[i], dL_drgb,
+                           gsh, dm);
+    for (int k = 0; k < 3; ++k) gp[k] = dm[k], gp[3 + k] = dL_dphi[k];
+  }
+};
+
+// The program over an executor. Exec provides:
+//   template <class T> Buffer (resize(n): grow-only, contents undefined; data())
+//   for_each(n, op)             op(i) for i in [0, n), in any order
+//   exclusive_scan(in, out, n)  uint64
+//   sort_pairs(keys, vals, n, end_bit)  stable, by the key's bits [0, end_bit)
+//   upload(dst, src, bytes), download(dst, src, bytes), zero(dst, bytes)
+template <class Exec>
+class DevicePipeline {
+ public:
+  Exec& exec() { return x_; }
+
+  void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& o, RasterOutputT<float>* out);
+  void backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha, const float* dL_ddepth,
+                const float* dL_ddepth_sq, RasterGradsT<float>* grads);
+
+ private:
+  template <class T>
+  using Buf = typename Exec::template Buffer<T>;
+  template <class T>
+  T* upload(Buf<T>* b, const T* src, std::size_t n) {
+    b->resize(std::max<std::size_t>(n, 1));
+    if (n) x_.upload(b->data(), src, n * sizeof(T));
+    return b->data();
+  }
+  template <class T>
+  void download(std::vector<T>* dst, const T* src, std::size_t n) {
+    dst->resize(n);
+    if (n) x_.download(dst->data(), src, n * sizeof(T));
+  }
+  template <class T>
+  T* sized(Buf<T>* b, std::size_t n) {
+    b->resize(std::max<std::size_t>(n, 1));
+    return b->data();
+  }
+
+  Exec x_;
+  DeviceFrame f_;
+  bool with_depth_ = true, with_depth_sq_ = false, forwarded_ = false;
+  Buf<float> mean_, log_scale_, quat_, opacity_, sh_, rec_, radius_, radius_sphere_, lat_;
+  Buf<std::uint8_t> status_, clamp_, visible_;
+  Buf<TileRect> rect_;
+  Buf<std::uint64_t> count_, offset_, keys_;
+  Buf<std::uint32_t> vals_, tile_start_, tile_end_;
+  Buf<unsigned long long> stats_;
+  Buf<float> rgb_, alpha_, depth_, depth_sq_, median_, final_T_;
+  Buf<std::int32_t> n_contrib_, last_;
+  Buf<float> dL_drgb_, dL_dalpha_, dL_ddepth_, dL_ddepth_sq_, acc_;
+  Buf<float> g_mean_, g_log_scale_, g_quat_, g_opacity_, g_sh_, g_mean2d_, g_pose_;
+};
+
+template <class Exec>
+void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& o,
+                                   RasterOutputT<float>* out) {
+  if (cam.width <= 0 || cam.height <= 0) throw std::invalid_argument("rasterizer: camera has an empty image");
+  DeviceFrame& f = f_;
+  f = DeviceFrame{};
+  f.n = g.n;
+  f.cam = cam;
+  f.near = o.near;
+  f.W = cam.width, f.H = cam.height;
+  f.gx = (f.W + kTileSize - 1) / kTileSize, f.gy = (f.H + kTileSize - 1) / kTileSize;
+  f.ntiles = f.gx * f.gy;
+  f.tile_cap = std::max<std::int64_t>(1, static_cast<std::int64_t>(o.max_tile_fraction * f.ntiles));
+  f.sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
+  for (int c = 0; c < 3; ++c) f.bg[c] = o.background[c];
+  with_depth_ = o.render_depth;
+  with_depth_sq_ = o.render_depth && o.render_depth_sq;
+  const std::size_t n = g.n;
+  f.mean = upload(&mean_, g.mean, 3 * n), f.log_scale = upload(&log_scale_, g.log_scale, 3 * n);
+  f.quat = upload(&quat_, g.quat, 4 * n), f.opacity = upload(&opacity_, g.opacity, n);
+  f.sh = upload(&sh_, g.sh, static_cast<std::size_t>(kShFloats) * n);
+  f.rec = sized(&rec_, static_cast<std::size_t>(kDevRecStride) * n);
+  f.status = sized(&status_, n), f.clamp_mask = sized(&clamp_, n), f.visible = sized(&visible_, n);
+  f.rect = sized(&rect_, n);
+  f.count = sized(&count_, n + 1), f.offset = sized(&offset_, n + 1);
+  f.radius_px = sized(&radius_, n), f.radius_sphere_px = sized(&radius_sphere_, n), f.latitude = sized(&lat_, n);
+  f.stats = sized(&stats_, kNumDevStats);
+  x_.zero(f.stats, sizeof(unsigned long long) * kNumDevStats);
+
+  x_.for_each(n, PreprocessOp{f});
+  x_.zero(f.count + n, sizeof(std::uint64_t));
+  x_.exclusive_scan(f.count, f.offset, n + 1);
+  x_.download(&f.total, f.offset + n, sizeof(std::uint64_t));
+  if (f.total >= std::numeric_limits<std::uint32_t>::max())
+    throw std::runtime_error("rasterizer: more than 2^32 tile entries; reduce the model or image size");
+  f.keys = sized(&keys_, f.total), f.vals = sized(&vals_, f.total);
+  x_.for_each(n, EmitOp{f});
+  int tile_bits = 1;
+  while ((1ll << tile_bits) < f.ntiles) ++tile_bits;
+  x_.sort_pairs(f.keys, f.vals, f.total, 32 + tile_bits);
+  f.tile_start = sized(&tile_start_, f.ntiles), f.tile_end = sized(&tile_end_, f.ntiles);
+  x_.zero(f.tile_start, sizeof(std::uint32_t) * f.ntiles);
+  x_.zero(f.tile_end, sizeof(std::uint32_t) * f.ntiles);
+  x_.for_each(f.total, RangesOp{f});
+
+  const std::size_t npix = static_cast<std::size_t>(f.W) * f.H;
+  f.rgb = sized(&rgb_, 3 * npix), f.alpha = sized(&alpha_, npix), f.final_T = sized(&final_T_, npix);
+  f.n_contrib = sized(&n_contrib_, npix), f.last = sized(&last_, npix);
+  f.depth = with_depth_ ? sized(&depth_, npix) : nullptr;
+  f.depth_sq = with_depth_sq_ ? sized(&depth_sq_, npix) : nullptr;
+  f.median = o.render_median_depth ? sized(&median_, npix) : nullptr;
+  x_.for_each(static_cast<std::size_t>(f.ntiles) * kPixelsPerTile, BlendOp{f});
+
+  out->width = f.W, out->height = f.H;
+  download(&out->rgb, f.rgb, 3 * npix);
+  download(&out->alpha, f.alpha, npix);
+  download(&out->n_contrib, f.n_contrib, npix);
+  if (f.depth) download(&out->depth, f.depth, npix); else out->depth.clear();
+  if (f.depth_sq) download(&out->depth_sq, f.depth_sq, npix); else out->depth_sq.clear();
+  if (f.median) download(&out->median_depth, f.median, npix); else out->median_depth.clear();
+  download(&out->radius_px, f.radius_px, n);
+  download(&out->radius_sphere_px, f.radius_sphere_px, n);
+  download(&out->latitude, f.latitude, n);
+  download(&out->visible, f.visible, n);
+  std::vector<unsigned long long> st;
+  download(&st, f.stats, kNumDevStats);
+  RenderStats& s = out->stats;
+  s = RenderStats{};
+  s.visible = st[kStVisible], s.culled_near = st[kStNear], s.culled_nonfinite = st[kStNonFinite];
+  s.culled_degenerate = st[kStDegenerate], s.pole_clamped = st[kStPole], s.tile_capped = st[kStCapped];
+  s.pairs_evaluated = st[kStPairs];
+  forwarded_ = true;
+}
+
+template <class Exec>
+void DevicePipeline<Exec>::backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha,
+                                    const float* dL_ddepth, const float* dL_ddepth_sq, RasterGradsT<float>* grads) {
+  DeviceFrame& f = f_;
+  if (!forwarded_ || g.n != f.n) throw std::invalid_argument("rasterizer backward: model size differs from the last forward");
+  if (f.cam.ref_erp_width > 0)
+    throw std::logic_error("rasterizer backward: the last forward used RenderOptions::ref_erp_width (evaluation only)");
+  if (!with_depth_) dL_ddepth = nullptr;
+  if (dL_ddepth_sq && !with_depth_sq_)
+    throw std::logic_error("rasterizer backward: a depth_sq gradient needs a forward with RenderOptions::render_depth_sq");
+  const std::size_t n = f.n, npix = static_cast<std::size_t>(f.W) * f.H;
+  f.dL_drgb = dL_drgb ? upload(&dL_drgb_, dL_drgb, 3 * npix) : nullptr;
+  f.dL_dalpha = dL_dalpha ? upload(&dL_dalpha_, dL_dalpha, npix) : nullptr;
+  f.dL_ddepth = dL_ddepth ? upload(&dL_ddepth_, dL_ddepth, npix) : nullptr;
+  f.dL_ddepth_sq = dL_ddepth_sq ? upload(&dL_ddepth_sq_, dL_ddepth_sq, npix) : nullptr;
+  f.acc = sized(&acc_, static_cast<std::size_t>(kNumGradSlots) * n);
+  x_.zero(f.acc, sizeof(float) * kNumGradSlots * n);
+  f.g_mean = sized(&g_mean_, 3 * n), f.g_log_scale = sized(&g_log_scale_, 3 * n), f.g_quat = sized(&g_quat_, 4 * n);
+  f.g_opacity = sized(&g_opacity_, n), f.g_sh = sized(&g_sh_, static_cast<std::size_t>(kShFloats) * n);
+  f.g_mean2d = sized(&g_mean2d_, 2 * n), f.g_pose = sized(&g_pose_, 6 * n);
+  x_.for_each(static_cast<std::size_t>(f.ntiles) * kPixelsPerTile, BlendBackwardOp{f});
+  x_.for_each(n, GaussianBackwardOp{f});
+
+  download(&grads->mean, f.g_mean, 3 * n);
+  download(&grads->log_scale, f.g_log_scale, 3 * n);
+  download(&grads->quat, f.g_quat, 4 * n);
+  download(&grads->opacity, f.g_opacity, n);
+  download(&grads->sh, f.g_sh, static_cast<std::size_t>(kShFloats) * n);
+  download(&grads->mean2d_px, f.g_mean2d, 2 * n);
+  std::vector<float> pose_terms;
+  download(&pose_terms, f.g_pose, 6 * n);
+  // As RasterEngine::reduce_pose: dL/drho = -R_cw sum dL/dmean, dL/dphi = sum of the terms.
+  double dmean[3] = {0, 0, 0}, dphi[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) dmean[k] += double(pose_terms[6 * i + k]), dphi[k] += double(pose_terms[6 * i + 3 + k]);
+  for (int i = 0; i < 3; ++i) {
+    grads->pose[i] = -(double(f.cam.R[3 * i]) * dmean[0] + double(f.cam.R[3 * i + 1]) * dmean[1] +
+                       double(f.cam.R[3 * i + 2]) * dmean[2]);
+    grads->pose[3 + i] = dphi[i];
+  }
+}
+
+// A DeviceEngine running the program on an executor.
+template <class Exec>
+class PipelineEngine final : public DeviceEngine {
+ public:
+  explicit PipelineEngine(std::string name) : name_(std::move(name)) {}
+  std::string name() const override { return name_; }
+  void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& options,
+               RasterOutputT<float>* out) override {
+    pipeline_.forward(g, cam, options, out);
+  }
+  void backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha, const float* dL_ddepth,
+                const float* dL_ddepth_sq, RasterGradsT<float>* grads) override {
+    pipeline_.backward(g, dL_drgb, dL_dalpha, dL_ddepth, dL_ddepth_sq, grads);
+  }
+
+ private:
+  std::string name_;
+  DevicePipeline<Exec> pipeline_;
+};
+
+}  // namespace odgs::splat::raster

@@ -1,0 +1,305 @@
+// The CUDA backend (issue 15) against the CPU backend.
+//  * RasterCudaProgram.*: the CUDA backend's program (splat/src/raster/raster_device_pipeline.h)
+//    run serially on the CPU ("cuda-emulated"), on every machine: same projection, binning,
+//    sort order and blend as the CPU engine, so its images equal the scalar CPU kernel's
+//    bit for bit and its gradients agree to float rounding (another summation order).
+//  * RasterCudaDevice.*: the same comparisons on the GPU; skipped, with the reason printed,
+//    when the backend is not built or no CUDA device answers.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/error.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/init.h"
+#include "odgs/splat/ply.h"
+#include "odgs/splat/rasterizer.h"
+#include "odgs/splat/trainer.h"
+#include "odgs/synth/synth.h"
+#include "raster_test_util.h"
+
+namespace odgs::splat {
+namespace {
+
+using testing::Params;
+
+// max |a - b| / max |b| (0 for two empty or all-zero buffers).
+template <typename A, typename B>
+double rel_diff(const std::vector<A>& a, const std::vector<B>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0, m = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    d = std::max(d, std::abs(double(a[i]) - double(b[i])));
+    m = std::max(m, std::abs(double(b[i])));
+  }
+  return m > 0 ? d / m : d;
+}
+
+// A box room around the camera (walls across the seam, floor and ceiling at the poles),
+// SH degree 3, plus the hard cases: a Gaussian around the camera centre, non-finite and
+// degenerate parameters, a zero quaternion, one straddling the seam, one on the nadir.
+GaussianModel hard_room(std::size_t n, std::uint64_t seed) {
+  Params<float> p = testing::room_params<float>(n, seed, 3, 1.0);
+  const std::size_t extra = 6, base = p.size();
+  Params<float> q;
+  q.resize(base + extra);
+  q.sh_degree = 3;
+  std::copy(p.mean.begin(), p.mean.end(), q.mean.begin());
+  std::copy(p.log_scale.begin(), p.log_scale.end(), q.log_scale.begin());
+  std::copy(p.quat.begin(), p.quat.end(), q.quat.begin());
+  std::copy(p.opacity.begin(), p.opacity.end(), q.opacity.begin());
+  std::copy(p.sh.begin(), p.sh.end(), q.sh.begin());
+  for (std::size_t i = base; i < base + extra; ++i) {
+    q.quat[4 * i] = 1.0f, q.opacity[i] = 2.0f, q.sh[kShFloats * i] = 0.5f;
+    for (int k = 0; k < 3; ++k) q.log_scale[3 * i + k] = std::log(0.3f);
+  }
+  // base: at the camera centre (culled), base+1: NaN mean, base+2: zero scale axis,
+  // base+3: zero quaternion, base+4: behind the camera across the seam, base+5: nadir.
+  q.mean[3 * (base + 1)] = std::nanf("");
+  q.log_scale[3 * (base + 2)] = -std::numeric_limits<float>::infinity();
+  for (int k = 0; k < 4; ++k) q.quat[4 * (base + 3) + k] = 0.0f;
+  q.mean[3 * (base + 4) + 2] = -2.0f;
+  q.mean[3 * (base + 5) + 1] = 1.2f;
+  return q.to_model();
+}
+
+struct CameraAt {
+  std::unique_ptr<CameraModel> camera;
+  Pose pose;
+};
+
+std::vector<CameraAt> views(int erp_width, int pinhole_size) {
+  std::vector<CameraAt> v;
+  v.push_back({std::make_unique<Equirectangular>(erp_width, erp_width / 2), Pose()});
+  v.push_back({std::make_unique<Equirectangular>(erp_width, erp_width / 2), testing::random_pose(7)});
+  const double f = 0.5 * pinhole_size;  // 90-degree view
+  v.push_back({std::make_unique<Pinhole>(f, f, 0.5 * pinhole_size, 0.5 * pinhole_size, pinhole_size, pinhole_size),
+               testing::random_pose(11)});
+  return v;
+}
+
+RenderOptions all_outputs() {
+  RenderOptions o;
+  o.threads = 1;
+  o.kernel = BlendKernel::kScalar;
+  o.render_depth = true;
+  o.render_median_depth = true;
+  o.render_depth_sq = true;
+  o.background = {0.2f, 0.1f, 0.3f};
+  return o;
+}
+
+// Image gradients of a random loss (fixed seed) for every output.
+struct LossGrads {
+  std::vector<float> rgb, alpha, depth, depth_sq;
+  ImageGradients view() const {
+    ImageGradients g;
+    g.dL_drgb = rgb.data(), g.dL_dalpha = alpha.data(), g.dL_ddepth = depth.data(), g.dL_ddepth_sq = depth_sq.data();
+    return g;
+  }
+};
+LossGrads random_loss(std::size_t npix, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  LossGrads g;
+  for (auto* v : {&g.rgb, &g.alpha, &g.depth, &g.depth_sq}) v->resize(v == &g.rgb ? 3 * npix : npix);
+  for (auto* v : {&g.rgb, &g.alpha, &g.depth, &g.depth_sq})
+    for (float& x : *v) x = U(rng) * (v == &g.depth_sq ? 0.01f : 1.0f);
+  return g;
+}
+
+struct Tolerances {
+  double image;      // max abs difference of rgb / alpha, and relative of the depths
+  double gradient;   // rel_diff of every gradient buffer
+  bool exact_image;  // images bit-identical
+};
+
+void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const CameraAt& view, const Tolerances& tol) {
+  const RenderOptions opt = all_outputs();
+  RenderOutput a, b;
+  ref.forward(model, *view.camera, view.pose, opt, &a);
+  dev.forward(model, *view.camera, view.pose, opt, &b);
+  const std::string where = view.camera->describe();
+  ASSERT_EQ(a.width, b.width);
+  ASSERT_GT(a.stats.visible, 100u) << where;
+  EXPECT_EQ(b.stats.visible, a.stats.visible) << where;
+  EXPECT_EQ(b.stats.culled_near, a.stats.culled_near) << where;
+  EXPECT_EQ(b.stats.culled_nonfinite, a.stats.culled_nonfinite) << where;
+  EXPECT_EQ(b.stats.pole_clamped, a.stats.pole_clamped) << where;
+  EXPECT_EQ(b.visible, a.visible) << where;
+  if (tol.exact_image) {
+    EXPECT_EQ(b.rgb, a.rgb) << where;
+    EXPECT_EQ(b.alpha, a.alpha) << where;
+    EXPECT_EQ(b.depth, a.depth) << where;
+    EXPECT_EQ(b.median_depth, a.median_depth) << where;
+    EXPECT_EQ(b.depth_sq, a.depth_sq) << where;
+    EXPECT_EQ(b.n_contrib, a.n_contrib) << where;
+    EXPECT_EQ(b.stats.pairs_evaluated, a.stats.pairs_evaluated) << where;
+    EXPECT_EQ(b.radius_px, a.radius_px) << where;
+    EXPECT_EQ(b.latitude, a.latitude) << where;
+  } else {
+    EXPECT_LE(rel_diff(b.rgb, a.rgb) * 1.0, tol.image) << where;  // colours are O(1): relative = absolute
+    EXPECT_LE(rel_diff(b.alpha, a.alpha), tol.image) << where;
+    EXPECT_LE(rel_diff(b.depth, a.depth), tol.image) << where;
+    EXPECT_LE(rel_diff(b.depth_sq, a.depth_sq), tol.image) << where;
+  }
+  const LossGrads loss = random_loss(static_cast<std::size_t>(a.width) * a.height, 99);
+  GaussianGradients ga, gb;
+  ref.backward(model, loss.view(), &ga);
+  dev.backward(model, loss.view(), &gb);
+  const char* names[] = {"mean", "log_scale", "quat", "opacity", "sh", "mean2d_px"};
+  const std::vector<float>* A[] = {&ga.mean, &ga.log_scale, &ga.quat, &ga.opacity, &ga.sh, &ga.mean2d_px};
+  const std::vector<float>* B[] = {&gb.mean, &gb.log_scale, &gb.quat, &gb.opacity, &gb.sh, &gb.mean2d_px};
+  for (int k = 0; k < 6; ++k) {
+    const double d = rel_diff(*B[k], *A[k]);
+    EXPECT_LE(d, tol.gradient) << where << " " << names[k];
+    bool nonzero = false;
+    for (float x : *A[k]) nonzero |= x != 0.0f;
+    EXPECT_TRUE(nonzero) << where << " " << names[k] << " is all zero: the comparison would be empty";
+  }
+  double pd = 0, pm = 0;
+  for (int k = 0; k < 6; ++k) pd = std::max(pd, std::abs(gb.pose[k] - ga.pose[k])), pm = std::max(pm, std::abs(ga.pose[k]));
+  EXPECT_LE(pd / pm, tol.gradient) << where << " pose";
+}
+
+// ---------------------------------------------------------------------------------------
+TEST(RasterCudaProgram, ImagesEqualTheScalarCpuKernelAndGradientsAgree) {
+  const GaussianModel model = hard_room(3000, 5);
+  auto cpu = make_cpu_rasterizer();
+  auto emu = make_emulated_cuda_rasterizer();
+  EXPECT_EQ(emu->name(), "cuda-emulated");
+  for (const CameraAt& v : views(128, 64)) compare(*cpu, *emu, model, v, Tolerances{0, 2e-5, true});
+}
+
+TEST(RasterCudaProgram, ARenderWithoutDepthOutputsAndAnEmptyModel) {
+  auto cpu = make_cpu_rasterizer();
+  auto emu = make_emulated_cuda_rasterizer();
+  RenderOptions o;
+  o.kernel = BlendKernel::kScalar;
+  o.render_depth = false;
+  RenderOutput a, b;
+  const Equirectangular cam(64, 32);
+  GaussianModel empty;
+  emu->forward(empty, cam, Pose(), o, &b);
+  EXPECT_EQ(b.rgb.size(), 3u * 64 * 32);
+  EXPECT_TRUE(b.depth.empty());
+  for (float x : b.alpha) ASSERT_EQ(x, 0.0f);
+  const GaussianModel model = hard_room(500, 3);
+  cpu->forward(model, cam, Pose(), o, &a);
+  emu->forward(model, cam, Pose(), o, &b);
+  EXPECT_EQ(b.rgb, a.rgb);
+  EXPECT_TRUE(b.depth.empty() && b.median_depth.empty() && b.depth_sq.empty());
+  // A backward for another model size is refused, as on the CPU.
+  GaussianGradients g;
+  std::vector<float> dL(3 * 64 * 32, 1.0f);
+  ImageGradients ig;
+  ig.dL_drgb = dL.data();
+  EXPECT_THROW(emu->backward(hard_room(10, 1), ig, &g), std::invalid_argument);
+}
+
+TEST(RasterCudaProgram, FactoryNamesAndTheMissingDevice) {
+  const std::vector<std::string> names = rasterizer_backends();
+  EXPECT_NE(std::find(names.begin(), names.end(), "cuda-emulated"), names.end());
+  EXPECT_EQ(make_rasterizer("cuda-emulated")->name(), "cuda-emulated");
+  std::string device;
+  const std::string why = cuda_unavailable_reason(&device);
+  if (!why.empty()) {
+    std::printf("[ info ] no usable CUDA device: %s\n", why.c_str());
+    try {
+      make_rasterizer("cuda");
+      FAIL() << "'cuda' without a device gave a rasterizer";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(make_rasterizer("auto")->name().rfind("cpu", 0), 0u);
+  } else {
+    EXPECT_EQ(make_rasterizer("auto")->name().rfind("cuda", 0), 0u);
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// True when the device tests must skip: no usable CUDA backend, unless ODGS_REQUIRE_CUDA is
+// set (tools/cuda_device_check.sh run: on the GPU machine a skip would hide a broken backend).
+bool skip_without_cuda() {
+  const std::string why = cuda_unavailable_reason();
+  if (why.empty()) return false;
+  if (std::getenv("ODGS_REQUIRE_CUDA")) {
+    ADD_FAILURE() << "ODGS_REQUIRE_CUDA is set but the CUDA backend is not usable: " << why;
+    return false;
+  }
+  return true;
+}
+
+// On the GPU: 100k Gaussians, ERP 512x256 and a 256x256 pinhole. Images to 1e-4; gradients to
+// 1e-3 of each buffer's largest entry (atomics sum in another order; device exp / sqrt differ
+// from the host's in the last bits).
+TEST(RasterCudaDevice, MatchesTheCpuBackendOnRealisticScenes) {
+  if (skip_without_cuda()) GTEST_SKIP() << "CUDA backend not usable here: " << cuda_unavailable_reason();
+  const GaussianModel model = hard_room(100000, 17);
+  auto cpu = make_cpu_rasterizer();
+  auto gpu = make_rasterizer("cuda");
+  std::printf("[ info ] %s against %s\n", gpu->name().c_str(), cpu->name().c_str());
+  for (const CameraAt& v : views(512, 256)) compare(*cpu, *gpu, model, v, Tolerances{1e-4, 1e-3, false});
+}
+
+// ---------------------------------------------------------------------------------------
+// A short training run on a generated scene (64x32 ERP frames rendered in memory: 14 train,
+// 3 held out; 150 iterations, densification on): held-out PSNR of `backend`.
+double trained_psnr(const std::string& backend) {
+  odgs::synth::SynthOptions so;
+  so.width = 64, so.num_frames = 17, so.trajectory = "roam";
+  const auto scene = odgs::synth::make_scene(so);
+  const std::vector<Pose> poses = odgs::synth::make_trajectory(so, *scene);
+  const auto camera = std::make_shared<Equirectangular>(64, 32);
+  std::vector<View> train, test;
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    cv::Mat bgr;
+    odgs::synth::render_erp(*scene, poses[i], 64, 2, 2, &bgr, nullptr);
+    View v;
+    v.name = std::to_string(i) + ".png", v.camera = camera, v.T_wc = poses[i], v.rgb = bgr8_to_rgb(bgr);
+    v.frame = static_cast<int>(i);
+    (i % 8 == 0 ? test : train).push_back(std::move(v));
+  }
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector3f> rgb;
+  scene->sample_surface(1500, 3, &pts, &rgb);
+  PointCloud pc;
+  for (std::size_t i = 0; i < pts.size(); ++i) pc.xyz.push_back(pts[i].cast<float>()), pc.rgb.push_back(rgb[i]);
+  TrainerOptions o;
+  o.render.threads = 2;
+  o.reference_iterations = 30000;
+  Trainer t(o, make_rasterizer(backend));
+  for (const auto& v : train) t.add_view(v);
+  t.set_model(init_from_points(pc, InitOptions{}));
+  const long long iterations = 150;
+  t.set_schedule_length(iterations);
+  for (long long i = 0; i < iterations; ++i) t.step();
+  return t.evaluate(test, CameraMode::kErp, 0).psnr;
+}
+
+// Measured (2026-12-24): CPU 18.651 dB, the emulated program 18.655 dB (its gradients sum in
+// another order, so the runs part in the last bits and stay within a few 0.001 dB).
+TEST(RasterCudaProgram, TrainsToTheCpuBackendsHeldOutPsnr) {
+  const double cpu = trained_psnr("cpu");
+  EXPECT_GT(cpu, 17.0);  // the run trains (about 11 dB at the start)
+  const double emu = trained_psnr("cuda-emulated");
+  std::printf("[ info ] held-out PSNR after 150 iterations: cpu %.3f dB, cuda-emulated %.3f dB\n", cpu, emu);
+  EXPECT_NEAR(emu, cpu, 0.1);
+}
+
+TEST(RasterCudaDevice, TrainsToTheCpuBackendsHeldOutPsnr) {
+  if (skip_without_cuda()) GTEST_SKIP() << "CUDA backend not usable here: " << cuda_unavailable_reason();
+  EXPECT_NEAR(trained_psnr("cuda"), trained_psnr("cpu"), 0.1);
+}
+
+}  // namespace
+}  // namespace odgs::splat
