@@ -77,6 +77,7 @@ TrainJob parse_train_args(Args& a) {
   job.images = !a.flag("no-images");
   job.run.quiet = a.flag("quiet");
   a.finish();
+  make_rasterizer(cfg.render_backend);  // a backend that cannot run here fails before the log is read
   job.run.budget_slowdown = cfg.budget_slowdown;
   job.run.progress_every = cfg.progress_every;
   job.run.csv_every = cfg.csv_every;

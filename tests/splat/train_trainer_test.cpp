@@ -21,6 +21,7 @@
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
+#include "odgs/splat/rasterizer.h"
 #include "odgs/splat/trainer.h"
 #include "odgs/synth/synth.h"
 
@@ -686,6 +687,13 @@ TEST(TrainCommand, BadInputsGiveClearErrors) {
   std::ofstream(dir / "bad.yaml") << "train:\n  typo_key: 1\n";
   expect_error(run("train --log " + log + " --out " + (dir / "e7").string() + " --config " + (dir / "bad.yaml").string()),
                "typo_key");
+  expect_error(run("train --log " + log + " --out " + (dir / "e8").string() + " --backend gpu"), "not available (valid: auto");
+  // The CUDA backend where it cannot run (not built, or no device): its reason, before any work.
+  const std::string why = cuda_unavailable_reason();
+  if (!why.empty()) {
+    expect_error(run("train --log " + log + " --out " + (dir / "e9").string() + " --backend cuda"), why);
+    EXPECT_FALSE(fs::exists(dir / "e9" / "metrics.json"));
+  }
 }
 
 TEST(TrainCommand, SigintSavesACheckpoint) {

@@ -103,7 +103,11 @@ bool cuda_backend_built() { return true; }
 std::string cuda_unavailable_reason(std::string* device) {
   int count = 0;
   const cudaError_t e = cudaGetDeviceCount(&count);
-  if (e != cudaSuccess) return std::string("no CUDA device (cudaGetDeviceCount: ") + cudaGetErrorString(e) + ")";
+  if (e == cudaErrorNoDevice) return "no CUDA device";
+  if (e == cudaErrorInsufficientDriver)  // also what a machine without any NVIDIA driver answers
+    return std::string("no CUDA device or no driver for CUDA ") + std::to_string(CUDART_VERSION / 1000) +
+           " (cudaGetDeviceCount: " + cudaGetErrorString(e) + ")";
+  if (e != cudaSuccess) return std::string("no usable CUDA device (cudaGetDeviceCount: ") + cudaGetErrorString(e) + ")";
   if (count == 0) return "no CUDA device";
   cudaDeviceProp p{};
   const cudaError_t e2 = cudaGetDeviceProperties(&p, 0);

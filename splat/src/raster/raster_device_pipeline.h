@@ -26,6 +26,11 @@
 #include <string>
 #include <vector>
 
+#if defined(__CUDACC__)
+#include <cooperative_groups.h>
+#include <cooperative_groups/reduce.h>
+#endif
+
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/projection.h"
 #include "odgs/splat/raster_types.h"
@@ -42,9 +47,14 @@ ODGS_HD inline void atomic_add(float* p, float v) {
   *p += v;
 #endif
 }
-ODGS_HD inline void atomic_add(unsigned long long* p, unsigned long long v) {
+// A statistics counter: every thread of a grid adds to the same few addresses, so on the
+// device the active threads of a warp sum first and one of them adds (warp-aggregated).
+ODGS_HD inline void count_add(unsigned long long* p, unsigned v) {
 #if defined(__CUDA_ARCH__)
-  atomicAdd(p, v);
+  namespace cg = cooperative_groups;
+  const cg::coalesced_group g = cg::coalesced_threads();
+  const unsigned sum = cg::reduce(g, v, cg::plus<unsigned>());
+  if (g.thread_rank() == 0) atomicAdd(p, static_cast<unsigned long long>(sum));
 #else
   *p += v;
 #endif
@@ -128,10 +138,10 @@ struct PreprocessOp {
     const int nsh = 3 * (f.sh_degree + 1) * (f.sh_degree + 1);
     if (s == ProjectStatus::kOk && (!std::isfinite(f.opacity[i]) || !all_finite(shi, nsh))) s = ProjectStatus::kNonFinite;
     f.status[i] = static_cast<std::uint8_t>(s);
-    if (s == ProjectStatus::kNonFinite) return atomic_add(f.stats + kStNonFinite, 1ull);
-    if (s == ProjectStatus::kNear) return atomic_add(f.stats + kStNear, 1ull);
-    if (s == ProjectStatus::kDegenerate) return atomic_add(f.stats + kStDegenerate, 1ull);
-    if (p.pole_clamped) atomic_add(f.stats + kStPole, 1ull);
+    if (s == ProjectStatus::kNonFinite) return count_add(f.stats + kStNonFinite, 1u);
+    if (s == ProjectStatus::kNear) return count_add(f.stats + kStNear, 1u);
+    if (s == ProjectStatus::kDegenerate) return count_add(f.stats + kStDegenerate, 1u);
+    if (p.pole_clamped) count_add(f.stats + kStPole, 1u);
     const float o = 1.0f / (1.0f + std::exp(-f.opacity[i]));
     if (!(o >= float(kAlphaMin))) return;  // can never reach alpha >= 1/255: exact skip
     float* q = f.rec + static_cast<std::size_t>(kDevRecStride) * i;
@@ -144,7 +154,7 @@ struct PreprocessOp {
     TileRect r;
     if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, f.W, f.H, f.cam.erp, &r)) return;
     if (r.count() > f.tile_cap) {
-      atomic_add(f.stats + kStCapped, 1ull);
+      count_add(f.stats + kStCapped, 1u);
       for (int it = 0; it < 64 && r.count() > f.tile_cap; ++it) {
         const double fr = std::min(0.95, std::sqrt(double(f.tile_cap) / double(r.count())));
         ext_u *= fr, ext_v *= fr;
@@ -155,7 +165,7 @@ struct PreprocessOp {
     f.rect[i] = r;
     f.count[i] = static_cast<std::uint64_t>(r.count());
     f.visible[i] = 1;
-    atomic_add(f.stats + kStVisible, 1ull);
+    count_add(f.stats + kStVisible, 1u);
     f.radius_px[i] = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
     f.radius_sphere_px[i] = f.cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : f.radius_px[i];
     f.latitude[i] = p.lat;
@@ -208,7 +218,7 @@ struct BlendOp {
     f.n_contrib[i] = r.count;
     f.last[i] = r.last;
     f.final_T[i] = r.Tr;
-    atomic_add(f.stats + kStPairs, static_cast<unsigned long long>(r.evaluated));
+    count_add(f.stats + kStPairs, static_cast<unsigned>(r.evaluated));
   }
 };
 

@@ -285,6 +285,21 @@ struct RasterEngine<T>::Impl {
     }
   }
 
+  // forward()'s stages, in order, and what they share.
+  struct ChunkStats {
+    std::size_t nonfinite = 0, nearc = 0, degenerate = 0, pole = 0, capped = 0, visible = 0;
+  };
+  std::vector<ChunkStats> cstats;  // per chunk, summed in chunk order
+  std::size_t nchunks = 0;
+  std::int64_t tile_cap = 1;
+  bool with_median = false;
+  void setup(const GaussianSet<T>& g, const CameraParams<T>& camera, const RenderOptions& options);
+  void allocate(RasterOutputT<T>* out);
+  void project(const GaussianSet<T>& g, RasterOutputT<T>* out);
+  void build_tile_lists();
+  void sort_and_blend(RasterOutputT<T>* out);
+  void sum_stats(RasterOutputT<T>* out) const;
+
   void forward(const GaussianSet<T>& g, const CameraParams<T>& camera, const RenderOptions& options,
                RasterOutputT<T>* out);
   void backward(const GaussianSet<T>& g, const T* dL_drgb, const T* dL_dalpha, const T* dL_ddepth,
@@ -294,6 +309,25 @@ struct RasterEngine<T>::Impl {
 template <typename T>
 void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<T>& camera,
                                     const RenderOptions& options, RasterOutputT<T>* out) {
+  setup(g, camera, options);
+  times = StageTimes{};
+  Clock::time_point t0 = Clock::now();
+  allocate(out);
+  project(g, out);
+  times.project_ms = ms_since(t0);
+  t0 = Clock::now();
+  build_tile_lists();
+  times.bin_ms = ms_since(t0);
+  t0 = Clock::now();
+  sort_and_blend(out);
+  times.sort_blend_ms = ms_since(t0);
+  for (double x : tile_kernel_ms) times.kernel_fwd_thread_ms += x;
+  sum_stats(out);
+}
+
+// Options, camera, kernel and image geometry of a forward.
+template <typename T>
+void RasterEngine<T>::Impl::setup(const GaussianSet<T>& g, const CameraParams<T>& camera, const RenderOptions& options) {
   options.check();
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("rasterizer: camera has an empty image");
   opt = options;
@@ -314,12 +348,13 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
   with_depth = options.render_depth;
   with_depth_sq = options.render_depth && options.render_depth_sq;
-  const bool with_median = options.render_median_depth;
-  const T near = T(options.near);
-  times = StageTimes{};
-  Clock::time_point t0 = Clock::now();
-  const std::int64_t tile_cap = std::max<std::int64_t>(1, static_cast<std::int64_t>(options.max_tile_fraction * ntiles));
+  with_median = options.render_median_depth;
+  tile_cap = std::max<std::int64_t>(1, static_cast<std::int64_t>(options.max_tile_fraction * ntiles));
+}
 
+// Per-Gaussian buffers and outputs sized for this forward.
+template <typename T>
+void RasterEngine<T>::Impl::allocate(RasterOutputT<T>* out) {
   rec_storage.resize(static_cast<std::size_t>(kRecStride) * (n + 1));
   {
     const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(rec_storage.data());
@@ -331,16 +366,17 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
   out->radius_sphere_px.assign(n, 0.0f);
   out->latitude.assign(n, 0.0f);
   out->visible.assign(n, 0);
-  const std::size_t nchunks = (n + kChunk - 1) / kChunk;
+  nchunks = (n + kChunk - 1) / kChunk;
   // Per-chunk statistics, summed in chunk order.
-  struct ChunkStats {
-    std::size_t nonfinite = 0, nearc = 0, degenerate = 0, pole = 0, capped = 0, visible = 0;
-  };
-  std::vector<ChunkStats> cstats(nchunks);
+  cstats.assign(nchunks, ChunkStats{});
   chunk_hist.assign(nchunks * ntiles, 0);
+}
 
-  // 1. Projection, colour, tile rectangles, per-chunk tile histograms.
-  const bool early_cull = options.pinhole_early_cull && !cam.erp && !(cam.ref_erp_width > 0);
+// 1. Projection, colour, tile rectangles, per-chunk tile histograms.
+template <typename T>
+void RasterEngine<T>::Impl::project(const GaussianSet<T>& g, RasterOutputT<T>* out) {
+  const T near = T(opt.near);
+  const bool early_cull = opt.pinhole_early_cull && !cam.erp && !(cam.ref_erp_width > 0);
   pool.parallel_for(nchunks, [&](std::size_t c, int) {
     ChunkStats& st = cstats[c];
     std::uint32_t* hist = &chunk_hist[c * ntiles];
@@ -412,9 +448,11 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     }
   });
 
-  times.project_ms = ms_since(t0);
-  t0 = Clock::now();
-  // 2. Offsets: slots (Gaussian-major) and tile lists (tile-major, chunk order).
+}
+
+// 2. Offsets: slots (Gaussian-major) and tile lists (tile-major, chunk order).
+template <typename T>
+void RasterEngine<T>::Impl::build_tile_lists() {
   slot_offset.resize(n + 1);
   slot_offset[0] = 0;
   for (std::size_t i = 0; i < n; ++i) slot_offset[i + 1] = slot_offset[i] + static_cast<std::uint64_t>(rect[i].count());
@@ -452,9 +490,11 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     }
   });
 
-  times.bin_ms = ms_since(t0);
-  t0 = Clock::now();
-  // 3. Sort every tile by depth (stable: ties keep index order), then blend it.
+}
+
+// 3. Sort every tile by depth (stable: ties keep index order), then blend it.
+template <typename T>
+void RasterEngine<T>::Impl::sort_and_blend(RasterOutputT<T>* out) {
   const std::size_t npix = static_cast<std::size_t>(W) * H;
   out->rgb.resize(3 * npix), out->alpha.resize(npix), out->n_contrib.resize(npix);
   if (with_depth)
@@ -506,9 +546,10 @@ void RasterEngine<T>::Impl::forward(const GaussianSet<T>& g, const CameraParams<
     tile_kernel_ms[t] = ms_since(tk);
     tile_pairs[t] = a.pairs;
   });
-  times.sort_blend_ms = ms_since(t0);
-  for (double x : tile_kernel_ms) times.kernel_fwd_thread_ms += x;
+}
 
+template <typename T>
+void RasterEngine<T>::Impl::sum_stats(RasterOutputT<T>* out) const {
   RenderStats& st = out->stats;
   st = RenderStats{};
   for (const ChunkStats& c : cstats) {
