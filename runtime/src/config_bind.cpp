@@ -119,6 +119,7 @@ void lr_fields(V& v, O& o) {
   v("mean_delay_mult", o.mean_lr_delay_mult);
   v("mean_delay_steps", o.mean_lr_delay_steps);
   v("mean_max_steps", o.mean_lr_max_steps);
+  v("mean_per_range", o.mean_lr_per_range);
   v("sh_dc", o.lr.sh_dc);
   v("sh_rest", o.lr.sh_rest);
   v("opacity", o.lr.opacity);

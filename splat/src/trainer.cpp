@@ -165,7 +165,9 @@ StepResult Trainer::step() {
   const int vi = next_view();
   const long long stop = scaled(d.stop_iteration);
   --iteration_;  // fit_view counts the iteration
-  StepResult r = fit_view(vi, FitPlan{lr.mean, iteration_ + 1 < stop});
+  FitPlan plan{lr.mean, iteration_ + 1 < stop};
+  if (options_.mean_lr_per_range) plan.mean_lr_reference = ext;
+  StepResult r = fit_view(vi, plan);
   round_loss_sum_ += r.loss - r.depth_loss - r.opacity_loss - r.distortion_loss;  // photometric
   ++round_loss_n_;
 

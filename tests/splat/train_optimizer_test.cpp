@@ -72,7 +72,9 @@ TEST(TrainOptimizer, PerGaussianPositionRateScalesOnlyThatGaussiansMean) {
 // centre takes a 4x longer first step (Adam's first step is lr x sign(g) per coordinate), one
 // nearer than the reference the plain step.
 TEST(TrainOptimizer, FarGaussiansMoveFasterWithTheRangeScaledPositionRate) {
-  auto displacements = [](bool per_range) {
+  // mode 0 / 1: fit_view without / with FitPlan::mean_lr_reference = 1; 2 / 3: step() with
+  // TrainerOptions::mean_lr_per_range off / on (reference = the extent, 1 here: one view).
+  auto displacements = [](int mode) {
     GaussianModel m;
     m.resize(2);
     const float pos[2][3] = {{0.1f, 0.05f, 0.5f}, {4.0f, 0.3f, 0.2f}};  // ranges ~0.5 and ~4
@@ -89,6 +91,7 @@ TEST(TrainOptimizer, FarGaussiansMoveFasterWithTheRangeScaledPositionRate) {
     TrainerOptions to;
     to.render.threads = 1;
     to.render.near = 0.1f;
+    to.mean_lr_per_range = mode == 3;
     Trainer tr(to, make_cpu_rasterizer());
     tr.set_model(m);
     View v;
@@ -101,20 +104,31 @@ TEST(TrainOptimizer, FarGaussiansMoveFasterWithTheRangeScaledPositionRate) {
     v.rgb = tr.render_rgb(*v.camera, v.T_wc);
     tr.set_model(m);
     tr.add_view(v);
-    FitPlan plan{0.01f, false};
-    plan.mean_lr_reference = per_range ? 1.0f : 0.0f;
-    tr.fit_view(0, plan);
+    if (mode >= 2) {
+      EXPECT_FLOAT_EQ(tr.extent(), 1.0f);
+      tr.step();
+    } else {
+      FitPlan plan{0.01f, false};
+      plan.mean_lr_reference = mode == 1 ? 1.0f : 0.0f;
+      tr.fit_view(0, plan);
+    }
     std::array<double, 2> d{};
     for (std::size_t i = 0; i < 2; ++i)
       for (int k = 0; k < 3; ++k) d[i] = std::max(d[i], double(std::abs(tr.model().mean[3 * i + k] - pos[i][k])));
     return d;
   };
-  const std::array<double, 2> plain = displacements(false), scaled = displacements(true);
+  const std::array<double, 2> plain = displacements(0), scaled = displacements(1);
   EXPECT_NEAR(plain[0], 0.01, 1e-5);  // Adam's first step: lr per coordinate
   EXPECT_NEAR(plain[1], 0.01, 1e-5);
   EXPECT_NEAR(scaled[0], 0.01, 1e-5);                // range 0.5 < reference: unchanged
   const double range_far = std::sqrt(4.0 * 4.0 + 0.3 * 0.3 + 0.2 * 0.2);
   EXPECT_NEAR(scaled[1], 0.01 * range_far, 1e-4);  // range / reference = 4.02
+  // The offline trainer's step() with train.lr.mean_per_range: the same ratio, at its rate.
+  const std::array<double, 2> step_plain = displacements(2), step_scaled = displacements(3);
+  ASSERT_GT(step_plain[0], 0.0);
+  EXPECT_NEAR(step_plain[1] / step_plain[0], 1.0, 1e-3);
+  EXPECT_NEAR(step_scaled[0], step_plain[0], 1e-7);
+  EXPECT_NEAR(step_scaled[1] / step_scaled[0], range_far, 1e-2);
 }
 
 TEST(TrainOptimizer, MatchesReferenceAdamOverSteps) {

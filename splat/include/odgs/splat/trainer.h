@@ -45,6 +45,9 @@ struct TrainerOptions {
   float mean_lr_delay_mult = 0.01f;  // 3DGS position_lr_delay_mult (only with mean_lr_delay_steps > 0)
   int mean_lr_delay_steps = 0;
   int mean_lr_max_steps = 30000;     // decay length (scaled with the schedule)
+  // Each Gaussian's position rate times max(1, its range from the fitted view / the extent)
+  // (FitPlan::mean_lr_reference = extent): the incremental mapper's per-range rate for step().
+  bool mean_lr_per_range = false;
   AdamOptions adam;
   LossOptions loss;
   DensifyOptions densify;

@@ -32,6 +32,8 @@ train:
     mean_delay_mult: 0.01       # 3DGS position_lr_delay_mult (only used with mean_delay_steps > 0)
     mean_delay_steps: 0         # warm-up steps of the position rate
     mean_max_steps: 30000       # length of the position decay
+    mean_per_range: false       # each Gaussian's position rate x max(1, its range from the fitted view / the extent),
+                                # as the mapper's mean_lr_per_range (README, trainer results)
     sh_dc: 2.5e-3               # SH DC (base colour)
     sh_rest: 1.25e-4            # higher SH coefficients (DC / 20)
     opacity: 0.05               # opacity logit
