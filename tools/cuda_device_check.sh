@@ -41,6 +41,8 @@ case "$mode" in
     export LD_LIBRARY_PATH="$stage/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
     export ODGS_REQUIRE_CUDA=1  # the device tests fail instead of skipping
     nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv | tee "$out/gpu.txt"
+    # The packed binaries need glibc >= 2.36 (Debian 12's); a missing library shows here.
+    { ldd --version | sed -n 1p; ldd "$stage/test_cuda_check" | grep "not found" || true; } | tee -a "$out/gpu.txt"
     set +e
     "$stage/test_cuda_check" 2>&1 | tee "$out/tests.txt"
     tests_rc=${PIPESTATUS[0]}
