@@ -150,9 +150,11 @@ std::vector<std::string> rasterizer_backends() {
 std::unique_ptr<Rasterizer> make_rasterizer(const std::string& name) {
   if (name == "auto") return make_auto();
   if (name == "cuda") {
-    const std::string why = raster::cuda_unavailable_reason();
-    if (!why.empty()) throw InputError("rasterizer backend 'cuda': " + why);
-    return make_cuda_rasterizer();
+    try {
+      return make_cuda_rasterizer();
+    } catch (const std::runtime_error& e) {  // not built, no device: its reason
+      throw InputError(std::string("rasterizer backend 'cuda': ") + e.what());
+    }
   }
   for (const Backend& b : built_backends())
     if (name == b.name) return b.make();

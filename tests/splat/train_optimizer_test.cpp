@@ -31,13 +31,21 @@ GaussianGradients grads_of(const GaussianModel& m, float value) {
   return g;
 }
 
+// Three Gaussians, a fresh optimiser for them, and the model before any step.
+struct FreshAdam {
+  GaussianModel m = model_of(3);
+  const GaussianModel before = m;
+  AdamOptimizer adam;
+  FreshAdam() { adam.reset(m.size()); }
+};
+
 }  // namespace
 
 TEST(TrainOptimizer, FirstStepMovesByLearningRate) {
-  GaussianModel m = model_of(3);
-  AdamOptimizer adam;
-  adam.reset(m.size());
-  const GaussianModel before = m;
+  FreshAdam s;
+  GaussianModel& m = s.m;
+  AdamOptimizer& adam = s.adam;
+  const GaussianModel& before = s.before;
   LearningRates lr;
   lr.mean = 0.1f, lr.log_scale = 0.2f, lr.quat = 0.3f, lr.opacity = 0.4f, lr.sh_dc = 0.5f, lr.sh_rest = 0.05f;
   adam.step(&m, grads_of(m, 2.0f), lr);
@@ -52,10 +60,10 @@ TEST(TrainOptimizer, FirstStepMovesByLearningRate) {
 }
 
 TEST(TrainOptimizer, PerGaussianPositionRateScalesOnlyThatGaussiansMean) {
-  GaussianModel m = model_of(3);
-  AdamOptimizer adam;
-  adam.reset(m.size());
-  const GaussianModel before = m;
+  FreshAdam s;
+  GaussianModel& m = s.m;
+  AdamOptimizer& adam = s.adam;
+  const GaussianModel& before = s.before;
   LearningRates lr;
   lr.mean = 0.1f, lr.opacity = 0.4f;
   const std::vector<float> scale = {1.0f, 4.0f, 0.5f};

@@ -69,8 +69,8 @@ enum DevStat : int { kStVisible = 0, kStNear, kStNonFinite, kStDegenerate, kStPo
 // functor (and so into every kernel's parameters).
 struct DeviceFrame {
   std::size_t n = 0;
-  const float *mean = nullptr, *log_scale = nullptr, *quat = nullptr, *opacity = nullptr, *sh = nullptr;
-  int sh_degree = 0;
+  GaussianSet<float> g;  // the model, in executor memory
+  int sh_degree = 0;     // g.sh_degree clamped to [0, kMaxShDegree]
   CameraParams<float> cam;
   float near = 0.2f;
   int W = 0, H = 0, gx = 0, gy = 0, ntiles = 0;
@@ -123,52 +123,24 @@ ODGS_HD inline bool tile_major_pixel(const DeviceFrame& f, std::size_t p, int* t
   return *x < f.W && *y < f.H;
 }
 
-// 1. Projection, colour, tile rectangle (RasterEngine's step 1, without the pinhole early cull,
-// which changes no pixel).
+// 1. Projection, colour, tile rectangle (raster_tiles.h preprocess_gaussian, as RasterEngine's
+// step 1, without its pinhole early cull, which changes no pixel).
 struct PreprocessOp {
   DeviceFrame f;
   ODGS_HD void operator()(std::size_t i) const {
-    f.count[i] = 0;
-    f.visible[i] = 0;
-    f.radius_px[i] = 0, f.radius_sphere_px[i] = 0, f.latitude[i] = 0;
-    f.rect[i] = TileRect{};
-    Projected<float> p;
-    ProjectStatus s = project_gaussian(f.cam, f.mean + 3 * i, f.log_scale + 3 * i, f.quat + 4 * i, f.near, &p);
-    const float* shi = f.sh + static_cast<std::size_t>(kShFloats) * i;
-    const int nsh = 3 * (f.sh_degree + 1) * (f.sh_degree + 1);
-    if (s == ProjectStatus::kOk && (!std::isfinite(f.opacity[i]) || !all_finite(shi, nsh))) s = ProjectStatus::kNonFinite;
-    f.status[i] = static_cast<std::uint8_t>(s);
-    if (s == ProjectStatus::kNonFinite) return count_add(f.stats + kStNonFinite, 1u);
-    if (s == ProjectStatus::kNear) return count_add(f.stats + kStNear, 1u);
-    if (s == ProjectStatus::kDegenerate) return count_add(f.stats + kStDegenerate, 1u);
-    if (p.pole_clamped) count_add(f.stats + kStPole, 1u);
-    const float o = 1.0f / (1.0f + std::exp(-f.opacity[i]));
-    if (!(o >= float(kAlphaMin))) return;  // can never reach alpha >= 1/255: exact skip
-    float* q = f.rec + static_cast<std::size_t>(kDevRecStride) * i;
-    q[0] = p.u, q[1] = p.v, q[2] = p.conic[0], q[3] = p.conic[1], q[4] = p.conic[2], q[5] = o, q[9] = p.r;
-    float dir[3];
-    for (int k = 0; k < 3; ++k) dir[k] = (f.mean[3 * i + k] - f.cam.centre[k]) / p.r;
-    sh_to_color<float>(f.sh_degree, shi, dir, q + 6, &f.clamp_mask[i]);
-    const float sd_u = std::sqrt(p.cov2d[0]), sd_v = std::sqrt(p.cov2d[2]);
-    double ext_u = kExtentSigma * double(sd_u) + 0.01, ext_v = kExtentSigma * double(sd_v) + 0.01;
-    TileRect r;
-    if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, f.W, f.H, f.cam.erp, &r)) return;
-    if (r.count() > f.tile_cap) {
-      count_add(f.stats + kStCapped, 1u);
-      for (int it = 0; it < 64 && r.count() > f.tile_cap; ++it) {
-        const double fr = std::min(0.95, std::sqrt(double(f.tile_cap) / double(r.count())));
-        ext_u *= fr, ext_v *= fr;
-        if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, f.W, f.H, f.cam.erp, &r)) break;
-      }
-      if (r.count() > f.tile_cap || r.count() == 0) return;
-    }
-    f.rect[i] = r;
-    f.count[i] = static_cast<std::uint64_t>(r.count());
-    f.visible[i] = 1;
-    count_add(f.stats + kStVisible, 1u);
-    f.radius_px[i] = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
-    f.radius_sphere_px[i] = f.cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : f.radius_px[i];
-    f.latitude[i] = p.lat;
+    const GaussianFootprint fp = preprocess_gaussian(f.cam, f.g, i, f.sh_degree, f.near, f.tile_cap,
+                                                     f.rec + static_cast<std::size_t>(kDevRecStride) * i, &f.clamp_mask[i]);
+    f.status[i] = static_cast<std::uint8_t>(fp.status);
+    if (fp.status == ProjectStatus::kNonFinite) count_add(f.stats + kStNonFinite, 1u);
+    if (fp.status == ProjectStatus::kNear) count_add(f.stats + kStNear, 1u);
+    if (fp.status == ProjectStatus::kDegenerate) count_add(f.stats + kStDegenerate, 1u);
+    if (fp.pole_clamped) count_add(f.stats + kStPole, 1u);
+    if (fp.capped) count_add(f.stats + kStCapped, 1u);
+    f.rect[i] = fp.rect;
+    f.count[i] = static_cast<std::uint64_t>(fp.rect.count());
+    f.visible[i] = fp.rect.count() > 0 ? 1 : 0;
+    if (f.visible[i]) count_add(f.stats + kStVisible, 1u);
+    f.radius_px[i] = fp.radius_px, f.radius_sphere_px[i] = fp.radius_sphere_px, f.latitude[i] = fp.latitude;
   }
 };
 
@@ -271,7 +243,7 @@ struct GaussianBackwardOp {
     for (int k = 3 * (f.sh_degree + 1) * (f.sh_degree + 1); k < kShFloats; ++k) gsh[k] = 0.0f;
     const float* a = f.acc + static_cast<std::size_t>(kNumGradSlots) * i;
     Projected<float> p;
-    project_gaussian(f.cam, f.mean + 3 * i, f.log_scale + 3 * i, f.quat + 4 * i, f.near, &p, false);
+    project_gaussian(f.cam, f.g.mean + 3 * i, f.g.log_scale + 3 * i, f.g.quat + 4 * i, f.near, &p, false);
     const float dL_duv[2] = {a[kGu], a[kGv]};
     const float dL_dconic[3] = {a[kGa], a[kGb], a[kGc]};
     f.g_mean2d[2 * i] = dL_duv[0], f.g_mean2d[2 * i + 1] = dL_duv[1];
@@ -280,9 +252,9 @@ struct GaussianBackwardOp {
     const float o = f.rec[static_cast<std::size_t>(kDevRecStride) * i + 5];
     f.g_opacity[i] = a[kGop] * o * (1.0f - o);
     float dir[3];
-    for (int k = 0; k < 3; ++k) dir[k] = (f.mean[3 * i + k] - f.cam.centre[k]) / p.r;
+    for (int k = 0; k < 3; ++k) dir[k] = (f.g.mean[3 * i + k] - f.cam.centre[k]) / p.r;
     const float dL_drgb[3] = {a[kGr], a[kGg], a[kGbl]};
-    sh_to_color_vjp<float>(f.sh_degree, f.sh + static_cast<std::size_t>(kShFloats) * i, dir, p.r, f.clamp_mask[i], dL_drgb,
+    sh_to_color_vjp<float>(f.sh_degree, f.g.sh + static_cast<std::size_t>(kShFloats) * i, dir, p.r, f.clamp_mask[i], dL_drgb,
                            gsh, dm);
     for (int k = 0; k < 3; ++k) gp[k] = dm[k], gp[3 + k] = dL_dphi[k];
   }
@@ -325,7 +297,6 @@ class DevicePipeline {
 
   Exec x_;
   DeviceFrame f_;
-  bool with_depth_ = true, with_depth_sq_ = false, forwarded_ = false;
   Buf<float> mean_, log_scale_, quat_, opacity_, sh_, rec_, radius_, radius_sphere_, lat_;
   Buf<std::uint8_t> status_, clamp_, visible_;
   Buf<TileRect> rect_;
@@ -353,12 +324,11 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   f.tile_cap = std::max<std::int64_t>(1, static_cast<std::int64_t>(o.max_tile_fraction * f.ntiles));
   f.sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
   for (int c = 0; c < 3; ++c) f.bg[c] = o.background[c];
-  with_depth_ = o.render_depth;
-  with_depth_sq_ = o.render_depth && o.render_depth_sq;
   const std::size_t n = g.n;
-  f.mean = upload(&mean_, g.mean, 3 * n), f.log_scale = upload(&log_scale_, g.log_scale, 3 * n);
-  f.quat = upload(&quat_, g.quat, 4 * n), f.opacity = upload(&opacity_, g.opacity, n);
-  f.sh = upload(&sh_, g.sh, static_cast<std::size_t>(kShFloats) * n);
+  f.g.n = n, f.g.sh_degree = g.sh_degree;
+  f.g.mean = upload(&mean_, g.mean, 3 * n), f.g.log_scale = upload(&log_scale_, g.log_scale, 3 * n);
+  f.g.quat = upload(&quat_, g.quat, 4 * n), f.g.opacity = upload(&opacity_, g.opacity, n);
+  f.g.sh = upload(&sh_, g.sh, static_cast<std::size_t>(kShFloats) * n);
   f.rec = sized(&rec_, static_cast<std::size_t>(kDevRecStride) * n);
   f.status = sized(&status_, n), f.clamp_mask = sized(&clamp_, n), f.visible = sized(&visible_, n);
   f.rect = sized(&rect_, n);
@@ -386,8 +356,8 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   const std::size_t npix = static_cast<std::size_t>(f.W) * f.H;
   f.rgb = sized(&rgb_, 3 * npix), f.alpha = sized(&alpha_, npix), f.final_T = sized(&final_T_, npix);
   f.n_contrib = sized(&n_contrib_, npix), f.last = sized(&last_, npix);
-  f.depth = with_depth_ ? sized(&depth_, npix) : nullptr;
-  f.depth_sq = with_depth_sq_ ? sized(&depth_sq_, npix) : nullptr;
+  f.depth = o.render_depth ? sized(&depth_, npix) : nullptr;
+  f.depth_sq = o.render_depth && o.render_depth_sq ? sized(&depth_sq_, npix) : nullptr;
   f.median = o.render_median_depth ? sized(&median_, npix) : nullptr;
   x_.for_each(static_cast<std::size_t>(f.ntiles) * kPixelsPerTile, BlendOp{f});
 
@@ -409,18 +379,17 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   s.visible = st[kStVisible], s.culled_near = st[kStNear], s.culled_nonfinite = st[kStNonFinite];
   s.culled_degenerate = st[kStDegenerate], s.pole_clamped = st[kStPole], s.tile_capped = st[kStCapped];
   s.pairs_evaluated = st[kStPairs];
-  forwarded_ = true;
 }
 
 template <class Exec>
 void DevicePipeline<Exec>::backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha,
                                     const float* dL_ddepth, const float* dL_ddepth_sq, RasterGradsT<float>* grads) {
   DeviceFrame& f = f_;
-  if (!forwarded_ || g.n != f.n) throw std::invalid_argument("rasterizer backward: model size differs from the last forward");
+  if (f.W == 0 /* no forward yet */ || g.n != f.n) throw std::invalid_argument("rasterizer backward: model size differs from the last forward");
   if (f.cam.ref_erp_width > 0)
     throw std::logic_error("rasterizer backward: the last forward used RenderOptions::ref_erp_width (evaluation only)");
-  if (!with_depth_) dL_ddepth = nullptr;
-  if (dL_ddepth_sq && !with_depth_sq_)
+  if (!f.depth) dL_ddepth = nullptr;
+  if (dL_ddepth_sq && !f.depth_sq)
     throw std::logic_error("rasterizer backward: a depth_sq gradient needs a forward with RenderOptions::render_depth_sq");
   const std::size_t n = f.n, npix = static_cast<std::size_t>(f.W) * f.H;
   f.dL_drgb = dL_drgb ? upload(&dL_drgb_, dL_drgb, 3 * npix) : nullptr;

@@ -20,9 +20,6 @@ using raster::CameraParams;
 using raster::ProjectStatus;
 using raster::Projected;
 using raster::TileRect;
-using raster::tile_rect;
-using raster::footprint_radius_px;
-using raster::sphere_radius_px;
 using raster::depth_key;
 
 namespace {
@@ -381,7 +378,6 @@ void RasterEngine<T>::Impl::project(const GaussianSet<T>& g, RasterOutputT<T>* o
     ChunkStats& st = cstats[c];
     std::uint32_t* hist = &chunk_hist[c * ntiles];
     const std::size_t i0 = c * kChunk, i1 = std::min(n, i0 + kChunk);
-    Projected<T> p;
     for (std::size_t i = i0; i < i1; ++i) {
       rect[i] = TileRect{};
       // (Non-finite Gaussians take the full path, which counts them.)
@@ -391,63 +387,25 @@ void RasterEngine<T>::Impl::project(const GaussianSet<T>& g, RasterOutputT<T>* o
         status[i] = static_cast<std::uint8_t>(ProjectStatus::kOk);  // in front, outside the view: no tiles
         continue;
       }
-      ProjectStatus s = raster::project_gaussian(cam, g.mean + 3 * i, g.log_scale + 3 * i, g.quat + 4 * i, near, &p);
-      const T* shi = g.sh + static_cast<std::size_t>(kShFloats) * i;
-      if (s == ProjectStatus::kOk &&
-          (!std::isfinite(g.opacity[i]) || !raster::all_finite(shi, 3 * (sh_degree + 1) * (sh_degree + 1))))
-        s = ProjectStatus::kNonFinite;
-      status[i] = static_cast<std::uint8_t>(s);
-      if (s == ProjectStatus::kNonFinite) {
-        ++st.nonfinite;
-        continue;
-      }
-      if (s == ProjectStatus::kNear) {
-        ++st.nearc;
-        continue;
-      }
-      if (s == ProjectStatus::kDegenerate) {
-        ++st.degenerate;
-        continue;
-      }
-      if (p.pole_clamped) ++st.pole;
-      const T o = T(1) / (T(1) + std::exp(-g.opacity[i]));
-      if (!(o >= T(raster::kAlphaMin))) continue;  // can never reach alpha >= 1/255: exact skip
-      T* q = rec + static_cast<std::size_t>(kRecStride) * i;
-      q[0] = p.u, q[1] = p.v, q[2] = p.conic[0], q[3] = p.conic[1], q[4] = p.conic[2], q[5] = o;
-      q[9] = p.r;
-      // Where power >= kPowerMin: |d| <= sqrt(-2 kPowerMin Sigma_axis) (plus rounding margin).
-      const T sd_u = std::sqrt(p.cov2d[0]), sd_v = std::sqrt(p.cov2d[2]);  // per-axis sigma (pixels)
-      const T k_pmin = T(3.0 * 1.001);  // sqrt(-2 kPowerMin) with a rounding margin
-      q[10] = k_pmin * sd_u + T(0.01);
-      q[11] = k_pmin * sd_v + T(0.01);
-      T dir[3];
-      for (int k = 0; k < 3; ++k) dir[k] = (g.mean[3 * i + k] - cam.centre[k]) / p.r;
-      raster::sh_to_color<T>(sh_degree, shi, dir, q + 6, &clamp_mask[i]);
-      // Tiles: the bounding box of the footprint ellipse (raster::kPowerMin), plus rounding.
-      double ext_u = raster::kExtentSigma * double(sd_u) + 0.01;
-      double ext_v = raster::kExtentSigma * double(sd_v) + 0.01;
-      TileRect r;
-      if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, W, H, cam.erp, &r)) continue;
-      if (r.count() > tile_cap) {
-        ++st.capped;
-        for (int it = 0; it < 64 && r.count() > tile_cap; ++it) {
-          const double f = std::min(0.95, std::sqrt(double(tile_cap) / double(r.count())));
-          ext_u *= f, ext_v *= f;
-          if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, W, H, cam.erp, &r)) break;
-        }
-        if (r.count() > tile_cap || r.count() == 0) continue;
-      }
+      const raster::GaussianFootprint fp = raster::preprocess_gaussian(
+          cam, g, i, sh_degree, near, tile_cap, rec + static_cast<std::size_t>(kRecStride) * i, &clamp_mask[i]);
+      status[i] = static_cast<std::uint8_t>(fp.status);
+      st.nonfinite += fp.status == ProjectStatus::kNonFinite;
+      st.nearc += fp.status == ProjectStatus::kNear;
+      st.degenerate += fp.status == ProjectStatus::kDegenerate;
+      st.pole += fp.pole_clamped, st.capped += fp.capped;
+      const TileRect& r = fp.rect;
+      if (r.count() == 0) continue;
       rect[i] = r;
       ++st.visible;
       out->visible[i] = 1;
-      out->radius_px[i] = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
-      out->radius_sphere_px[i] = cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : out->radius_px[i];
-      out->latitude[i] = static_cast<float>(p.lat);
+      out->radius_px[i] = fp.radius_px;
+      out->radius_sphere_px[i] = fp.radius_sphere_px;
+      out->latitude[i] = fp.latitude;
       for (int ty = r.ty0; ty < r.ty0 + r.nty; ++ty)
         for (int k = 0, tx = r.tx0; k < r.ntx; ++k, tx = tx + 1 == gx ? 0 : tx + 1) ++hist[ty * gx + tx];
     }
   });
-
 }
 
 // 2. Offsets: slots (Gaussian-major) and tile lists (tile-major, chunk order).

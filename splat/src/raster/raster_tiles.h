@@ -7,8 +7,10 @@
 #include <cstdint>
 #include <cstring>
 
+#include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/projection.h"
 #include "odgs/splat/raster_types.h"
+#include "raster/raster_blend.h"
 
 namespace odgs::splat::raster {
 
@@ -95,6 +97,64 @@ ODGS_HD inline std::uint32_t depth_key(float d) {
   std::memcpy(&k, &d, 4);
   return k;  // d > 0: the bit pattern is monotonic
 #endif
+}
+
+// What preprocess_gaussian found; each backend counts and stores it its own way.
+struct GaussianFootprint {
+  ProjectStatus status = ProjectStatus::kOk;
+  bool pole_clamped = false;
+  bool capped = false;  // the tile count hit the cap (RenderOptions::max_tile_fraction)
+  TileRect rect;        // count() == 0: not drawn
+  float radius_px = 0, radius_sphere_px = 0, latitude = 0;
+};
+
+// The per-Gaussian step of every forward: projection, opacity, SH colour, footprint, tile
+// rectangle (shrunk about the mean to `tile_cap` tiles). Writes the blend record `q`
+// (u v A B C opacity r g b depth ex ey) and the SH clamp mask when the Gaussian can be drawn.
+// ex, ey: half-extents (pixels) of the region where power >= kPowerMin.
+template <typename T>
+ODGS_HD inline GaussianFootprint preprocess_gaussian(const CameraParams<T>& cam, const GaussianSet<T>& g, std::size_t i,
+                                                     int sh_degree, T near, std::int64_t tile_cap, T* q,
+                                                     std::uint8_t* clamp_mask) {
+  GaussianFootprint f;
+  Projected<T> p;
+  f.status = project_gaussian(cam, g.mean + 3 * i, g.log_scale + 3 * i, g.quat + 4 * i, near, &p);
+  const T* sh = g.sh + static_cast<std::size_t>(kShFloats) * i;
+  if (f.status == ProjectStatus::kOk &&
+      (!std::isfinite(g.opacity[i]) || !all_finite(sh, 3 * (sh_degree + 1) * (sh_degree + 1))))
+    f.status = ProjectStatus::kNonFinite;
+  if (f.status != ProjectStatus::kOk) return f;
+  f.pole_clamped = p.pole_clamped;
+  const T o = T(1) / (T(1) + std::exp(-g.opacity[i]));
+  if (!(o >= T(kAlphaMin))) return f;  // can never reach alpha >= 1/255: exact skip
+  q[0] = p.u, q[1] = p.v, q[2] = p.conic[0], q[3] = p.conic[1], q[4] = p.conic[2], q[5] = o;
+  q[9] = p.r;
+  // Where power >= kPowerMin: |d| <= sqrt(-2 kPowerMin Sigma_axis) (plus rounding margin).
+  const T sd_u = std::sqrt(p.cov2d[0]), sd_v = std::sqrt(p.cov2d[2]);  // per-axis sigma (pixels)
+  const T k_pmin = T(3.0 * 1.001);  // sqrt(-2 kPowerMin) with a rounding margin
+  q[10] = k_pmin * sd_u + T(0.01);
+  q[11] = k_pmin * sd_v + T(0.01);
+  T dir[3];
+  for (int k = 0; k < 3; ++k) dir[k] = (g.mean[3 * i + k] - cam.centre[k]) / p.r;
+  sh_to_color<T>(sh_degree, sh, dir, q + 6, clamp_mask);
+  // Tiles: the bounding box of the footprint ellipse (kPowerMin), plus rounding.
+  double ext_u = kExtentSigma * double(sd_u) + 0.01, ext_v = kExtentSigma * double(sd_v) + 0.01;
+  TileRect r;
+  if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, cam.width, cam.height, cam.erp, &r)) return f;
+  if (r.count() > tile_cap) {
+    f.capped = true;
+    for (int it = 0; it < 64 && r.count() > tile_cap; ++it) {
+      const double shrink = std::min(0.95, std::sqrt(double(tile_cap) / double(r.count())));
+      ext_u *= shrink, ext_v *= shrink;
+      if (!tile_rect(double(p.u), double(p.v), ext_u, ext_v, cam.width, cam.height, cam.erp, &r)) break;
+    }
+    if (r.count() > tile_cap || r.count() == 0) return f;
+  }
+  f.rect = r;
+  f.radius_px = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
+  f.radius_sphere_px = cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : f.radius_px;
+  f.latitude = static_cast<float>(p.lat);
+  return f;
 }
 
 }  // namespace odgs::splat::raster
