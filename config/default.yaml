@@ -59,6 +59,8 @@ train:
     near: 0.2                   # cull Gaussians closer than this radial distance, metres
     background: [0.0, 0.0, 0.0] # RGB in [0, 1]
     threads: 0                  # rasterizer threads; 0 = all cores
+    deterministic_backward: false # cuda only: gradients summed in a fixed order (the same bits every run, slower);
+                                # false = atomicAdd (last bits vary run to run). The cpu backend is always deterministic
     eval_dilation: centre       # evaluation / perspective renders: low-pass filter matched to the training pixels.
                                 # plain = 0.3 px^2 of the render camera; centre = one scale factor matched at the
                                 # image centres (splat matched_dilation); per_gaussian = for pinhole renders of an

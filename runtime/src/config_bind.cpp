@@ -148,6 +148,7 @@ void render_fields(V& v, C& c) {
   v("near", c.trainer.render.near);
   v("background", c.trainer.render.background);
   v("threads", c.trainer.render.threads);
+  v("deterministic_backward", c.trainer.render.deterministic_backward);
   v.choice("eval_dilation", c.trainer.eval_dilation, splat::parse_eval_dilation, {"plain", "centre", "per_gaussian"});
 }
 

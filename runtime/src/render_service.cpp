@@ -69,7 +69,13 @@ struct RenderService::Impl {
   // Rasterizers of finished renders, kept for the next: a fresh one pays its buffers' first
   // touch (bench_serve: 52 ms instead of 18 ms for 320x240 on 100k Gaussians). Each is used
   // by one render at a time.
-  std::vector<std::unique_ptr<splat::Rasterizer>> idle_rasterizers;
+  // Each also keeps the snapshot it rendered last resident (Rasterizer::keep_resident: on a
+  // device backend a map is uploaded once per revision, not once per request).
+  struct PooledRasterizer {
+    std::unique_ptr<splat::Rasterizer> rasterizer;
+    long long resident_revision = 0;  // 0: none
+  };
+  std::vector<PooledRasterizer> idle_rasterizers;
   std::atomic<std::uint64_t> n_requests{0}, n_errors{0};
   std::atomic<bool> listen_returned{false};
 
@@ -85,7 +91,7 @@ struct RenderService::Impl {
       impl_.slots_cv.wait(lock, [this] { return impl_.free_slots > 0; });
       --impl_.free_slots;
       if (!impl_.idle_rasterizers.empty()) {
-        rasterizer_ = std::move(impl_.idle_rasterizers.back());
+        pooled_ = std::move(impl_.idle_rasterizers.back());
         impl_.idle_rasterizers.pop_back();
       }
     }
@@ -93,21 +99,27 @@ struct RenderService::Impl {
       {
         std::lock_guard<std::mutex> lock(impl_.slots_mutex);
         ++impl_.free_slots;
-        if (rasterizer_ && keep) impl_.idle_rasterizers.push_back(std::move(rasterizer_));
+        if (pooled_.rasterizer && keep) impl_.idle_rasterizers.push_back(std::move(pooled_));
       }
       impl_.slots_cv.notify_one();
     }
     RasterizerLease(const RasterizerLease&) = delete;
     RasterizerLease& operator=(const RasterizerLease&) = delete;
     bool keep = true;  // false: its buffers are too large to hold between requests
-    splat::Rasterizer& rasterizer() {
-      if (!rasterizer_) rasterizer_ = splat::make_rasterizer(impl_.opt.backend);  // outside the lock
-      return *rasterizer_;
+    // A rasterizer holding `snapshot`'s model resident (a published snapshot never changes,
+    // and its revision names it).
+    splat::Rasterizer& rasterizer_for(const MapSnapshot& snapshot) {
+      if (!pooled_.rasterizer) pooled_.rasterizer = splat::make_rasterizer(impl_.opt.backend);  // outside the lock
+      if (pooled_.resident_revision != snapshot.revision) {
+        pooled_.rasterizer->keep_resident(&snapshot.model);
+        pooled_.resident_revision = snapshot.revision;
+      }
+      return *pooled_.rasterizer;
     }
 
    private:
     Impl& impl_;
-    std::unique_ptr<splat::Rasterizer> rasterizer_;
+    PooledRasterizer pooled_;
   };
 
   static void reply_error(httplib::Response& res, int status, const std::string& message) {
@@ -178,7 +190,7 @@ struct RenderService::Impl {
       RasterizerLease lease(*this);
       // A view past 2 Mpx leaves buffers of hundreds of MB: give them back with the rasterizer.
       lease.keep = std::int64_t(r.camera->width()) * r.camera->height() <= 2048 * 1024;
-      v = render_view(lease.rasterizer(), snapshot->model, *r.camera, r.T_wc, vo);
+      v = render_view(lease.rasterizer_for(*snapshot), snapshot->model, *r.camera, r.T_wc, vo);
     }
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     switch (r.output) {

@@ -279,8 +279,9 @@ struct Served {
   std::shared_ptr<MapPublisher> maps = std::make_shared<MapPublisher>();
   std::unique_ptr<RenderService> service;
   std::unique_ptr<httplib::Client> client;
-  explicit Served(int render_threads = 1) {
+  explicit Served(int render_threads = 1, const std::string& backend = "cpu") {
     RenderServiceOptions o;
+    o.backend = backend;
     o.port = 0;
     o.quiet = true;
     o.render_threads = render_threads;
@@ -407,10 +408,10 @@ TEST(RenderService, BadRequestsGetFourHundredsWithOneLine) {
   EXPECT_EQ(s.client->Get("/map")->status, 200);
 }
 
-TEST(RenderService, EveryAnswerComesFromOneWholeSnapshot) {
-  // A writer publishes walls of a colour that encodes their revision while readers render;
-  // each answer's colour must be the colour of the revision its header names.
-  Served s;
+// A writer publishes walls of a colour that encodes their revision while readers render;
+// each answer's colour must be the colour of the revision its header names.
+void answers_come_from_one_whole_snapshot(const std::string& backend) {
+  Served s(1, backend);
   auto colour_of = [](long long revision) { return static_cast<float>(revision % 8) / 8.0f + 0.05f; };
   s.maps->publish(wall(2.0f, 2.5f, 0.1f, colour_of(1), 0, 0), MapScale::kUnknown, "wall");
   std::atomic<bool> done{false};
@@ -437,6 +438,13 @@ TEST(RenderService, EveryAnswerComesFromOneWholeSnapshot) {
   writer.join();
   EXPECT_GE(revisions.size(), 2u);  // the answers did follow the writer
 }
+
+TEST(RenderService, EveryAnswerComesFromOneWholeSnapshot) { answers_come_from_one_whole_snapshot("cpu"); }
+
+// The device backend's program (run on the CPU here): its rasterizers keep the last rendered
+// snapshot resident on the device (Rasterizer::keep_resident), so a new revision, of the
+// same size and perhaps at the freed one's address, must still be uploaded.
+TEST(RenderService, AResidentMapIsReplacedWithEveryRevision) { answers_come_from_one_whole_snapshot("cuda-emulated"); }
 
 }  // namespace
 }  // namespace odgs::runtime

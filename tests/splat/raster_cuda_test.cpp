@@ -123,8 +123,8 @@ struct Tolerances {
   bool exact_image;  // images bit-identical
 };
 
-void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const CameraAt& view, const Tolerances& tol) {
-  const RenderOptions opt = all_outputs();
+void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const CameraAt& view, const Tolerances& tol,
+             const RenderOptions& opt = all_outputs()) {
   RenderOutput a, b;
   ref.forward(model, *view.camera, view.pose, opt, &a);
   dev.forward(model, *view.camera, view.pose, opt, &b);
@@ -178,6 +178,90 @@ TEST(RasterCudaProgram, ImagesEqualTheScalarCpuKernelAndGradientsAgree) {
   auto emu = make_emulated_cuda_rasterizer();
   EXPECT_EQ(emu->name(), "cuda-emulated");
   for (const CameraAt& v : views(128, 64)) compare(*cpu, *emu, model, v, Tolerances{0, 2e-5, true});
+}
+
+// The fixed-order backward (RenderOptions::deterministic_backward: per-tile tree sums, then
+// each Gaussian's tiles in order) against the CPU kernel's serial sums.
+TEST(RasterCudaProgram, FixedOrderBackwardAgreesWithTheCpuKernel) {
+  const GaussianModel model = hard_room(3000, 5);
+  auto cpu = make_cpu_rasterizer();
+  auto emu = make_emulated_cuda_rasterizer();
+  RenderOptions o = all_outputs();
+  o.deterministic_backward = true;
+  for (const CameraAt& v : views(128, 64)) compare(*cpu, *emu, model, v, Tolerances{0, 2e-5, true}, o);
+}
+
+// One tile holding 1500 faint, overlapping Gaussians: the tile programs stage its entries in
+// several batches (256 in the forward and the atomic backward, 4 in the fixed-order one) and
+// its pixels stop partway through a batch (transmittance below 1e-4 after about 450
+// entries). Images bit for bit, gradients to float rounding, both backward modes.
+TEST(RasterCudaProgram, ATileOfThousandsOfEntriesCrossesItsBatches) {
+  const std::size_t n = 1500;
+  Params<float> p;
+  p.resize(n);
+  p.sh_degree = 0;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    // In front of the camera (+z, the ERP centre), 2..4 m away, spread over a few pixels.
+    p.mean[3 * i] = 0.02f * U(rng), p.mean[3 * i + 1] = 0.02f * U(rng), p.mean[3 * i + 2] = 3.0f + U(rng);
+    for (int k = 0; k < 3; ++k) p.log_scale[3 * i + k] = std::log(0.05f + 0.02f * U(rng));
+    p.quat[4 * i] = 1.0f, p.quat[4 * i + 1] = 0.3f * U(rng);
+    p.opacity[i] = std::log(0.03f / 0.97f) + 0.5f * U(rng);  // logit: alpha about 0.02-0.05
+    for (int c = 0; c < 3; ++c) p.sh[kShFloats * i + c] = U(rng);
+  }
+  const GaussianModel model = p.to_model();
+  const Equirectangular cam(128, 64);
+  auto cpu = make_cpu_rasterizer();
+  RenderOutput a;
+  cpu->forward(model, cam, Pose(), all_outputs(), &a);
+  int most = 0;
+  for (int c : a.n_contrib) most = std::max(most, c);
+  std::printf("[ info ] up to %d of %zu entries blended at a pixel\n", most, n);
+  ASSERT_GT(most, 300) << "the scene should blend more than one batch of entries at a pixel";
+  ASSERT_LT(most, 1400) << "the scene should stop its pixels before the tile's last entry";
+  for (bool fixed_order : {false, true}) {
+    auto emu = make_emulated_cuda_rasterizer();
+    RenderOptions o = all_outputs();
+    o.deterministic_backward = fixed_order;
+    CameraAt v{std::make_unique<Equirectangular>(128, 64), Pose()};
+    SCOPED_TRACE(fixed_order ? "fixed order" : "atomics");
+    compare(*cpu, *emu, model, v, Tolerances{0, 2e-5, true}, o);
+  }
+}
+
+// keep_resident: the model goes to the device once; later forwards of it do not copy it
+// (shown by changing it behind the promise: the render stays the old one), a forward of
+// another model in between puts that one there, and the resident one comes back.
+TEST(RasterCudaProgram, AResidentModelIsUploadedOnce) {
+  GaussianModel a = hard_room(800, 3);
+  const GaussianModel b = hard_room(900, 4);
+  const Equirectangular cam(64, 32);
+  RenderOptions o;
+  o.kernel = BlendKernel::kScalar;
+  auto cpu = make_cpu_rasterizer();
+  auto emu = make_emulated_cuda_rasterizer();
+  RenderOutput ref_a, ref_b, out;
+  cpu->forward(a, cam, Pose(), o, &ref_a);
+  cpu->forward(b, cam, Pose(), o, &ref_b);
+  emu->keep_resident(&a);
+  emu->forward(a, cam, Pose(), o, &out);
+  EXPECT_EQ(out.rgb, ref_a.rgb);
+  const GaussianModel a_before = a;
+  for (float& x : a.sh) x = -x;  // breaks the promise: the device keeps the old colours
+  emu->forward(a, cam, Pose(), o, &out);
+  EXPECT_EQ(out.rgb, ref_a.rgb) << "the resident model was uploaded again";
+  emu->forward(b, cam, Pose(), o, &out);  // another model: uploaded
+  EXPECT_EQ(out.rgb, ref_b.rgb);
+  emu->forward(a, cam, Pose(), o, &out);  // the resident one again: uploaded again (b was there)
+  RenderOutput ref_changed;
+  cpu->forward(a, cam, Pose(), o, &ref_changed);
+  EXPECT_EQ(out.rgb, ref_changed.rgb);
+  EXPECT_NE(out.rgb, ref_a.rgb);
+  emu->keep_resident(nullptr);
+  a = a_before;
+  emu->forward(a, cam, Pose(), o, &out);  // not resident any more: every forward uploads
+  EXPECT_EQ(out.rgb, ref_a.rgb);
 }
 
 TEST(RasterCudaProgram, ARenderWithoutDepthOutputsAndAnEmptyModel) {
@@ -249,6 +333,34 @@ TEST(RasterCudaDevice, MatchesTheCpuBackendOnRealisticScenes) {
   auto gpu = make_rasterizer("cuda");
   std::printf("[ info ] %s against %s\n", gpu->name().c_str(), cpu->name().c_str());
   for (const CameraAt& v : views(512, 256)) compare(*cpu, *gpu, model, v, Tolerances{1e-4, 1e-3, false});
+}
+
+// On the GPU, the fixed-order backward: the same gradients bit for bit on every run (the
+// atomics' order varies), and as close to the CPU's as the atomics.
+TEST(RasterCudaDevice, FixedOrderBackwardIsTheSameEveryRun) {
+  if (skip_without_cuda()) GTEST_SKIP() << "CUDA backend not usable here: " << cuda_unavailable_reason();
+  const GaussianModel model = hard_room(100000, 17);
+  auto cpu = make_cpu_rasterizer();
+  auto gpu = make_rasterizer("cuda");
+  RenderOptions o = all_outputs();
+  o.deterministic_backward = true;
+  const std::vector<CameraAt> vs = views(512, 256);
+  for (const CameraAt& v : vs) compare(*cpu, *gpu, model, v, Tolerances{1e-4, 1e-3, false}, o);
+  const CameraAt& v = vs[1];
+  RenderOutput out;
+  GaussianGradients g[2];
+  for (int run = 0; run < 2; ++run) {
+    gpu->forward(model, *v.camera, v.pose, o, &out);
+    const LossGrads loss = random_loss(static_cast<std::size_t>(out.width) * out.height, 5);
+    gpu->backward(model, loss.view(), &g[run]);
+  }
+  EXPECT_EQ(g[0].mean, g[1].mean);
+  EXPECT_EQ(g[0].log_scale, g[1].log_scale);
+  EXPECT_EQ(g[0].quat, g[1].quat);
+  EXPECT_EQ(g[0].opacity, g[1].opacity);
+  EXPECT_EQ(g[0].sh, g[1].sh);
+  EXPECT_EQ(g[0].mean2d_px, g[1].mean2d_px);
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(g[0].pose[k], g[1].pose[k]);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -28,6 +28,32 @@ __global__ void for_each_kernel(std::size_t n, Op op) {
   if (i < n) op(i);
 }
 
+// A tile program (raster_device_pipeline.h): one block of kPixelsPerTile threads per tile.
+template <class Op>
+__global__ void __launch_bounds__(kPixelsPerTile) tile_kernel(Op op) {
+  __shared__ typename Op::Shared sh;
+  typename Op::Thread th;
+  const int tile = static_cast<int>(blockIdx.x), t = static_cast<int>(threadIdx.x);
+  op.begin(tile, t, th);
+  const int nb = op.batches(tile);
+  for (int b = 0; b < nb; ++b) {
+    __syncthreads();  // the previous batch is read by every thread
+    op.load(tile, b, t, sh);
+    __syncthreads();
+    const int active = op.run(tile, b, t, th, sh) ? 1 : 0;
+    if constexpr (Op::kReduceRows > 0) {
+      for (int s = kPixelsPerTile / 2; s > 0; s /= 2) {
+        __syncthreads();
+        reduce_rows_step(sh.rows, Op::kReduceRows, s, t);
+      }
+      __syncthreads();
+      op.commit(tile, b, t, sh);
+    }
+    if (__syncthreads_count(active) == 0) break;
+  }
+  op.end(tile, t, th);
+}
+
 struct CudaExec {
   template <class T>
   struct Buffer {
@@ -57,6 +83,13 @@ struct CudaExec {
     if (blocks > static_cast<std::size_t>(INT_MAX)) throw std::runtime_error("cuda: launch larger than the grid limit");
     for_each_kernel<<<static_cast<unsigned>(blocks), kBlock>>>(n, op);
     check(cudaGetLastError(), "kernel launch");
+  }
+
+  template <class Op>
+  void for_each_tile(int ntiles, const Op& op) {
+    if (ntiles <= 0) return;
+    tile_kernel<<<static_cast<unsigned>(ntiles), kPixelsPerTile>>>(op);
+    check(cudaGetLastError(), "tile kernel launch");
   }
 
   void exclusive_scan(const std::uint64_t* in, std::uint64_t* out, std::size_t n) {

@@ -99,79 +99,110 @@ struct PixelBlend {
   std::int32_t evaluated = 0;                 // entries looked at (the pairs statistic)
 };
 
+// One entry j of a pixel's front-to-back blend, read from `e` at index `at` (the same as j
+// except where a tile's entries are staged in batches, as in the CUDA tile program). Returns
+// false when the pixel stops at this entry (it would take the transmittance below 1e-4): the
+// pixel's blend ends there. r->Tr is the running transmittance (1 at the start).
+template <typename T, class E>
+ODGS_HD inline bool blend_entry_forward(const E& e, int at, int j, T fx, T fy, T wrap_w, PixelBlend<T>* r) {
+  const T dx = wrap_dx(e.u(at) - fx, wrap_w), dy = e.v(at) - fy;
+  const T power = T(-0.5) * (e.ca(at) * dx * dx + e.cc(at) * dy * dy) - e.cb(at) * dx * dy;
+  if (power > T(0) || power < T(kPowerMin)) return true;
+  const T araw = e.op(at) * std::exp(power);
+  const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+  if (alpha < T(kAlphaMin)) return true;
+  const T Tr = r->Tr;
+  const T test = Tr * (T(1) - alpha);
+  if (test < T(kTransmittanceMin)) return false;
+  const T w = alpha * Tr;
+  for (int c = 0; c < 3; ++c) r->C[c] += w * e.col(at, c);
+  const T z = e.depth(at);
+  r->D += w * z;
+  r->D2 += w * z * z;
+  if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) r->M = z;
+  r->Tr = test;
+  r->last = j + 1;
+  ++r->count;
+  return true;
+}
+
 template <typename T, class E>
 ODGS_HD inline void blend_pixel_forward(const E& e, int n, T fx, T fy, T wrap_w, PixelBlend<T>* r) {
-  T Tr = 1;
   int j = 0;
-  for (; j < n; ++j) {
-    const T dx = wrap_dx(e.u(j) - fx, wrap_w), dy = e.v(j) - fy;
-    const T power = T(-0.5) * (e.ca(j) * dx * dx + e.cc(j) * dy * dy) - e.cb(j) * dx * dy;
-    if (power > T(0) || power < T(kPowerMin)) continue;
-    const T araw = e.op(j) * std::exp(power);
-    const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
-    if (alpha < T(kAlphaMin)) continue;
-    const T test = Tr * (T(1) - alpha);
-    if (test < T(kTransmittanceMin)) {
+  for (; j < n; ++j)
+    if (!blend_entry_forward(e, j, j, fx, fy, wrap_w, r)) {
       ++j;
       break;
     }
-    const T w = alpha * Tr;
-    for (int c = 0; c < 3; ++c) r->C[c] += w * e.col(j, c);
-    const T z = e.depth(j);
-    r->D += w * z;
-    r->D2 += w * z * z;
-    if (Tr >= T(kMedianTransmittance) && test < T(kMedianTransmittance)) r->M = z;
-    Tr = test;
-    r->last = j + 1;
-    ++r->count;
-  }
   r->evaluated = j;
-  r->Tr = Tr;
 }
 
-// Back-to-front replay of one pixel (3DGS): calls sink(j, slot, value) for every gradient
-// slot (GradSlot) of entry j the pixel contributes to. dLc: dL/d(pixel colour), dLA / dLD /
-// dLD2: of its alpha, expected depth and second depth moment.
+// A pixel's back-to-front replay state (3DGS): its output gradients and what lies behind the
+// entry being replayed.
+template <typename T>
+struct PixelReplay {
+  T dLc[3], dLA, dLD, dLD2;  // dL/d(pixel colour), of its alpha, expected depth, second depth moment
+  T kk;                      // T_final (dLA - bg . dLc): the background's and the alpha image's share
+  T Tr;                      // transmittance in front of the entry last replayed (T_final at the start)
+  T acc[3] = {0, 0, 0}, accD = 0, accD2 = 0;  // colour and depth moments blended behind it
+};
+
+template <typename T>
+ODGS_HD inline PixelReplay<T> begin_pixel_replay(T T_final, const T* dLc, T dLA, T dLD, T dLD2, const T* bg) {
+  PixelReplay<T> s;
+  for (int c = 0; c < 3; ++c) s.dLc[c] = dLc[c];
+  s.dLA = dLA, s.dLD = dLD, s.dLD2 = dLD2;
+  // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
+  // dA/dalpha_j = T_final / (1 - alpha_j).
+  s.kk = T_final * (dLA - (bg[0] * dLc[0] + bg[1] * dLc[1] + bg[2] * dLc[2]));
+  s.Tr = T_final;
+  return s;
+}
+
+// Replay of entry j (read from `e` at `at`, see blend_entry_forward): calls sink(j, slot, value)
+// for every gradient slot (GradSlot) of entry j the pixel contributes to.
+template <typename T, class E, class Sink>
+ODGS_HD inline void blend_entry_backward(const E& e, int at, int j, T fx, T fy, T wrap_w, PixelReplay<T>* s, Sink& sink) {
+  const T dx = wrap_dx(e.u(at) - fx, wrap_w), dy = e.v(at) - fy;
+  const T ca = e.ca(at), cb = e.cb(at), cc = e.cc(at);
+  const T power = T(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy;
+  if (power > T(0) || power < T(kPowerMin)) return;
+  const T G = std::exp(power);
+  const T araw = e.op(at) * G;
+  const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
+  if (alpha < T(kAlphaMin)) return;
+  const T om = T(1) - alpha, inv_om = T(1) / om;
+  const T Tj = s->Tr * inv_om;
+  const T w = alpha * Tj;
+  const T* dLc = s->dLc;
+  const T col[3] = {e.col(at, 0), e.col(at, 1), e.col(at, 2)};
+  sink(j, kGr, w * dLc[0]), sink(j, kGg, w * dLc[1]), sink(j, kGbl, w * dLc[2]);
+  const T z = e.depth(at);
+  sink(j, kGdepth, w * (s->dLD + T(2) * z * s->dLD2));
+  T dal = (col[0] - s->acc[0]) * dLc[0] + (col[1] - s->acc[1]) * dLc[1] + (col[2] - s->acc[2]) * dLc[2] +
+          (z - s->accD) * s->dLD + (z * z - s->accD2) * s->dLD2;
+  dal = dal * Tj + s->kk * inv_om;
+  for (int c = 0; c < 3; ++c) s->acc[c] = alpha * col[c] + om * s->acc[c];
+  s->accD = alpha * z + om * s->accD;
+  s->accD2 = alpha * z * z + om * s->accD2;
+  s->Tr = Tj;
+  if (araw < T(kAlphaMax)) {
+    const T dpow = alpha * dal;
+    sink(j, kGop, G * dal);
+    sink(j, kGu, dpow * -(ca * dx + cb * dy));
+    sink(j, kGv, dpow * -(cc * dy + cb * dx));
+    sink(j, kGa, dpow * T(-0.5) * dx * dx);
+    sink(j, kGb, dpow * -(dx * dy));
+    sink(j, kGc, dpow * T(-0.5) * dy * dy);
+  }
+}
+
+// Back-to-front replay of one pixel over its entries [0, last).
 template <typename T, class E, class Sink>
 ODGS_HD inline void blend_pixel_backward(const E& e, int last, T fx, T fy, T wrap_w, T T_final, const T* dLc, T dLA,
                                          T dLD, T dLD2, const T* bg, Sink& sink) {
-  // Background and alpha image: dC/dalpha_j = -T_final bg / (1 - alpha_j),
-  // dA/dalpha_j = T_final / (1 - alpha_j).
-  const T kk = T_final * (dLA - (bg[0] * dLc[0] + bg[1] * dLc[1] + bg[2] * dLc[2]));
-  T Tr = T_final, acc[3] = {0, 0, 0}, accD = 0, accD2 = 0;
-  for (int j = last - 1; j >= 0; --j) {
-    const T dx = wrap_dx(e.u(j) - fx, wrap_w), dy = e.v(j) - fy;
-    const T ca = e.ca(j), cb = e.cb(j), cc = e.cc(j);
-    const T power = T(-0.5) * (ca * dx * dx + cc * dy * dy) - cb * dx * dy;
-    if (power > T(0) || power < T(kPowerMin)) continue;
-    const T G = std::exp(power);
-    const T araw = e.op(j) * G;
-    const T alpha = araw < T(kAlphaMax) ? araw : T(kAlphaMax);
-    if (alpha < T(kAlphaMin)) continue;
-    const T om = T(1) - alpha, inv_om = T(1) / om;
-    const T Tj = Tr * inv_om;
-    const T w = alpha * Tj;
-    const T col[3] = {e.col(j, 0), e.col(j, 1), e.col(j, 2)};
-    sink(j, kGr, w * dLc[0]), sink(j, kGg, w * dLc[1]), sink(j, kGbl, w * dLc[2]);
-    const T z = e.depth(j);
-    sink(j, kGdepth, w * (dLD + T(2) * z * dLD2));
-    T dal = (col[0] - acc[0]) * dLc[0] + (col[1] - acc[1]) * dLc[1] + (col[2] - acc[2]) * dLc[2] +
-            (z - accD) * dLD + (z * z - accD2) * dLD2;
-    dal = dal * Tj + kk * inv_om;
-    for (int c = 0; c < 3; ++c) acc[c] = alpha * col[c] + om * acc[c];
-    accD = alpha * z + om * accD;
-    accD2 = alpha * z * z + om * accD2;
-    Tr = Tj;
-    if (araw < T(kAlphaMax)) {
-      const T dpow = alpha * dal;
-      sink(j, kGop, G * dal);
-      sink(j, kGu, dpow * -(ca * dx + cb * dy));
-      sink(j, kGv, dpow * -(cc * dy + cb * dx));
-      sink(j, kGa, dpow * T(-0.5) * dx * dx);
-      sink(j, kGb, dpow * -(dx * dy));
-      sink(j, kGc, dpow * T(-0.5) * dy * dy);
-    }
-  }
+  PixelReplay<T> s = begin_pixel_replay(T_final, dLc, dLA, dLD, dLD2, bg);
+  for (int j = last - 1; j >= 0; --j) blend_entry_backward(e, j, j, fx, fy, wrap_w, &s, sink);
 }
 
 // ---------------------------------------------------------------------------------------

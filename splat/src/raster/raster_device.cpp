@@ -21,10 +21,19 @@ class DeviceRasterizer final : public Rasterizer {
     raster::CameraParams<float> cam = make_camera_params<float>(camera, T_wc);
     configure_camera(options, &cam);
     swap_image_buffers(out, &tmp_);
-    engine_->forward(view_of(model), cam, options, &tmp_);
+    // The resident model is uploaded by the first forward after keep_resident and reused after.
+    const bool reuse = &model == resident_ && resident_uploaded_;
+    resident_uploaded_ = false;  // until this forward has put `model` on the device
+    engine_->forward(view_of(model), cam, options, &tmp_, reuse);
+    resident_uploaded_ = &model == resident_;
     swap_image_buffers(out, &tmp_);
     out->width = tmp_.width, out->height = tmp_.height;
     out->stats = tmp_.stats;
+  }
+
+  void keep_resident(const GaussianModel* model) override {
+    resident_ = model;
+    resident_uploaded_ = false;
   }
 
   void backward(const GaussianModel& model, const ImageGradients& dL, GaussianGradients* grads) override {
@@ -37,6 +46,8 @@ class DeviceRasterizer final : public Rasterizer {
   std::unique_ptr<raster::DeviceEngine> engine_;
   RasterOutputT<float> tmp_;
   RasterGradsT<float> g_;
+  const GaussianModel* resident_ = nullptr;  // keep_resident's model
+  bool resident_uploaded_ = false;           // the device's copy of the model is resident_'s
 };
 
 }  // namespace

@@ -17,9 +17,10 @@ class DeviceEngine {
   virtual ~DeviceEngine() = default;
   virtual std::string name() const = 0;
   // `cam` carries the render options' dilation and reference filter already
-  // (configure_camera in raster_engine.h).
+  // (configure_camera in raster_engine.h). reuse_model: `g` is the model the last forward
+  // uploaded, unchanged since (Rasterizer::keep_resident): it is not uploaded again.
   virtual void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& options,
-                       RasterOutputT<float>* out) = 0;
+                       RasterOutputT<float>* out, bool reuse_model = false) = 0;
   virtual void backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha, const float* dL_ddepth,
                         const float* dL_ddepth_sq, RasterGradsT<float>* grads) = 0;
 };

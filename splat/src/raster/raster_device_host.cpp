@@ -2,6 +2,7 @@
 // backend), and the CUDA entry points of a build without the toolkit.
 #include <algorithm>
 #include <cstring>
+#include <memory>
 #include <numeric>
 #include <stdexcept>
 #include <vector>
@@ -25,6 +26,29 @@ struct HostExec {
   template <class Op>
   void for_each(std::size_t n, const Op& op) {
     for (std::size_t i = 0; i < n; ++i) op(i);
+  }
+  // raster_device_pipeline.h's tile programs, one tile after the other, the block's threads
+  // one after the other between its synchronisation points.
+  template <class Op>
+  void for_each_tile(int ntiles, const Op& op) {
+    std::vector<typename Op::Thread> th(kPixelsPerTile);
+    const auto sh = std::make_unique<typename Op::Shared>();
+    for (int tile = 0; tile < ntiles; ++tile) {
+      for (int t = 0; t < kPixelsPerTile; ++t) op.begin(tile, t, th[t]);
+      const int nb = op.batches(tile);
+      for (int b = 0; b < nb; ++b) {
+        for (int t = 0; t < kPixelsPerTile; ++t) op.load(tile, b, t, *sh);
+        int active = 0;
+        for (int t = 0; t < kPixelsPerTile; ++t) active += op.run(tile, b, t, th[t], *sh) ? 1 : 0;
+        if constexpr (Op::kReduceRows > 0) {
+          for (int s = kPixelsPerTile / 2; s > 0; s /= 2)
+            for (int t = 0; t < s; ++t) reduce_rows_step(sh->rows, Op::kReduceRows, s, t);
+          for (int t = 0; t < kPixelsPerTile; ++t) op.commit(tile, b, t, *sh);
+        }
+        if (active == 0) break;
+      }
+      for (int t = 0; t < kPixelsPerTile; ++t) op.end(tile, t, th[t]);
+    }
   }
   void exclusive_scan(const std::uint64_t* in, std::uint64_t* out, std::size_t n) {
     std::uint64_t sum = 0;

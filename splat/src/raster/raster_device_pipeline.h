@@ -10,15 +10,22 @@
 // Forward: per-Gaussian preprocessing (projection, SH colour, tile rectangle with the seam
 // wrap and the tile cap) -> exclusive scan of the tile counts -> one (tile << 32 | depth)
 // key per (tile, Gaussian) -> stable radix sort (ties keep index order, as on the CPU) ->
-// tile ranges -> per-pixel front-to-back blend, pixels in tile-major order (a thread block
-// of 256 is one 16x16 tile, its threads read the same entries).
-// Backward: per-pixel back-to-front replay adding every entry's gradient slots into
-// per-Gaussian accumulators (atomics on the device: the order of the additions, and so the
-// last bits, vary from run to run; HostExec is serial and deterministic) -> per-Gaussian
-// chain (projection, SH, opacity) -> per-Gaussian pose terms, summed by the host in index
-// order in double.
+// tile ranges -> per-tile front-to-back blend: a tile program (below), one block of 256
+// threads = one 16x16 tile, stages its entries in shared memory a batch of 256 at a time and
+// stops when every pixel of the tile has (early termination).
+// Backward: per-tile back-to-front replay, batches staged from the tile's last blended entry
+// down, in one of two modes (RenderOptions::deterministic_backward):
+//   atomics (default): every pixel adds its entries' gradient slots into per-Gaussian
+//     accumulators with atomicAdd: the order of the additions, and so the last bits, vary
+//     from run to run on the device;
+//   fixed order: per batch of kFixedOrderBatch entries the block sums its 256 pixels'
+//     contributions by a fixed tree in shared memory into one slot row per (tile, entry),
+//     then every Gaussian sums its entries in emission order (tile rows, seam wrap): the
+//     same bits every run, for more synchronisation and total x kNumGradSlots floats.
+// HostExec runs both serially (deterministic either way). Then the per-Gaussian chain
+// (projection, SH, opacity) and per-Gaussian pose terms, summed by the host in index order
+// in double.
 #include <algorithm>
-#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -26,102 +33,15 @@
 #include <string>
 #include <vector>
 
-#if defined(__CUDACC__)
-#include <cooperative_groups.h>
-#include <cooperative_groups/reduce.h>
-#endif
-
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/projection.h"
 #include "odgs/splat/raster_types.h"
-#include "raster/raster_blend.h"
 #include "raster/raster_device.h"
+#include "raster/raster_device_blend.h"
+#include "raster/raster_device_frame.h"
 #include "raster/raster_tiles.h"
 
 namespace odgs::splat::raster {
-
-ODGS_HD inline void atomic_add(float* p, float v) {
-#if defined(__CUDA_ARCH__)
-  atomicAdd(p, v);
-#else
-  *p += v;
-#endif
-}
-// A statistics counter: every thread of a grid adds to the same few addresses, so on the
-// device the active threads of a warp sum first and one of them adds (warp-aggregated).
-ODGS_HD inline void count_add(unsigned long long* p, unsigned v) {
-#if defined(__CUDA_ARCH__)
-  namespace cg = cooperative_groups;
-  const cg::coalesced_group g = cg::coalesced_threads();
-  const unsigned sum = cg::reduce(g, v, cg::plus<unsigned>());
-  if (g.thread_rank() == 0) atomicAdd(p, static_cast<unsigned long long>(sum));
-#else
-  *p += v;
-#endif
-}
-
-// Per-Gaussian record read by the blend: u v A B C opacity r g b depth.
-constexpr int kDevRecStride = 16;
-constexpr int kPixelsPerTile = kTileSize * kTileSize;
-enum DevStat : int { kStVisible = 0, kStNear, kStNonFinite, kStDegenerate, kStPole, kStCapped, kStPairs, kNumDevStats };
-
-// Everything a step reads or writes: executor memory and scalars, copied by value into every
-// functor (and so into every kernel's parameters).
-struct DeviceFrame {
-  std::size_t n = 0;
-  GaussianSet<float> g;  // the model, in executor memory
-  int sh_degree = 0;     // g.sh_degree clamped to [0, kMaxShDegree]
-  CameraParams<float> cam;
-  float near = 0.2f;
-  int W = 0, H = 0, gx = 0, gy = 0, ntiles = 0;
-  std::int64_t tile_cap = 1;
-  float bg[3] = {0, 0, 0};
-  // Per Gaussian.
-  float* rec = nullptr;
-  std::uint8_t *status = nullptr, *clamp_mask = nullptr, *visible = nullptr;
-  TileRect* rect = nullptr;
-  std::uint64_t *count = nullptr, *offset = nullptr;  // n + 1 each
-  float *radius_px = nullptr, *radius_sphere_px = nullptr, *latitude = nullptr;
-  unsigned long long* stats = nullptr;  // kNumDevStats
-  // (tile, Gaussian) entries, sorted by key.
-  std::uint64_t total = 0;
-  std::uint64_t* keys = nullptr;
-  std::uint32_t* vals = nullptr;                               // Gaussian index
-  std::uint32_t *tile_start = nullptr, *tile_end = nullptr;  // ntiles each
-  // Per pixel (row-major). depth / depth_sq / median may be null (not requested).
-  float *rgb = nullptr, *alpha = nullptr, *depth = nullptr, *depth_sq = nullptr, *median = nullptr;
-  std::int32_t *n_contrib = nullptr, *last = nullptr;
-  float* final_T = nullptr;
-  // Backward.
-  const float *dL_drgb = nullptr, *dL_dalpha = nullptr, *dL_ddepth = nullptr, *dL_ddepth_sq = nullptr;
-  float* acc = nullptr;  // n x kNumGradSlots
-  float *g_mean = nullptr, *g_log_scale = nullptr, *g_quat = nullptr, *g_opacity = nullptr, *g_sh = nullptr;
-  float *g_mean2d = nullptr, *g_pose = nullptr;  // g_pose: per Gaussian dL/dmean (world) then dL/dphi
-};
-
-// A pixel's tile entries, read through the sorted Gaussian indices.
-struct RecordEntries {
-  const float* rec;
-  const std::uint32_t* idx;  // the tile's first entry
-  ODGS_HD const float* r(int j) const { return rec + static_cast<std::size_t>(kDevRecStride) * idx[j]; }
-  ODGS_HD float u(int j) const { return r(j)[0]; }
-  ODGS_HD float v(int j) const { return r(j)[1]; }
-  ODGS_HD float ca(int j) const { return r(j)[2]; }
-  ODGS_HD float cb(int j) const { return r(j)[3]; }
-  ODGS_HD float cc(int j) const { return r(j)[4]; }
-  ODGS_HD float op(int j) const { return r(j)[5]; }
-  ODGS_HD float col(int j, int c) const { return r(j)[6 + c]; }
-  ODGS_HD float depth(int j) const { return r(j)[9]; }
-};
-
-// Pixel of a tile-major index; false past the image's right / bottom border.
-ODGS_HD inline bool tile_major_pixel(const DeviceFrame& f, std::size_t p, int* tile, int* x, int* y) {
-  *tile = static_cast<int>(p / kPixelsPerTile);
-  const int q = static_cast<int>(p % kPixelsPerTile);
-  *x = (*tile % f.gx) * kTileSize + q % kTileSize;
-  *y = (*tile / f.gx) * kTileSize + q / kTileSize;
-  return *x < f.W && *y < f.H;
-}
 
 // 1. Projection, colour, tile rectangle (raster_tiles.h preprocess_gaussian, as RasterEngine's
 // step 1, without its pinhole early cull, which changes no pixel).
@@ -155,8 +75,19 @@ struct EmitOp {
     for (int ty = r.ty0; ty < r.ty0 + r.nty; ++ty)
       for (int k = 0, tx = r.tx0; k < r.ntx; ++k, tx = tx + 1 == f.gx ? 0 : tx + 1, ++pos) {
         f.keys[pos] = (static_cast<std::uint64_t>(ty * f.gx + tx) << 32) | key_depth;
-        f.vals[pos] = static_cast<std::uint32_t>(i);
+        f.sorted_pos[pos] = static_cast<std::uint32_t>(pos);
+        f.gauss_of_pos[pos] = static_cast<std::uint32_t>(i);
       }
+  }
+};
+
+// 2b. After the sort: each sorted entry's Gaussian, and each emitted entry's sorted index.
+struct SortedIndexOp {
+  DeviceFrame f;
+  ODGS_HD void operator()(std::size_t k) const {
+    const std::uint32_t p = f.sorted_pos[k];
+    f.entry_gauss[k] = f.gauss_of_pos[p];
+    f.inv_pos[p] = static_cast<std::uint32_t>(k);
   }
 };
 
@@ -170,59 +101,7 @@ struct RangesOp {
   }
 };
 
-// 4. Front-to-back blend of one pixel.
-struct BlendOp {
-  DeviceFrame f;
-  ODGS_HD void operator()(std::size_t p) const {
-    int tile, x, y;
-    if (!tile_major_pixel(f, p, &tile, &x, &y)) return;
-    const std::uint32_t b = f.tile_start[tile], e = f.tile_end[tile];
-    const RecordEntries entries{f.rec, f.vals + b};
-    PixelBlend<float> r;
-    blend_pixel_forward(entries, static_cast<int>(e - b), float(x) + 0.5f, float(y) + 0.5f,
-                        f.cam.erp ? float(f.W) : 0.0f, &r);
-    const std::size_t i = static_cast<std::size_t>(y) * f.W + x;
-    for (int c = 0; c < 3; ++c) f.rgb[3 * i + c] = r.C[c] + r.Tr * f.bg[c];
-    f.alpha[i] = 1.0f - r.Tr;
-    if (f.depth) f.depth[i] = r.D;
-    if (f.depth_sq) f.depth_sq[i] = r.D2;
-    if (f.median) f.median[i] = r.M;
-    f.n_contrib[i] = r.count;
-    f.last[i] = r.last;
-    f.final_T[i] = r.Tr;
-    count_add(f.stats + kStPairs, static_cast<unsigned>(r.evaluated));
-  }
-};
-
-// 5. Back-to-front replay of one pixel into the per-Gaussian accumulators.
-struct AccumulateSink {
-  float* acc;
-  const std::uint32_t* idx;
-  ODGS_HD void operator()(int j, int slot, float value) const {
-    atomic_add(acc + static_cast<std::size_t>(kNumGradSlots) * idx[j] + slot, value);
-  }
-};
-struct BlendBackwardOp {
-  DeviceFrame f;
-  ODGS_HD void operator()(std::size_t p) const {
-    int tile, x, y;
-    if (!tile_major_pixel(f, p, &tile, &x, &y)) return;
-    const std::size_t i = static_cast<std::size_t>(y) * f.W + x;
-    const int last = f.last[i];
-    if (last == 0) return;
-    float dLc[3] = {0, 0, 0};
-    if (f.dL_drgb)
-      for (int c = 0; c < 3; ++c) dLc[c] = f.dL_drgb[3 * i + c];
-    const float dLA = f.dL_dalpha ? f.dL_dalpha[i] : 0.0f;
-    const float dLD = f.dL_ddepth ? f.dL_ddepth[i] : 0.0f;
-    const float dLD2 = f.dL_ddepth_sq ? f.dL_ddepth_sq[i] : 0.0f;
-    const std::uint32_t b = f.tile_start[tile];
-    const RecordEntries entries{f.rec, f.vals + b};
-    AccumulateSink sink{f.acc, f.vals + b};
-    blend_pixel_backward(entries, last, float(x) + 0.5f, float(y) + 0.5f, f.cam.erp ? float(f.W) : 0.0f, f.final_T[i],
-                         dLc, dLA, dLD, dLD2, f.bg, sink);
-  }
-};
+// 4, 5: the blend forward and backward, raster_device_blend.h.
 
 // 6. Per Gaussian: the projection / SH / opacity chain of its accumulated slots.
 struct GaussianBackwardOp {
@@ -263,6 +142,7 @@ struct GaussianBackwardOp {
 // The program over an executor. Exec provides:
 //   template <class T> Buffer (resize(n): grow-only, contents undefined; data())
 //   for_each(n, op)             op(i) for i in [0, n), in any order
+//   for_each_tile(ntiles, op)   a tile program (above) for every tile
 //   exclusive_scan(in, out, n)  uint64
 //   sort_pairs(keys, vals, n, end_bit)  stable, by the key's bits [0, end_bit)
 //   upload(dst, src, bytes), download(dst, src, bytes), zero(dst, bytes)
@@ -271,7 +151,8 @@ class DevicePipeline {
  public:
   Exec& exec() { return x_; }
 
-  void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& o, RasterOutputT<float>* out);
+  void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& o, RasterOutputT<float>* out,
+               bool reuse_model);
   void backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha, const float* dL_ddepth,
                 const float* dL_ddepth_sq, RasterGradsT<float>* grads);
 
@@ -301,17 +182,19 @@ class DevicePipeline {
   Buf<std::uint8_t> status_, clamp_, visible_;
   Buf<TileRect> rect_;
   Buf<std::uint64_t> count_, offset_, keys_;
-  Buf<std::uint32_t> vals_, tile_start_, tile_end_;
+  Buf<std::uint32_t> sorted_pos_, gauss_of_pos_, entry_gauss_, inv_pos_, tile_start_, tile_end_, tile_last_;
   Buf<unsigned long long> stats_;
   Buf<float> rgb_, alpha_, depth_, depth_sq_, median_, final_T_;
   Buf<std::int32_t> n_contrib_, last_;
-  Buf<float> dL_drgb_, dL_dalpha_, dL_ddepth_, dL_ddepth_sq_, acc_;
+  Buf<float> dL_drgb_, dL_dalpha_, dL_ddepth_, dL_ddepth_sq_, acc_, entry_grad_;
+  bool deterministic_backward_ = false;  // the last forward's RenderOptions::deterministic_backward
+  std::size_t uploaded_n_ = 0;           // size of the model in mean_ ... sh_
   Buf<float> g_mean_, g_log_scale_, g_quat_, g_opacity_, g_sh_, g_mean2d_, g_pose_;
 };
 
 template <class Exec>
 void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& o,
-                                   RasterOutputT<float>* out) {
+                                   RasterOutputT<float>* out, bool reuse_model) {
   if (cam.width <= 0 || cam.height <= 0) throw std::invalid_argument("rasterizer: camera has an empty image");
   DeviceFrame& f = f_;
   f = DeviceFrame{};
@@ -324,11 +207,18 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   f.tile_cap = std::max<std::int64_t>(1, static_cast<std::int64_t>(o.max_tile_fraction * f.ntiles));
   f.sh_degree = std::min(std::max(g.sh_degree, 0), kMaxShDegree);
   for (int c = 0; c < 3; ++c) f.bg[c] = o.background[c];
+  deterministic_backward_ = o.deterministic_backward;
   const std::size_t n = g.n;
   f.g.n = n, f.g.sh_degree = g.sh_degree;
-  f.g.mean = upload(&mean_, g.mean, 3 * n), f.g.log_scale = upload(&log_scale_, g.log_scale, 3 * n);
-  f.g.quat = upload(&quat_, g.quat, 4 * n), f.g.opacity = upload(&opacity_, g.opacity, n);
-  f.g.sh = upload(&sh_, g.sh, static_cast<std::size_t>(kShFloats) * n);
+  if (reuse_model && uploaded_n_ == n && n > 0) {
+    f.g.mean = mean_.data(), f.g.log_scale = log_scale_.data(), f.g.quat = quat_.data();
+    f.g.opacity = opacity_.data(), f.g.sh = sh_.data();
+  } else {
+    f.g.mean = upload(&mean_, g.mean, 3 * n), f.g.log_scale = upload(&log_scale_, g.log_scale, 3 * n);
+    f.g.quat = upload(&quat_, g.quat, 4 * n), f.g.opacity = upload(&opacity_, g.opacity, n);
+    f.g.sh = upload(&sh_, g.sh, static_cast<std::size_t>(kShFloats) * n);
+    uploaded_n_ = n;
+  }
   f.rec = sized(&rec_, static_cast<std::size_t>(kDevRecStride) * n);
   f.status = sized(&status_, n), f.clamp_mask = sized(&clamp_, n), f.visible = sized(&visible_, n);
   f.rect = sized(&rect_, n);
@@ -343,14 +233,19 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   x_.download(&f.total, f.offset + n, sizeof(std::uint64_t));
   if (f.total >= std::numeric_limits<std::uint32_t>::max())
     throw std::runtime_error("rasterizer: more than 2^32 tile entries; reduce the model or image size");
-  f.keys = sized(&keys_, f.total), f.vals = sized(&vals_, f.total);
+  f.keys = sized(&keys_, f.total), f.sorted_pos = sized(&sorted_pos_, f.total);
+  f.gauss_of_pos = sized(&gauss_of_pos_, f.total), f.entry_gauss = sized(&entry_gauss_, f.total);
+  f.inv_pos = sized(&inv_pos_, f.total);
   x_.for_each(n, EmitOp{f});
   int tile_bits = 1;
   while ((1ll << tile_bits) < f.ntiles) ++tile_bits;
-  x_.sort_pairs(f.keys, f.vals, f.total, 32 + tile_bits);
+  x_.sort_pairs(f.keys, f.sorted_pos, f.total, 32 + tile_bits);
+  x_.for_each(f.total, SortedIndexOp{f});
   f.tile_start = sized(&tile_start_, f.ntiles), f.tile_end = sized(&tile_end_, f.ntiles);
+  f.tile_last = sized(&tile_last_, f.ntiles);
   x_.zero(f.tile_start, sizeof(std::uint32_t) * f.ntiles);
   x_.zero(f.tile_end, sizeof(std::uint32_t) * f.ntiles);
+  x_.zero(f.tile_last, sizeof(std::uint32_t) * f.ntiles);
   x_.for_each(f.total, RangesOp{f});
 
   const std::size_t npix = static_cast<std::size_t>(f.W) * f.H;
@@ -359,7 +254,7 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   f.depth = o.render_depth ? sized(&depth_, npix) : nullptr;
   f.depth_sq = o.render_depth && o.render_depth_sq ? sized(&depth_sq_, npix) : nullptr;
   f.median = o.render_median_depth ? sized(&median_, npix) : nullptr;
-  x_.for_each(static_cast<std::size_t>(f.ntiles) * kPixelsPerTile, BlendOp{f});
+  x_.for_each_tile(f.ntiles, BlendTileOp{f});
 
   out->width = f.W, out->height = f.H;
   download(&out->rgb, f.rgb, 3 * npix);
@@ -397,11 +292,18 @@ void DevicePipeline<Exec>::backward(const GaussianSet<float>& g, const float* dL
   f.dL_ddepth = dL_ddepth ? upload(&dL_ddepth_, dL_ddepth, npix) : nullptr;
   f.dL_ddepth_sq = dL_ddepth_sq ? upload(&dL_ddepth_sq_, dL_ddepth_sq, npix) : nullptr;
   f.acc = sized(&acc_, static_cast<std::size_t>(kNumGradSlots) * n);
-  x_.zero(f.acc, sizeof(float) * kNumGradSlots * n);
   f.g_mean = sized(&g_mean_, 3 * n), f.g_log_scale = sized(&g_log_scale_, 3 * n), f.g_quat = sized(&g_quat_, 4 * n);
   f.g_opacity = sized(&g_opacity_, n), f.g_sh = sized(&g_sh_, static_cast<std::size_t>(kShFloats) * n);
   f.g_mean2d = sized(&g_mean2d_, 2 * n), f.g_pose = sized(&g_pose_, 6 * n);
-  x_.for_each(static_cast<std::size_t>(f.ntiles) * kPixelsPerTile, BlendBackwardOp{f});
+  if (deterministic_backward_) {
+    f.entry_grad = sized(&entry_grad_, static_cast<std::size_t>(kNumGradSlots) * f.total);
+    x_.zero(f.entry_grad, sizeof(float) * kNumGradSlots * f.total);
+    x_.for_each_tile(f.ntiles, BlendBackwardFixedOrderOp{f});
+    x_.for_each(n, GatherEntriesOp{f});
+  } else {
+    x_.zero(f.acc, sizeof(float) * kNumGradSlots * n);
+    x_.for_each_tile(f.ntiles, BlendBackwardTileOp{f});
+  }
   x_.for_each(n, GaussianBackwardOp{f});
 
   download(&grads->mean, f.g_mean, 3 * n);
@@ -430,8 +332,8 @@ class PipelineEngine final : public DeviceEngine {
   explicit PipelineEngine(std::string name) : name_(std::move(name)) {}
   std::string name() const override { return name_; }
   void forward(const GaussianSet<float>& g, const CameraParams<float>& cam, const RenderOptions& options,
-               RasterOutputT<float>* out) override {
-    pipeline_.forward(g, cam, options, out);
+               RasterOutputT<float>* out, bool reuse_model) override {
+    pipeline_.forward(g, cam, options, out, reuse_model);
   }
   void backward(const GaussianSet<float>& g, const float* dL_drgb, const float* dL_dalpha, const float* dL_ddepth,
                 const float* dL_ddepth_sq, RasterGradsT<float>* grads) override {

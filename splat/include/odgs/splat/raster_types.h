@@ -31,6 +31,11 @@ struct RenderOptions {
   // is shrunk about its mean until it fits (counted in RenderStats::tile_capped).
   float max_tile_fraction = 0.5f;
   BlendKernel kernel = BlendKernel::kAuto;  // CPU backend only (the CUDA backend has one kernel)
+  // CUDA backend: backward sums every Gaussian's per-pixel gradients in a fixed order
+  // (per-tile tree reductions, then the Gaussian's tiles in order), so the same input gives
+  // the same gradients bit for bit every run; false: atomicAdd, faster, last bits vary from
+  // run to run. The CPU backend is deterministic either way and ignores it.
+  bool deterministic_backward = false;
   // Low-pass dilation added to every projected covariance, in pixels^2 (3DGS: 0.3). It is
   // part of what a model learns: rendering at a finer angular resolution than the training
   // images (e.g. 256x256 90-degree views of a model trained on 512x256 ERP) should scale it

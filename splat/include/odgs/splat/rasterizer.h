@@ -75,6 +75,12 @@ class Rasterizer {
                        const RenderOptions& options, RenderOutput* out) = 0;
   // Gradients of the loss for the model/camera/pose of the last forward call. Overwrites `grads`.
   virtual void backward(const GaussianModel& model, const ImageGradients& dL_dimage, GaussianGradients* grads) = 0;
+  // A promise that `model` stays unchanged until the next keep_resident call (nullptr ends
+  // it): a device backend then uploads it on its next forward and renders it from device
+  // memory afterwards instead of copying it every call (a render service, benchmarks; a
+  // model of the same address and size changed meanwhile would render stale). Forwards of
+  // other models upload as usual. The CPU backend reads the model in place and ignores it.
+  virtual void keep_resident(const GaussianModel* model) { (void)model; }
 };
 
 // CPU rasterizer (splat/src/raster/): exact ODGS ERP + pinhole EWA, forward and backward,
@@ -83,8 +89,9 @@ std::unique_ptr<Rasterizer> make_cpu_rasterizer();
 
 // The CUDA backend (splat/src/cuda/, issue 15): the same projection, binning and blend code
 // as the CPU backend, run as kernels. Throws std::runtime_error saying why when it is not
-// built or no CUDA device answers. Gradients are accumulated with atomics: their last bits
-// vary from run to run (the CPU backend is bit-deterministic).
+// built or no CUDA device answers. Gradients are accumulated with atomics (their last bits
+// vary from run to run) unless RenderOptions::deterministic_backward asks for fixed-order
+// sums; the CPU backend is bit-deterministic either way.
 std::unique_ptr<Rasterizer> make_cuda_rasterizer();
 // The CUDA backend's program run serially on the CPU (no GPU needed): what the tests check
 // against the CPU backend on machines without a GPU. Slow; deterministic.
