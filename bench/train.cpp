@@ -39,12 +39,18 @@ void BM_AdamStep(benchmark::State& state) {
   GaussianGradients g;
   g.resize_zero(m.size());
   for (auto& v : g.sh) v = 0.01f;
-  AdamOptimizer adam;
+  AdamOptions o;
+  o.threads = static_cast<int>(state.range(1));  // 0 = all cores
+  AdamOptimizer adam(o);
   adam.reset(m.size());
   for (auto _ : state) adam.step(&m, g, LearningRates{});
   state.SetLabel(std::to_string(state.range(0)) + " Gaussians");
 }
-BENCHMARK(BM_AdamStep)->Arg(20000)->Arg(100000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AdamStep)
+    ->ArgsProduct({{20000, 100000, 300000}, {1, 0}})
+    ->ArgNames({"n", "threads"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // One full training iteration (no densification) with n surface-initialised Gaussians.
 void BM_TrainerStep(benchmark::State& state) {

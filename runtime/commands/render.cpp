@@ -145,7 +145,8 @@ int run_render(odgs::runtime::Args& a) {
   }
   if (vo.depth && vo.depth_kind == DepthKind::kZ && camera->type() != odgs::CameraType::kPinhole)
     throw odgs::InputError("odgs render: --depth z needs --pinhole (an ERP view has rays behind the camera): use --depth range");
-  GaussianModel model = load_gaussian_ply(map);
+  const GaussianModel model = load_gaussian_ply(map);
+  rasterizer->keep_resident(&model);  // one map, many views: a device backend uploads it once
   if (!poses_path.empty()) return render_batch(model, *rasterizer, *camera, poses_path, out, vo, depth_outputs);
   const double qv[4] = {pose[3], pose[4], pose[5], pose[6]};
   const odgs::Pose T_wc(odgs::quaternion_from_file_values(qv, odgs::QuatOrder::kXYZW, "odgs render: --pose"),

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <system_error>
+#include <thread>
 
 #include "odgs/capture/error.h"
 
@@ -53,6 +55,7 @@ void AdamOptions::check() const {
   if (!(beta1 >= 0.0f && beta1 < 1.0f)) throw InputError("train.lr.adam_beta1 must be in [0, 1)");
   if (!(beta2 >= 0.0f && beta2 < 1.0f)) throw InputError("train.lr.adam_beta2 must be in [0, 1)");
   if (!(eps > 0.0f) || !std::isfinite(eps)) throw InputError("train.lr.adam_eps must be finite and > 0");
+  if (threads < 0) throw InputError("Adam threads must be >= 0 (0 = all cores)");
 }
 
 AdamOptimizer::AdamOptimizer(const AdamOptions& options) : options_(options) { options_.check(); }
@@ -69,39 +72,68 @@ void AdamOptimizer::step(GaussianModel* model, const GaussianGradients& grads, c
                          const std::vector<float>* mean_lr_scale) {
   const std::size_t n = model->size();
   if (!consistent_with(*model)) throw std::invalid_argument("AdamOptimizer::step: moments do not match the model size");
+  for (int p = 0; p < kNumParams; ++p) {
+    const std::size_t have = const_cast<GaussianGradients&>(grads).buffer(static_cast<Param>(p)).size();
+    const std::size_t want = model->buffer(static_cast<Param>(p)).size();
+    if (have != want)
+      throw std::invalid_argument("AdamOptimizer::step: gradient buffer " + std::to_string(p) + " has " +
+                                  std::to_string(have) + " floats, model " + std::to_string(want));
+  }
+  if (mean_lr_scale && mean_lr_scale->size() != n)
+    throw std::invalid_argument("AdamOptimizer::step: mean_lr_scale size differs from the model");
   ++steps_;
   const float b1 = options_.beta1, b2 = options_.beta2;
   const float bc1 = 1.0f - std::pow(b1, static_cast<float>(steps_));
   const float bc2_sqrt = std::sqrt(1.0f - std::pow(b2, static_cast<float>(steps_)));
   const float lrs[kNumParams] = {lr.mean, lr.log_scale, lr.quat, lr.opacity, lr.sh_dc};
-  for (int p = 0; p < kNumParams; ++p) {
-    const Param param = static_cast<Param>(p);
-    auto& buf = model->buffer(param);
-    const auto& g = const_cast<GaussianGradients&>(grads).buffer(param);
-    if (g.size() != buf.size())
-      throw std::invalid_argument("AdamOptimizer::step: gradient buffer " + std::to_string(p) + " has " +
-                                  std::to_string(g.size()) + " floats, model " + std::to_string(buf.size()));
-    if (param == Param::kMean && mean_lr_scale) {
-      if (mean_lr_scale->size() != n) throw std::invalid_argument("AdamOptimizer::step: mean_lr_scale size differs from the model");
-      for (std::size_t i = 0; i < n; ++i)
-        adam_range(buf.data() + 3 * i, g.data() + 3 * i, exp_avg_[p].data() + 3 * i, exp_avg_sq_[p].data() + 3 * i, 3,
-                   lrs[p] * (*mean_lr_scale)[i], b1, b2, bc1, bc2_sqrt, options_.eps);
-      continue;
+  // Gaussians [i0, i1) of every family.
+  auto update = [&](std::size_t i0, std::size_t i1) {
+    for (int p = 0; p < kNumParams; ++p) {
+      const Param param = static_cast<Param>(p);
+      const std::size_t w = kParamWidth[p];
+      float* x = model->buffer(param).data();
+      const float* g = const_cast<GaussianGradients&>(grads).buffer(param).data();
+      float* m = exp_avg_[p].data();
+      float* v = exp_avg_sq_[p].data();
+      if (param == Param::kMean && mean_lr_scale) {
+        for (std::size_t i = i0; i < i1; ++i)
+          adam_range(x + 3 * i, g + 3 * i, m + 3 * i, v + 3 * i, 3, lrs[p] * (*mean_lr_scale)[i], b1, b2, bc1, bc2_sqrt,
+                     options_.eps);
+      } else if (param != Param::kSh) {
+        adam_range(x + w * i0, g + w * i0, m + w * i0, v + w * i0, w * (i1 - i0), lrs[p], b1, b2, bc1, bc2_sqrt,
+                   options_.eps);
+      } else {
+        // SH: DC (3 floats) and rest (45 floats) have separate learning rates.
+        for (std::size_t i = i0; i < i1; ++i) {
+          const std::size_t o = i * kShFloats;
+          adam_range(x + o, g + o, m + o, v + o, 3, lr.sh_dc, b1, b2, bc1, bc2_sqrt, options_.eps);
+          adam_range(x + o + 3, g + o + 3, m + o + 3, v + o + 3, kShFloats - 3, lr.sh_rest, b1, b2, bc1, bc2_sqrt,
+                     options_.eps);
+        }
+      }
     }
-    if (param != Param::kSh) {
-      adam_range(buf.data(), g.data(), exp_avg_[p].data(), exp_avg_sq_[p].data(), buf.size(), lrs[p], b1, b2, bc1,
-                 bc2_sqrt, options_.eps);
-      continue;
-    }
-    // SH: DC (3 floats) and rest (45 floats) have separate learning rates.
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t o = i * kShFloats;
-      adam_range(buf.data() + o, g.data() + o, exp_avg_[p].data() + o, exp_avg_sq_[p].data() + o, 3, lr.sh_dc, b1,
-                 b2, bc1, bc2_sqrt, options_.eps);
-      adam_range(buf.data() + o + 3, g.data() + o + 3, exp_avg_[p].data() + o + 3, exp_avg_sq_[p].data() + o + 3,
-                 kShFloats - 3, lr.sh_rest, b1, b2, bc1, bc2_sqrt, options_.eps);
-    }
+  };
+  int threads = options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = static_cast<int>(std::min<std::size_t>(std::max(threads, 1), std::max<std::size_t>(1, n / kAdamGaussiansPerThread)));
+  if (threads <= 1) {
+    update(0, n);
+    return;
   }
+  // Range starts at multiples of 8 Gaussians: every family's range then starts at a multiple of
+  // 8 floats, so adam_range's 8-wide blocks and scalar tail fall where one thread's would.
+  auto bound = [&](int t) {
+    return t == threads ? n : (n * static_cast<std::size_t>(t) / static_cast<std::size_t>(threads)) & ~std::size_t{7};
+  };
+  std::vector<std::thread> workers;
+  workers.reserve(static_cast<std::size_t>(threads - 1));
+  int started = 1;  // ranges [1, started) have a worker
+  try {
+    for (; started < threads; ++started) workers.emplace_back(update, bound(started), bound(started + 1));
+  } catch (const std::system_error&) {  // no thread to be had: this one takes the rest (the same bits)
+  }
+  update(0, bound(1));
+  if (started < threads) update(bound(started), n);
+  for (std::thread& w : workers) w.join();
 }
 
 void AdamOptimizer::append_zero(std::size_t count) {

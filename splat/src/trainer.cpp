@@ -21,6 +21,13 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// Adam takes the rasterizer's thread count (its steps give the same bits for any).
+AdamOptions adam_options(const TrainerOptions& o) {
+  AdamOptions a = o.adam;
+  a.threads = o.render.threads;
+  return a;
+}
+
 }  // namespace
 
 void TrainerOptions::check() const {
@@ -50,7 +57,7 @@ void TrainerOptions::check() const {
 Trainer::Trainer(const TrainerOptions& options, std::unique_ptr<Rasterizer> rasterizer)
     : options_(options),
       raster_(std::move(rasterizer)),
-      adam_(options.adam),
+      adam_(adam_options(options)),
       rng_(options.seed),
       growth_stop_(options.densify.growth_stop_gain, std::max(2, options.densify.growth_stop_rounds)) {
   options_.check();
@@ -97,7 +104,7 @@ void Trainer::set_model(GaussianModel model) {
 void Trainer::restore_optimiser(long long adam_steps, const std::array<std::vector<float>, kNumParams>& adam_m,
                                 const std::array<std::vector<float>, kNumParams>& adam_v, const DensifyStats& stats,
                                 const std::string& rng_state) {
-  AdamOptimizer adam(options_.adam);
+  AdamOptimizer adam(adam_options(options_));
   adam.reset(model_.size());
   for (int p = 0; p < kNumParams; ++p) {
     adam.exp_avg(static_cast<Param>(p)) = adam_m[p];
@@ -499,6 +506,7 @@ EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, in
   int nw = 0;
   LossOptions plain;  // uniform pixels: comparable across cameras and with other trainers
   plain.ssim_lambda = options_.loss.ssim_lambda;
+  const ResidentModelScope resident(*raster_, model_);  // the model does not change while it is evaluated
   for (const View& v : views) {
     const std::vector<float> rgb = render_view(v, mode, face_size);
     ViewMetrics m;

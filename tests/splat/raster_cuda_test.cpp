@@ -117,11 +117,39 @@ LossGrads random_loss(std::size_t npix, std::uint64_t seed) {
   return g;
 }
 
+// ||a - b|| / ||b|| (0 for two empty or all-zero buffers).
+template <typename A, typename B>
+double rel_l2(const std::vector<A>& a, const std::vector<B>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double d = 0, m = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    const double e = double(a[i]) - double(b[i]);
+    d += e * e, m += double(b[i]) * double(b[i]);
+  }
+  return m > 0 ? std::sqrt(d / m) : std::sqrt(d);
+}
+
+// Share of entries differing by more than `tol` x max |b|.
+template <typename A, typename B>
+double share_off(const std::vector<A>& a, const std::vector<B>& b, double tol) {
+  double m = 0;
+  for (const auto& x : b) m = std::max(m, std::abs(double(x)));
+  std::size_t off = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) off += std::abs(double(a[i]) - double(b[i])) > tol * std::max(m, 1e-30);
+  return a.empty() ? 0.0 : double(off) / double(a.size());
+}
+
 struct Tolerances {
-  double image;      // max abs difference of rgb / alpha, and relative of the depths
-  double gradient;   // rel_diff of every gradient buffer
-  bool exact_image;  // images bit-identical
+  double image;      // inexact: a pixel is "off" when its colour / alpha / depth differs by more than this x the buffer's max
+  double gradient;   // exact: max |difference| / max |entry| of every gradient buffer; inexact: ||difference|| / ||buffer||
+  bool exact_image;  // images bit-identical (the emulation); otherwise compared as on a GPU, below
 };
+// On a GPU the maths rounds differently (nvcc fuses multiply-adds, expf is not glibc's exp),
+// which can move a blend threshold (power -4.5, alpha 1/255, transmittance 1e-4, the median's
+// 0.5) at a few pixels by a whole entry and a Gaussian's visibility at a tile edge: the
+// inexact comparison allows 0.1 % of pixels off and 0.1 % of visibility flags different, and
+// compares gradients by their norm.
+constexpr double kShareOffAllowed = 1e-3;
 
 void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const CameraAt& view, const Tolerances& tol,
              const RenderOptions& opt = all_outputs()) {
@@ -131,12 +159,12 @@ void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const
   const std::string where = view.camera->describe();
   ASSERT_EQ(a.width, b.width);
   ASSERT_GT(a.stats.visible, 100u) << where;
-  EXPECT_EQ(b.stats.visible, a.stats.visible) << where;
-  EXPECT_EQ(b.stats.culled_near, a.stats.culled_near) << where;
-  EXPECT_EQ(b.stats.culled_nonfinite, a.stats.culled_nonfinite) << where;
-  EXPECT_EQ(b.stats.pole_clamped, a.stats.pole_clamped) << where;
-  EXPECT_EQ(b.visible, a.visible) << where;
   if (tol.exact_image) {
+    EXPECT_EQ(b.stats.visible, a.stats.visible) << where;
+    EXPECT_EQ(b.stats.culled_near, a.stats.culled_near) << where;
+    EXPECT_EQ(b.stats.culled_nonfinite, a.stats.culled_nonfinite) << where;
+    EXPECT_EQ(b.stats.pole_clamped, a.stats.pole_clamped) << where;
+    EXPECT_EQ(b.visible, a.visible) << where;
     EXPECT_EQ(b.rgb, a.rgb) << where;
     EXPECT_EQ(b.alpha, a.alpha) << where;
     EXPECT_EQ(b.depth, a.depth) << where;
@@ -147,10 +175,18 @@ void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const
     EXPECT_EQ(b.radius_px, a.radius_px) << where;
     EXPECT_EQ(b.latitude, a.latitude) << where;
   } else {
-    EXPECT_LE(rel_diff(b.rgb, a.rgb) * 1.0, tol.image) << where;  // colours are O(1): relative = absolute
-    EXPECT_LE(rel_diff(b.alpha, a.alpha), tol.image) << where;
-    EXPECT_LE(rel_diff(b.depth, a.depth), tol.image) << where;
-    EXPECT_LE(rel_diff(b.depth_sq, a.depth_sq), tol.image) << where;
+    EXPECT_EQ(b.stats.culled_nonfinite, a.stats.culled_nonfinite) << where;
+    EXPECT_LE(share_off(b.visible, a.visible, 0.5), kShareOffAllowed) << where << " visibility";
+    EXPECT_NEAR(double(b.stats.visible), double(a.stats.visible), kShareOffAllowed * a.stats.visible + 1) << where;
+    EXPECT_LE(share_off(b.rgb, a.rgb, tol.image), kShareOffAllowed) << where << " rgb";
+    EXPECT_LE(share_off(b.alpha, a.alpha, tol.image), kShareOffAllowed) << where << " alpha";
+    EXPECT_LE(share_off(b.depth, a.depth, tol.image), kShareOffAllowed) << where << " depth";
+    EXPECT_LE(share_off(b.depth_sq, a.depth_sq, tol.image), kShareOffAllowed) << where << " depth_sq";
+    EXPECT_LE(share_off(b.median_depth, a.median_depth, tol.image), kShareOffAllowed) << where << " median depth";
+    std::printf("[ info ] %s: pixels off rgb %.2e alpha %.2e depth %.2e median %.2e; rgb rel L2 %.2e\n", where.c_str(),
+                share_off(b.rgb, a.rgb, tol.image), share_off(b.alpha, a.alpha, tol.image),
+                share_off(b.depth, a.depth, tol.image), share_off(b.median_depth, a.median_depth, tol.image),
+                rel_l2(b.rgb, a.rgb));
   }
   const LossGrads loss = random_loss(static_cast<std::size_t>(a.width) * a.height, 99);
   GaussianGradients ga, gb;
@@ -160,15 +196,18 @@ void compare(Rasterizer& ref, Rasterizer& dev, const GaussianModel& model, const
   const std::vector<float>* A[] = {&ga.mean, &ga.log_scale, &ga.quat, &ga.opacity, &ga.sh, &ga.mean2d_px};
   const std::vector<float>* B[] = {&gb.mean, &gb.log_scale, &gb.quat, &gb.opacity, &gb.sh, &gb.mean2d_px};
   for (int k = 0; k < 6; ++k) {
-    const double d = rel_diff(*B[k], *A[k]);
+    const double d = tol.exact_image ? rel_diff(*B[k], *A[k]) : rel_l2(*B[k], *A[k]);
     EXPECT_LE(d, tol.gradient) << where << " " << names[k];
+    if (!tol.exact_image) std::printf("[ info ] %s: %s gradient rel L2 %.2e\n", where.c_str(), names[k], d);
     bool nonzero = false;
     for (float x : *A[k]) nonzero |= x != 0.0f;
     EXPECT_TRUE(nonzero) << where << " " << names[k] << " is all zero: the comparison would be empty";
   }
   double pd = 0, pm = 0;
   for (int k = 0; k < 6; ++k) pd = std::max(pd, std::abs(gb.pose[k] - ga.pose[k])), pm = std::max(pm, std::abs(ga.pose[k]));
-  EXPECT_LE(pd / pm, tol.gradient) << where << " pose";
+  // The pose gradient sums every Gaussian's terms, which cancel: a pixel's flip weighs more.
+  EXPECT_LE(pd / pm, tol.exact_image ? tol.gradient : 10 * tol.gradient) << where << " pose";
+  if (!tol.exact_image) std::printf("[ info ] %s: pose gradient rel %.2e\n", where.c_str(), pd / pm);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -323,9 +362,10 @@ bool skip_without_cuda() {
   return true;
 }
 
-// On the GPU: 100k Gaussians, ERP 512x256 and a 256x256 pinhole. Images to 1e-4; gradients to
-// 1e-3 of each buffer's largest entry (atomics sum in another order; device exp / sqrt differ
-// from the host's in the last bits).
+// On the GPU: 100k Gaussians, ERP 512x256 and a 256x256 pinhole. Images to 1e-4 of each
+// buffer's largest value at all but 0.1 % of the pixels; every gradient buffer to 1e-3 of its
+// norm (atomics sum in another order; device exp / sqrt / fused multiply-adds differ from the
+// host's in the last bits, see compare()).
 TEST(RasterCudaDevice, MatchesTheCpuBackendOnRealisticScenes) {
   if (skip_without_cuda()) GTEST_SKIP() << "CUDA backend not usable here: " << cuda_unavailable_reason();
   const GaussianModel model = hard_room(100000, 17);

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <memory>
+#include <random>
 
 #include "odgs/capture/camera_model.h"
 #include "odgs/splat/optimizer.h"
@@ -157,6 +158,40 @@ TEST(TrainOptimizer, MatchesReferenceAdamOverSteps) {
     p -= 0.01 * mh / (std::sqrt(vh) + 1e-15);
     EXPECT_NEAR(m.opacity[0], p, 1e-5) << "step " << t;
   }
+}
+
+// A step splits the model into per-thread ranges: the same bits for 1, 3 and all threads,
+// on a model whose size is no multiple of 8 (adam_range's tail), with the per-Gaussian
+// position rate and both SH rates.
+TEST(TrainOptimizer, StepsGiveTheSameBitsForAnyThreadCount) {
+  const std::size_t n = 3 * kAdamGaussiansPerThread + 5;
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> U(-1.0f, 1.0f);
+  GaussianModel start;
+  start.resize(n);
+  GaussianGradients g;
+  g.resize_zero(n);
+  for (int p = 0; p < kNumParams; ++p) {
+    for (float& x : start.buffer(static_cast<Param>(p))) x = U(rng);
+    for (float& x : g.buffer(static_cast<Param>(p))) x = U(rng);
+  }
+  std::vector<float> scale(n);
+  for (float& x : scale) x = 1.0f + U(rng);
+  GaussianModel result[3];
+  const int threads[3] = {1, 3, 0};
+  for (int k = 0; k < 3; ++k) {
+    AdamOptions o;
+    o.threads = threads[k];
+    AdamOptimizer adam(o);
+    adam.reset(n);
+    result[k] = start;
+    for (int s = 0; s < 3; ++s) adam.step(&result[k], g, LearningRates{}, s == 1 ? &scale : nullptr);
+  }
+  for (int k = 1; k < 3; ++k)
+    for (int p = 0; p < kNumParams; ++p)
+      EXPECT_EQ(result[k].buffer(static_cast<Param>(p)), result[0].buffer(static_cast<Param>(p)))
+          << "threads " << threads[k] << ", family " << p;
+  EXPECT_NE(result[0].buffer(Param::kSh), start.buffer(Param::kSh));
 }
 
 TEST(TrainOptimizer, AppendAndKeepOnlyStayAligned) {

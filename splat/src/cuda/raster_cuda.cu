@@ -37,7 +37,7 @@ __global__ void __launch_bounds__(kPixelsPerTile) tile_kernel(Op op) {
   op.begin(tile, t, th);
   const int nb = op.batches(tile);
   for (int b = 0; b < nb; ++b) {
-    __syncthreads();  // the previous batch is read by every thread
+    // The previous batch was read by every thread before its __syncthreads_count below.
     op.load(tile, b, t, sh);
     __syncthreads();
     const int active = op.run(tile, b, t, th, sh) ? 1 : 0;
@@ -93,6 +93,7 @@ struct CudaExec {
   }
 
   void exclusive_scan(const std::uint64_t* in, std::uint64_t* out, std::size_t n) {
+    if (n > static_cast<std::size_t>(INT_MAX)) throw std::runtime_error("cuda: more than 2^31 Gaussians to scan");
     std::size_t bytes = 0;
     check(cub::DeviceScan::ExclusiveSum(nullptr, bytes, in, out, static_cast<int>(n)), "scan (size)");
     temp.resize(std::max<std::size_t>(bytes, 1));

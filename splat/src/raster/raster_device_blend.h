@@ -225,10 +225,14 @@ struct BlendBackwardFixedOrderOp {
 
 // The fixed tree both executors sum a tile program's slot rows by: pairwise halving, so
 // rows[r][0] ends as the sum of rows[r][0 .. kPixelsPerTile) in the same order every run.
-// `step(s)` adds rows[r][t + s] into rows[r][t] for t < s (the device: one thread each).
+// Step s adds rows[r][c + s] into rows[r][c] for every row r and c < s; thread t of the block
+// takes the pairs t, t + 256, ... of the nrows x s of them (which thread adds a pair changes
+// no bits).
 ODGS_HD inline void reduce_rows_step(float (*rows)[kPixelsPerTile], int nrows, int s, int t) {
-  if (t < s)
-    for (int r = 0; r < nrows; ++r) rows[r][t] += rows[r][t + s];
+  for (int p = t; p < nrows * s; p += kPixelsPerTile) {
+    const int r = p / s, c = p % s;
+    rows[r][c] += rows[r][c + s];
+  }
 }
 
 // 5c. Fixed order, per Gaussian: its entries' rows summed in emission order.

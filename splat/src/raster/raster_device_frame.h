@@ -38,8 +38,8 @@ ODGS_HD inline void count_add(unsigned long long* p, unsigned v) {
 #if defined(__CUDA_ARCH__)
   namespace cg = cooperative_groups;
   const cg::coalesced_group g = cg::coalesced_threads();
-  const unsigned sum = cg::reduce(g, v, cg::plus<unsigned>());
-  if (g.thread_rank() == 0) atomicAdd(p, static_cast<unsigned long long>(sum));
+  const unsigned long long sum = cg::reduce(g, static_cast<unsigned long long>(v), cg::plus<unsigned long long>());
+  if (g.thread_rank() == 0) atomicAdd(p, sum);
 #else
   *p += v;
 #endif

@@ -42,7 +42,7 @@ struct HostExec {
         for (int t = 0; t < kPixelsPerTile; ++t) active += op.run(tile, b, t, th[t], *sh) ? 1 : 0;
         if constexpr (Op::kReduceRows > 0) {
           for (int s = kPixelsPerTile / 2; s > 0; s /= 2)
-            for (int t = 0; t < s; ++t) reduce_rows_step(sh->rows, Op::kReduceRows, s, t);
+            for (int t = 0; t < kPixelsPerTile; ++t) reduce_rows_step(sh->rows, Op::kReduceRows, s, t);
           for (int t = 0; t < kPixelsPerTile; ++t) op.commit(tile, b, t, *sh);
         }
         if (active == 0) break;

@@ -231,8 +231,9 @@ void DevicePipeline<Exec>::forward(const GaussianSet<float>& g, const CameraPara
   x_.zero(f.count + n, sizeof(std::uint64_t));
   x_.exclusive_scan(f.count, f.offset, n + 1);
   x_.download(&f.total, f.offset + n, sizeof(std::uint64_t));
-  if (f.total >= std::numeric_limits<std::uint32_t>::max())
-    throw std::runtime_error("rasterizer: more than 2^32 tile entries; reduce the model or image size");
+  // CUB's sort and scan count items in int: the same limit on both executors.
+  if (f.total > static_cast<std::uint64_t>(std::numeric_limits<std::int32_t>::max()))
+    throw std::runtime_error("rasterizer: more than 2^31 tile entries; reduce the model or image size");
   f.keys = sized(&keys_, f.total), f.sorted_pos = sized(&sorted_pos_, f.total);
   f.gauss_of_pos = sized(&gauss_of_pos_, f.total), f.entry_gauss = sized(&entry_gauss_, f.total);
   f.inv_pos = sized(&inv_pos_, f.total);

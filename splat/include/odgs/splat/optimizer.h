@@ -27,8 +27,14 @@ struct AdamOptions {
   float beta1 = 0.9f;
   float beta2 = 0.999f;
   float eps = 1e-15f;
+  // Threads of a step (0 = hardware concurrency; the Trainer passes train.render.threads):
+  // every Gaussian's update reads only its own entries, so the model is split into
+  // contiguous ranges, and the result is the same bits for any count. Models below
+  // kAdamGaussiansPerThread Gaussians per thread use fewer threads.
+  int threads = 1;
   void check() const;
 };
+constexpr std::size_t kAdamGaussiansPerThread = 16384;
 
 class AdamOptimizer {
  public:

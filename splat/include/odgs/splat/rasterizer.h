@@ -83,6 +83,20 @@ class Rasterizer {
   virtual void keep_resident(const GaussianModel* model) { (void)model; }
 };
 
+// keep_resident(&model) for a scope, keep_resident(nullptr) at its end (exceptions included).
+class ResidentModelScope {
+ public:
+  ResidentModelScope(Rasterizer& rasterizer, const GaussianModel& model) : rasterizer_(rasterizer) {
+    rasterizer_.keep_resident(&model);
+  }
+  ~ResidentModelScope() { rasterizer_.keep_resident(nullptr); }
+  ResidentModelScope(const ResidentModelScope&) = delete;
+  ResidentModelScope& operator=(const ResidentModelScope&) = delete;
+
+ private:
+  Rasterizer& rasterizer_;
+};
+
 // CPU rasterizer (splat/src/raster/): exact ODGS ERP + pinhole EWA, forward and backward,
 // seam wrap, multithreaded and bit-identical for any thread count (docs/rasterizer.md).
 std::unique_ptr<Rasterizer> make_cpu_rasterizer();
