@@ -48,8 +48,16 @@ train:
     mask_top_fraction: 0.0      # ignore rays in the top fraction of the sphere (ERP rows from the top)
     mask_bottom_fraction: 0.0   # ignore the bottom fraction (a robot's own body; 360Roam uses 0.063)
     depth_weight: 0.0           # sparse range term on views that carry range samples (the mapping node's
-                                # keyframes: the front end's points): weight x mean |D/A - r| / r; 0 = off
+                                # keyframes: the front end's points; odgs train with --init a point cloud: the
+                                # cloud's points each view sees, train.range_samples): weight x mean |D/A - r| / r;
+                                # 0 = off. Off: from the initial cloud at 1.0 with depth_densifies false oa-ego-A meets
+                                # issue 17's depth targets at equal PSNR, but oa-roam-A (a cloud 29 % occluded in its
+                                # views) loses 3.4 dB (README "Range samples from the initial cloud")
     depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
+    depth_per_layer: false      # false: on the ray's expected range D/A; true: the blend-weighted RMS relative error
+                                # of the ray's layers (each layer pulled to the sample, not only their mean)
+    depth_densifies: true       # false: densification statistics from the photometric gradients only (a second
+                                # backward on views with samples), so the range term does not also grow the model
     opacity_weight: 0.0         # opacity sparsity: + weight x sum of the seen Gaussians' opacities / pixels (0 = off)
     distortion_weight: 0.0      # depth distortion: + weight x mean alpha^2 x relative range variance along each ray (0 = off).
                                 # Off: 0.5 took oa-ego-A's floor error below -30 deg from 35 to 79 % (3000 iterations;
@@ -131,6 +139,14 @@ train:
     tolerance: 0.25             # after every densification round, move Gaussians more than this x the nearest view's
                                 # height under the floor onto it, along that view's ray
     reach: 1.0                  # ... only within this many view heights of a view, along the floor (0 = everywhere)
+  range_samples:                # with train.loss.depth_weight > 0 and --init a point cloud: each training view carries
+                                # the cloud's points it sees as range samples of the sparse range term
+    surfel_scale: 1.0           # visibility against the cloud: each point is a disc of this x its neighbour spacing
+    max_surfel_deg: 10.0        # ... (at most this angle wide); a point further than (1 + occlusion_margin) x the far
+    occlusion_margin: 0.1       # ... edge of a disc over its pixel is hidden
+    map_margin: 0.25            # visibility against the map: dropped when further than (1 + this) x the rendered median range
+    min_range: 0.2              # nearer points are not samples (map units)
+    map_check_iteration: 0      # check the samples against the map at this iteration (of reference_iterations, scaled); 0 = never
 
 # --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
 # Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);

@@ -20,6 +20,7 @@
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
+#include "odgs/splat/range_samples.h"
 #include "odgs/splat/rasterizer.h"
 #include "odgs/splat/trainer.h"
 #include "stop_signal.h"
@@ -99,12 +100,34 @@ float scene_radius(const GaussianModel& m, const std::vector<View>& views) {
   return d[d.size() / 2];
 }
 
+// What init_model() did.
+struct InitOutcome {
+  std::string desc;                                   // metrics.json "init"
+  std::optional<odgs::runtime::TrainingFloor> floor;  // train.floor.fit with a point cloud
+  std::size_t range_samples = 0;                      // attached to the views (train.loss.depth_weight > 0)
+};
+
+// Each training view gets the cloud's points it sees as range samples (splat/range_samples.h).
+std::size_t attach_range_samples(Trainer& trainer, const PointCloud& pc, const TrainConfig& cfg) {
+  std::size_t n = 0;
+  const std::vector<float> spacing = odgs::splat::neighbour_spacing(pc.xyz, cfg.init.knn);
+  const std::vector<Eigen::Vector3f> normal = odgs::splat::neighbour_normals(pc.xyz, 8);
+  for (std::size_t i = 0; i < trainer.views().size(); ++i) {
+    const View& v = trainer.views()[i];
+    std::vector<Eigen::Vector3f> s =
+        odgs::splat::visible_range_samples(pc.xyz, spacing, normal, *v.camera, v.T_wc, cfg.trainer.range_samples);
+    n += s.size();
+    trainer.set_view_depth_points(static_cast<int>(i), std::move(s));
+  }
+  return n;
+}
+
 // The initial model: a 3DGS map to continue from, a point cloud, or random points in the
-// cameras' box (init_file empty). Returns the description metrics.json records. A point
-// cloud also gives the floor bound its plane (train.floor.fit), reported in *floor.
-std::string init_model(Trainer& trainer, const TrainConfig& cfg, const std::string& init_file,
-                       std::optional<odgs::runtime::TrainingFloor>* floor) {
-  std::string desc;
+// cameras' box (init_file empty). A point cloud also gives the floor bound its plane
+// (train.floor.fit) and, with train.loss.depth_weight > 0, the views their range samples.
+InitOutcome init_model(Trainer& trainer, const TrainConfig& cfg, const std::string& init_file) {
+  InitOutcome o;
+  std::string& desc = o.desc;
   if (init_file.empty()) {
     Eigen::AlignedBox3f box = camera_bounds(trainer.views());
     box.min().array() -= cfg.random_padding;
@@ -119,13 +142,14 @@ std::string init_model(Trainer& trainer, const TrainConfig& cfg, const std::stri
     trainer.set_model(init_from_points(pc, cfg.init, init_file));
     desc = std::to_string(pc.xyz.size()) + " points from " + init_file + (pc.has_color() ? "" : " (no colour)");
     if (cfg.fit_floor) {
-      *floor = odgs::runtime::fit_training_floor(pc, trainer.views());
-      trainer.set_floor_plane((*floor)->plane);
+      o.floor = odgs::runtime::fit_training_floor(pc, trainer.views());
+      trainer.set_floor_plane(o.floor->plane);
     }
+    if (cfg.trainer.loss.depth_weight > 0) o.range_samples = attach_range_samples(trainer, pc, cfg);
   }
   if (cfg.extent_from_points)
     trainer.set_extent(std::max(trainer.extent(), scene_radius(trainer.model(), trainer.views())));
-  return desc;
+  return o;
 }
 
 void write_png(const std::string& path, const std::vector<float>& rgb, int w, int h) {
@@ -173,12 +197,14 @@ int run_train(Args& a) {
   Trainer trainer(job.cfg.trainer, make_rasterizer(job.cfg.render_backend));
   for (auto& v : ds.train) trainer.add_view(std::move(v));
   ds.train.clear();
-  std::optional<odgs::runtime::TrainingFloor> floor;
-  const std::string init_desc =
-      init_model(trainer, job.cfg, !job.init_path.empty() ? job.init_path : ds.init_ply, &floor);
-  std::cout << "odgs train: init " << init_desc << "; extent " << trainer.extent() << " m; loaded in "
+  const InitOutcome init = init_model(trainer, job.cfg, !job.init_path.empty() ? job.init_path : ds.init_ply);
+  std::cout << "odgs train: init " << init.desc << "; extent " << trainer.extent() << " m; loaded in "
             << format_duration(seconds_since(t_load)) << std::endl;
-  if (floor) std::cout << "odgs train: " << describe(*floor) << std::endl;
+  if (init.floor) std::cout << "odgs train: " << describe(*init.floor) << std::endl;
+  if (job.cfg.trainer.loss.depth_weight > 0)
+    std::cout << "odgs train: " << init.range_samples << " range samples from the initial cloud over "
+              << trainer.views().size() << " views (train.loss.depth_weight " << job.cfg.trainer.loss.depth_weight
+              << (job.cfg.trainer.loss.depth_per_layer ? ", per layer" : ", expected range") << ")" << std::endl;
 
   std::ofstream csv(fs::path(job.out_dir) / "train_log.csv");
   write_training_csv_header(csv);
@@ -198,8 +224,9 @@ int run_train(Args& a) {
   const auto t_eval = std::chrono::steady_clock::now();
   const auto [test, persp] = evaluate(trainer, ds, job.out_dir, job.images);
   MetricsReportInfo info = metrics_report_info(ds, job.cfg.dataset.downscale);
-  info.init = init_desc;
-  info.floor = floor;
+  info.init = init.desc;
+  info.floor = init.floor;
+  info.range_samples = init.range_samples;
   info.train_seconds = run.seconds;
   info.map_path = map_path;
   info.images = job.images;

@@ -138,6 +138,8 @@ void loss_fields(V& v, O& o) {
   v("mask_bottom_fraction", o.mask_bottom_fraction);
   v("depth_weight", o.depth_weight);
   v("depth_min_alpha", o.depth_min_alpha);
+  v("depth_per_layer", o.depth_per_layer);
+  v("depth_densifies", o.depth_densifies);
   v("opacity_weight", o.opacity_weight);
   v("distortion_weight", o.distortion_weight);
 }
@@ -203,6 +205,16 @@ void floor_fields(V& v, C& c) {
 }
 
 template <class V, class C>
+void range_sample_fields(V& v, C& c) {
+  v("surfel_scale", c.trainer.range_samples.surfel_scale);
+  v("max_surfel_deg", c.trainer.range_samples.max_surfel_deg);
+  v("occlusion_margin", c.trainer.range_samples.occlusion_margin);
+  v("map_margin", c.trainer.range_samples.map_margin);
+  v("min_range", c.trainer.range_samples.min_range);
+  v("map_check_iteration", c.trainer.range_samples.map_check_iteration);
+}
+
+template <class V, class C>
 void train_fields(V& v, C& c) {
   v("iterations", c.iterations);
   v("reference_iterations", c.trainer.reference_iterations);
@@ -225,6 +237,7 @@ void train_fields(V& v, C& c) {
   v.section("init", [&](auto& s) { init_fields(s, c); });
   v.section("densify", [&](auto& s) { densify_fields(s, c.trainer); });
   v.section("floor", [&](auto& s) { floor_fields(s, c); });
+  v.section("range_samples", [&](auto& s) { range_sample_fields(s, c); });
 }
 
 template <class V, class O>

@@ -92,6 +92,16 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   } else {
     j["floor"] = nullptr;
   }
+  const splat::TrainerOptions& to = trainer.options();
+  j["range_samples"] = to.loss.depth_weight > 0
+                           ? Json{{"depth_weight", to.loss.depth_weight},
+                                  {"per_layer", to.loss.depth_per_layer},
+                                  {"attached", info.range_samples},
+                                  {"map_check_iteration", to.range_samples.map_check_iteration > 0
+                                                              ? Json(trainer.scaled(to.range_samples.map_check_iteration))
+                                                              : Json(nullptr)},
+                                  {"dropped_by_map_check", trainer.range_samples_dropped()}}
+                           : Json(nullptr);
   const splat::GrowthStop& gs = trainer.growth_stop();
   j["growth_stop"] = gs.enabled() ? Json{{"min_gain_per_doubling", trainer.options().densify.growth_stop_gain},
                                          {"rounds", trainer.options().densify.growth_stop_rounds},

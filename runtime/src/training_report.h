@@ -32,6 +32,9 @@ struct MetricsReportInfo {
   std::optional<splat::DepthErrorReports> depth;
   // "floor": the floor bound's plane (train.floor.fit with a point-cloud init; null otherwise).
   std::optional<TrainingFloor> floor;
+  // "range_samples": range samples attached to the training views (null when
+  // train.loss.depth_weight is 0).
+  std::size_t range_samples = 0;
 };
 
 // The data-set fields of the report (dataset, kind, camera model, size, view counts).

@@ -2,6 +2,8 @@
 
 #include <nanoflann.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -22,7 +24,66 @@ struct CloudAdaptor {
 
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, CloudAdaptor>, CloudAdaptor, 3>;
 
+// Calls visit(i, idx, d2, found) for every point with its k nearest points (itself included,
+// so k + 1 are asked for), nearest first; one k-d tree for all the queries.
+template <class Visit>
+void for_each_neighbourhood(const std::vector<Eigen::Vector3f>& points, int k, Visit&& visit) {
+  const std::size_t n = points.size();
+  CloudAdaptor adaptor{points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+  tree.buildIndex();
+  const std::size_t kq = std::min<std::size_t>(static_cast<std::size_t>(k) + 1, n);
+  std::vector<std::size_t> idx(kq);
+  std::vector<float> d2(kq);
+  for (std::size_t i = 0; i < n; ++i) {
+    nanoflann::KNNResultSet<float, std::size_t> result(kq);
+    result.init(idx.data(), d2.data());
+    tree.findNeighbors(result, points[i].data(), nanoflann::SearchParams());
+    visit(i, idx, d2, result.size());
+  }
+}
+
 }  // namespace
+
+std::vector<float> neighbour_spacing(const std::vector<Eigen::Vector3f>& points, int k) {
+  std::vector<float> spacing(points.size(), -1.0f);
+  if (points.size() < 2 || k < 1) return spacing;
+  for_each_neighbourhood(points, k, [&](std::size_t i, const std::vector<std::size_t>& idx, const std::vector<float>& d2,
+                                        std::size_t found) {
+    double sum = 0.0;
+    int count = 0;
+    for (std::size_t j = 0; j < found; ++j) {
+      if (idx[j] == i) continue;
+      sum += d2[j];
+      if (++count == k) break;
+    }
+    if (count > 0) spacing[i] = static_cast<float>(std::sqrt(sum / count));
+  });
+  return spacing;
+}
+
+std::vector<Eigen::Vector3f> neighbour_normals(const std::vector<Eigen::Vector3f>& points, int k) {
+  std::vector<Eigen::Vector3f> normal(points.size(), Eigen::Vector3f::Zero());
+  if (points.size() < 3 || k < 2) return normal;
+  for_each_neighbourhood(points, k, [&](std::size_t i, const std::vector<std::size_t>& idx, const std::vector<float>&,
+                                        std::size_t found) {
+    if (found < 3) return;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t j = 0; j < found; ++j) mean += points[idx[j]].cast<double>();
+    mean /= static_cast<double>(found);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t j = 0; j < found; ++j) {
+      const Eigen::Vector3d d = points[idx[j]].cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    // A plane only where the spread across it is well below the spread along it (not a line
+    // or a blob): the smallest eigenvalue under a quarter of the middle one.
+    if (es.info() != Eigen::Success || !(es.eigenvalues()(0) < 0.25 * es.eigenvalues()(1))) return;
+    normal[i] = es.eigenvectors().col(0).cast<float>();
+  });
+  return normal;
+}
 
 void InitOptions::check() const {
   // The k-d tree query is O(n k log n) and every query keeps k neighbours: beyond a few
@@ -42,27 +103,12 @@ GaussianModel init_from_points(const PointCloud& cloud, const InitOptions& optio
   m.max_sh_degree = options.max_sh_degree;
   m.active_sh_degree = 0;
   m.resize(n);
-  CloudAdaptor adaptor{cloud.xyz};
-  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
-  const std::size_t k = std::min<std::size_t>(options.knn + 1, n);  // +1: the query point itself
-  std::vector<std::size_t> idx(k);
-  std::vector<float> d2(k);
+  const std::vector<float> spacing = neighbour_spacing(cloud.xyz, options.knn);
   const float opacity_logit = inverse_sigmoid(options.initial_opacity);
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = cloud.xyz[i];
-    nanoflann::KNNResultSet<float, std::size_t> result(k);
-    result.init(idx.data(), d2.data());
-    tree.findNeighbors(result, p.data(), nanoflann::SearchParams());
-    double sum = 0.0;
-    int count = 0;
-    for (std::size_t j = 0; j < result.size(); ++j) {
-      if (idx[j] == i) continue;
-      sum += d2[j];
-      if (++count == options.knn) break;
-    }
     // 3DGS: scale = sqrt(mean squared distance to the 3 nearest neighbours).
-    float s = count > 0 ? static_cast<float>(std::sqrt(sum / count)) : 0.01f;
+    float s = spacing[i] >= 0.0f ? spacing[i] : 0.01f;  // no neighbour: 1 cm
     s = std::max(s, options.min_scale);
     if (options.max_scale > 0.0f) s = std::min(s, options.max_scale);
     for (int a = 0; a < 3; ++a) {

@@ -210,4 +210,41 @@ double opacity_sparsity_loss(const std::vector<float>& logits, const std::vector
   return k * sum;
 }
 
+DepthLossValue sparse_layer_depth_loss(const std::vector<DepthSample>& samples, const float* depth,
+                                       const float* depth_sq, const float* alpha, std::size_t num_pixels,
+                                       const LossOptions& options, float* dL_ddepth, float* dL_ddepth_sq,
+                                       float* dL_dalpha) {
+  DepthLossValue v;
+  if (options.depth_weight <= 0.0f || samples.empty()) return v;
+  auto usable = [&](const DepthSample& s) {
+    return s.pixel >= 0 && static_cast<std::size_t>(s.pixel) < num_pixels && s.range > 0.0f &&
+           alpha[s.pixel] >= options.depth_min_alpha;
+  };
+  // q in double: M2 - 2 r D + r^2 A cancels to a small number for a ray on the sample.
+  auto layer_q = [&](const DepthSample& s) {
+    const double r = s.range, A = alpha[s.pixel], D = depth[s.pixel], M2 = depth_sq[s.pixel];
+    return std::max(0.0, (M2 - 2.0 * r * D + r * r * A) / (r * r));
+  };
+  const double eps = kLayerDepthEps;
+  double sum = 0.0;
+  for (const DepthSample& s : samples) {
+    if (!usable(s)) continue;
+    sum += std::sqrt(layer_q(s) + eps * eps) - eps;
+    ++v.used;
+  }
+  if (v.used == 0) return v;
+  v.mean_rel_error = sum / static_cast<double>(v.used);
+  v.loss = options.depth_weight * v.mean_rel_error;
+  const double k = options.depth_weight / static_cast<double>(v.used);
+  for (const DepthSample& s : samples) {
+    if (!usable(s)) continue;
+    const double r = s.range, dl_dq = k * 0.5 / std::sqrt(layer_q(s) + eps * eps);
+    // dq/dM2 = 1 / r^2, dq/dD = -2 / r, dq/dA = 1 (q clamped at 0 only by rounding).
+    dL_ddepth_sq[s.pixel] += static_cast<float>(dl_dq / (r * r));
+    dL_ddepth[s.pixel] += static_cast<float>(-2.0 * dl_dq / r);
+    dL_dalpha[s.pixel] += static_cast<float>(dl_dq);
+  }
+  return v;
+}
+
 }  // namespace odgs::splat

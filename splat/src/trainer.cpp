@@ -39,6 +39,7 @@ void TrainerOptions::check() const {
   lr.check();
   adam.check();
   loss.check();
+  range_samples.check();
   densify.check();
   if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train.lr.mean_final must be >= 0");
   if (mean_lr_max_steps < 1) throw InputError("train.lr.mean_max_steps must be >= 1");
@@ -209,6 +210,8 @@ StepResult Trainer::step() {
       weight_prune_event_.due(iteration_, std::max<long long>(10LL * options_.weight_prune_views,
                                                               scaled(options_.weight_prune_interval))))
     r.weight_pruned = prune_by_blend_weight();
+  if (options_.range_samples.map_check_iteration > 0 && iteration_ == scaled(options_.range_samples.map_check_iteration))
+    check_range_samples_against_map();
   timings_.densify += seconds_since(t0);
   r.view = vi;
   r.num_gaussians = model_.size();
@@ -240,9 +243,10 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   auto t0 = Clock::now();
   const bool depth_term = options_.loss.depth_weight > 0.0f && !view.depth_points.empty();
   const bool distortion_term = options_.loss.distortion_weight > 0.0f;
+  const bool layer_depth = depth_term && options_.loss.depth_per_layer;
   RenderOptions ro = options_.render;
   ro.render_depth = depth_term || distortion_term;
-  ro.render_depth_sq = distortion_term;
+  ro.render_depth_sq = distortion_term || layer_depth;
   raster_->forward(model_, *view.camera, view.T_wc, ro, &render_);
   timings_.render += seconds_since(t0);
 
@@ -260,8 +264,8 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
     dL_ddepth_.assign(np, 0.0f);
     dL_dalpha_.assign(np, 0.0f);
   }
+  if (distortion_term || layer_depth) dL_ddepth_sq_.assign(np, 0.0f);
   if (distortion_term) {
-    dL_ddepth_sq_.assign(np, 0.0f);
     const DepthDistortionValue dd =
         depth_distortion_loss(render_.alpha.data(), render_.depth.data(), render_.depth_sq.data(), np,
                               options_.loss.distortion_weight, dL_dalpha_.data(), dL_ddepth_.data(), dL_ddepth_sq_.data());
@@ -273,9 +277,13 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
     ig.dL_ddepth_sq = dL_ddepth_sq_.data();
   }
   if (depth_term) {
+    const std::vector<DepthSample> samples = depth_samples(*view.camera, view.depth_points, options_.render.near);
     const DepthLossValue dv =
-        sparse_depth_loss(depth_samples(*view.camera, view.depth_points, options_.render.near), render_.depth.data(),
-                          render_.alpha.data(), np, options_.loss, dL_ddepth_.data(), dL_dalpha_.data());
+        layer_depth ? sparse_layer_depth_loss(samples, render_.depth.data(), render_.depth_sq.data(), render_.alpha.data(),
+                                              np, options_.loss, dL_ddepth_.data(), dL_ddepth_sq_.data(),
+                                              dL_dalpha_.data())
+                    : sparse_depth_loss(samples, render_.depth.data(), render_.alpha.data(), np, options_.loss,
+                                        dL_ddepth_.data(), dL_dalpha_.data());
     r.loss += dv.loss;
     r.depth_loss = dv.loss;
     r.depth_rel_error = dv.mean_rel_error;
@@ -283,11 +291,19 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
     if (dv.used > 0) {
       ig.dL_ddepth = dL_ddepth_.data();
       ig.dL_dalpha = dL_dalpha_.data();
+      if (layer_depth) ig.dL_ddepth_sq = dL_ddepth_sq_.data();
     }
   }
   timings_.loss += seconds_since(t0);
 
   t0 = Clock::now();
+  const bool photometric_stats =
+      plan.accumulate_stats && !options_.loss.depth_densifies && !distortion_term && ig.dL_ddepth != nullptr;
+  if (photometric_stats) {
+    ImageGradients photometric;
+    photometric.dL_drgb = ig.dL_drgb;
+    raster_->backward(model_, photometric, &grads_photometric_);
+  }
   raster_->backward(model_, ig, &grads_);
   r.dL_dpose = grads_.pose;
   r.opacity_loss = opacity_sparsity_loss(model_.opacity, render_.visible, static_cast<std::size_t>(W) * H,
@@ -296,7 +312,9 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   timings_.backward += seconds_since(t0);
 
   t0 = Clock::now();
-  if (plan.accumulate_stats) stats_.accumulate(render_, grads_, view.is_erp(), static_cast<float>(lv.l1), options_.densify);
+  if (plan.accumulate_stats)
+    stats_.accumulate(render_, photometric_stats ? grads_photometric_ : grads_, view.is_erp(), static_cast<float>(lv.l1),
+                      options_.densify);
   const bool per_range = plan.mean_lr_reference > 0.0f;
   if (per_range) range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
   adam_.step(&model_, grads_, lr, per_range ? &mean_lr_scale_ : nullptr);
@@ -319,6 +337,28 @@ void Trainer::set_view_pose(int vi, const Pose& T_wc) {
   if (!T_wc.is_finite()) throw std::invalid_argument("Trainer::set_view_pose: non-finite pose for view " + views_[vi].name);
   up_sum_ += views_[vi].T_wc.rotation().col(1) - T_wc.rotation().col(1);
   views_[vi].T_wc = T_wc;
+}
+
+void Trainer::set_view_depth_points(int vi, std::vector<Eigen::Vector3f> points_c) {
+  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size())
+    throw std::out_of_range("Trainer::set_view_depth_points: bad view index");
+  views_[vi].depth_points = std::move(points_c);
+}
+
+std::size_t Trainer::check_range_samples_against_map() {
+  RenderOptions ro = options_.render;
+  ro.render_median_depth = true;
+  std::size_t dropped = 0;
+  RenderOutput out;
+  for (View& v : views_) {
+    if (v.depth_points.empty()) continue;
+    raster_->forward(model_, *v.camera, v.T_wc, ro, &out);
+    const std::size_t before = v.depth_points.size();
+    v.depth_points = filter_by_rendered_range(v.depth_points, *v.camera, out.median_depth.data(), options_.range_samples);
+    dropped += before - v.depth_points.size();
+  }
+  range_samples_dropped_ += dropped;
+  return dropped;
 }
 
 std::vector<Eigen::Vector3d> Trainer::view_centres() const {

@@ -87,6 +87,62 @@ TEST(DepthLoss, GradientsMatchFiniteDifferences) {
   }
 }
 
+// The per-layer form: gradients against finite differences (D, M2, A as independent
+// channels, as the rasterizer's backward takes them), and its value on hand-made rays.
+TEST(DepthLoss, PerLayerGradientsMatchFiniteDifferences) {
+  const std::size_t np = 40;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> U(0.0f, 1.0f);
+  std::vector<float> D(np), M2(np), A(np);
+  for (std::size_t p = 0; p < np; ++p) {
+    A[p] = 0.55f + 0.44f * U(rng);
+    // two layers at ranges a < b with weights splitting A: M2 >= D^2 / A always
+    const float a = 1.0f + 2.0f * U(rng), b = a + 2.0f * U(rng), wa = A[p] * U(rng);
+    D[p] = wa * a + (A[p] - wa) * b;
+    M2[p] = wa * a * a + (A[p] - wa) * b * b;
+  }
+  std::vector<DepthSample> s;
+  for (int k = 0; k < 18; ++k) s.push_back({static_cast<std::int32_t>(k * 2), 1.0f + 4.0f * U(rng)});
+  s.push_back({7, 2.0f});
+  s.push_back({7, 3.0f});
+  LossOptions o = depth_options(0.7f);
+  o.depth_per_layer = true;
+  std::vector<float> gD(np, 0.0f), gM(np, 0.0f), gA(np, 0.0f);
+  const DepthLossValue v = sparse_layer_depth_loss(s, D.data(), M2.data(), A.data(), np, o, gD.data(), gM.data(), gA.data());
+  ASSERT_EQ(v.used, s.size());
+  auto loss_at = [&](const std::vector<float>& d, const std::vector<float>& m, const std::vector<float>& a) {
+    std::vector<float> g1(np, 0.0f), g2(np, 0.0f), g3(np, 0.0f);
+    return sparse_layer_depth_loss(s, d.data(), m.data(), a.data(), np, o, g1.data(), g2.data(), g3.data()).loss;
+  };
+  const float h = 1e-3f;
+  for (std::size_t p = 0; p < np; ++p) {
+    auto fd = [&](int which) {
+      std::vector<float> dp = D, dm = D, mp = M2, mm = M2, ap = A, am = A;
+      if (which == 0) dp[p] += h, dm[p] -= h;
+      if (which == 1) mp[p] += h, mm[p] -= h;
+      if (which == 2) ap[p] += h, am[p] -= h;
+      return (loss_at(dp, mp, ap) - loss_at(dm, mm, am)) / (2.0 * h);
+    };
+    const double fD = fd(0), fM = fd(1), fA = fd(2);
+    EXPECT_NEAR(gD[p], fD, 2e-3 * std::max(1.0, std::abs(fD))) << "pixel " << p;
+    EXPECT_NEAR(gM[p], fM, 2e-3 * std::max(1.0, std::abs(fM))) << "pixel " << p;
+    EXPECT_NEAR(gA[p], fA, 2e-3 * std::max(1.0, std::abs(fA))) << "pixel " << p;
+  }
+  // One opaque layer at 2.2 against a sample at 2: l = sqrt(0.1^2 + eps^2) - eps. Two layers of
+  // weight 0.5 at 1.6 and 2.4 have the right mean (the expected-range form pays nothing) but
+  // pay per layer: q = 0.5 (0.2^2 + 0.2^2) = 0.04.
+  const std::vector<float> D1 = {2.2f, 0.5f * 1.6f + 0.5f * 2.4f}, M21 = {2.2f * 2.2f, 0.5f * 1.6f * 1.6f + 0.5f * 2.4f * 2.4f},
+                           A1 = {1.0f, 1.0f};
+  std::vector<float> z(2, 0.0f), z2(2, 0.0f), z3(2, 0.0f);
+  const double eps = kLayerDepthEps;
+  EXPECT_NEAR(sparse_layer_depth_loss({{0, 2.0f}}, D1.data(), M21.data(), A1.data(), 2, o, z.data(), z2.data(), z3.data()).mean_rel_error,
+              std::sqrt(0.01 + eps * eps) - eps, 1e-5);
+  EXPECT_NEAR(sparse_layer_depth_loss({{1, 2.0f}}, D1.data(), M21.data(), A1.data(), 2, o, z.data(), z2.data(), z3.data()).mean_rel_error,
+              std::sqrt(0.04 + eps * eps) - eps, 1e-5);
+  o.depth_per_layer = false;
+  EXPECT_NEAR(sparse_depth_loss({{1, 2.0f}}, D1.data(), A1.data(), 2, o, z.data(), z3.data()).mean_rel_error, 0.0, 1e-6);
+}
+
 TEST(DepthLoss, OffOrLowAlphaMeansNoTerm) {
   std::vector<float> D = {1.0f, 0.2f}, A = {1.0f, 0.3f}, gD(2, 0.0f), gA(2, 0.0f);
   const std::vector<DepthSample> s = {{0, 2.0f}, {1, 2.0f}};
@@ -116,7 +172,7 @@ TEST(DepthLoss, OptionsAreChecked) {
 // A shell of opaque grey Gaussians at range 2 around an ERP camera, a view whose image is
 // the shell's own render (no photometric pull toward any range) and range samples at 2.6:
 // the depth term moves the rendered range to 2.6.
-double rendered_range_after_fitting(float depth_weight) {
+double rendered_range_after_fitting(float depth_weight, bool per_layer = false) {
   PointCloud cloud;
   for (const Eigen::Vector3f& d : sphere_directions(1500)) {
     cloud.xyz.push_back(2.0f * d);
@@ -128,6 +184,7 @@ double rendered_range_after_fitting(float depth_weight) {
   TrainerOptions to;
   to.render.threads = 1;
   to.loss.depth_weight = depth_weight;
+  to.loss.depth_per_layer = per_layer;
   Trainer tr(to, make_cpu_rasterizer());
   tr.set_model(init_from_points(cloud, io));
   View v;
@@ -161,5 +218,43 @@ TEST(DepthLoss, TrainerMovesTheRenderedRangeTowardTheSamples) {
   const double without = rendered_range_after_fitting(0.0f);
   const double with = rendered_range_after_fitting(1.0f);
   EXPECT_NEAR(with, 2.6, 0.15) << "without the term: " << without;
+  // The per-layer form through the rasterizer's depth^2 channel: the same pull.
+  const double with_layers = rendered_range_after_fitting(1.0f, true);
+  EXPECT_NEAR(with_layers, 2.6, 0.15) << "without the term: " << without;
   EXPECT_GT(std::abs(without - 2.6), 0.3) << "the shell reached 2.6 without the depth term";
+}
+
+// LossOptions::depth_densifies false: the densification statistics of a step with the depth
+// term are those of the same step without it (the photometric backward alone); with true
+// (the default) the term's gradients add to them.
+TEST(DepthLoss, TheRangeTermNeedNotDriveDensification) {
+  PointCloud cloud;
+  for (const Eigen::Vector3f& d : sphere_directions(800)) {
+    cloud.xyz.push_back(2.0f * d);
+    cloud.rgb.emplace_back(0.3f + 0.4f * std::abs(d.x()), 0.5f, 0.5f);
+  }
+  auto grad_accum_after_one_step = [&](float weight, bool densifies) {
+    InitOptions io;
+    io.initial_opacity = 0.6f;
+    io.max_sh_degree = 0;
+    TrainerOptions to;
+    to.render.threads = 1;
+    to.loss.depth_weight = weight;
+    to.loss.depth_densifies = densifies;
+    Trainer tr(to, make_cpu_rasterizer());
+    tr.set_model(init_from_points(cloud, io));
+    View v;
+    v.name = "grey.png";
+    v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
+    v.rgb.assign(64 * 32 * 3, 0.5f);  // not the shell's colours: photometric gradients everywhere
+    for (const Eigen::Vector3f& d : sphere_directions(300)) v.depth_points.push_back(2.6f * d);
+    tr.add_view(v);
+    tr.set_extent(2.0f);
+    const StepResult r = tr.fit_view(0, FitPlan{0.01f, true});
+    EXPECT_EQ(r.depth_samples > 0, weight > 0);
+    return tr.stats().grad_accum;
+  };
+  const std::vector<float> photometric = grad_accum_after_one_step(0.0f, true);
+  EXPECT_EQ(grad_accum_after_one_step(1.0f, false), photometric);
+  EXPECT_NE(grad_accum_after_one_step(1.0f, true), photometric);
 }

@@ -4,6 +4,7 @@
 // colour from the points (grey when they have none); or random points in a box.
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <vector>
 
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/ply.h"
@@ -18,6 +19,14 @@ struct InitOptions {
   int max_sh_degree = kMaxShDegree;
   void check() const;
 };
+
+// Each point's RMS distance to its k nearest neighbours (k-d tree; the initial scale of
+// init_from_points); -1 for a point without neighbours (a cloud of one point).
+std::vector<float> neighbour_spacing(const std::vector<Eigen::Vector3f>& points, int k);
+
+// Each point's surface normal from its k nearest neighbours (the direction of least spread,
+// unit, either sign); zero where they do not lie on a plane (a line, a blob, too few).
+std::vector<Eigen::Vector3f> neighbour_normals(const std::vector<Eigen::Vector3f>& points, int k);
 
 // Throws InputError("<what>: empty point cloud") when `cloud` has no points.
 GaussianModel init_from_points(const PointCloud& cloud, const InitOptions& options, const std::string& what = "points");

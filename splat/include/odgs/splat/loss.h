@@ -24,6 +24,15 @@ struct LossOptions {
   // (D the rendered expected range, A the alpha, r the sample's range). 0 = off.
   float depth_weight = 0.0f;
   float depth_min_alpha = 0.5f;
+  // false: the term above, on the ray's expected range (a near and a far layer whose mean is
+  // right pay nothing); true: the blend-weighted RMS relative error of the ray's layers,
+  // sqrt(sum_i w_i ((r_i - r) / r)^2 + eps^2) - eps (sparse_layer_depth_loss), so every layer
+  // the ray blends is pulled to the sample, as the median range a navigation stack reads needs.
+  bool depth_per_layer = false;
+  // false: the densification statistics see only the photometric gradients (a second
+  // backward pass on views whose depth term is active, with depth distortion off), so the
+  // range term moves Gaussians without also making more of them.
+  bool depth_densifies = true;
   // Opacity sparsity (CaRtGS-style L1 on opacity): opacity_weight x sum over the Gaussians the
   // view sees of their opacity sigmoid(o), divided by the view's pixel count, so a Gaussian
   // pays opacity_weight / (W H) per unit opacity, the photometric loss's price of that many
@@ -72,6 +81,18 @@ struct DepthLossValue {
   double mean_rel_error = 0.0;   // unweighted
   std::size_t used = 0;          // samples whose pixel reached depth_min_alpha
 };
+
+// The per-layer form (LossOptions::depth_per_layer): for one sample of range r at a pixel
+// with blended alpha A, range D = sum_i w_i r_i and second moment M2 = sum_i w_i r_i^2,
+//   q = sum_i w_i ((r_i - r) / r)^2 = (M2 - 2 r D + r^2 A) / r^2,   l = sqrt(q + eps^2) - eps,
+// eps = kLayerDepthEps (about |r_i - r| / r for one opaque layer, smooth below 1 %); the loss
+// is depth_weight x the mean of l over the samples whose pixel reaches depth_min_alpha, its
+// gradients ADDED to dL_ddepth, dL_ddepth_sq and dL_dalpha (H*W each, zeroed by the caller).
+constexpr float kLayerDepthEps = 0.01f;
+DepthLossValue sparse_layer_depth_loss(const std::vector<DepthSample>& samples, const float* depth,
+                                       const float* depth_sq, const float* alpha, std::size_t num_pixels,
+                                       const LossOptions& options, float* dL_ddepth, float* dL_ddepth_sq,
+                                       float* dL_dalpha);
 
 // Sparse relative range loss (LossOptions::depth_weight) of a render's expected-range image
 // `depth` (sum_i w_i r_i, not divided by alpha) and `alpha`, both H*W. Its gradients are

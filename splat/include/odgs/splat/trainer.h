@@ -27,6 +27,7 @@
 #include "odgs/splat/init.h"
 #include "odgs/splat/loss.h"
 #include "odgs/splat/optimizer.h"
+#include "odgs/splat/range_samples.h"
 #include "odgs/splat/rasterizer.h"
 
 namespace odgs::splat {
@@ -77,6 +78,9 @@ struct TrainerOptions {
   // nearest view's height are moved onto it, within floor_reach view heights of a view.
   double floor_tolerance = 0.25;
   double floor_reach = 1.0;
+  // Range samples from a point cloud (range_samples.h; `odgs train` attaches them with
+  // loss.depth_weight > 0) and when they are checked against the map.
+  RangeSampleOptions range_samples;
   void check() const;  // throws InputError naming the field
 };
 
@@ -206,6 +210,13 @@ class Trainer {
   void remove_view(int view_index);
   // Moves a training view (pose updates of the front end, photometric refinement).
   void set_view_pose(int view_index, const Pose& T_wc);
+  // Replaces a training view's range samples (View::depth_points, camera frame).
+  void set_view_depth_points(int view_index, std::vector<Eigen::Vector3f> points_c);
+  // Drops every view's range samples that lie behind the map's rendered median range
+  // (filter_by_rendered_range with options().range_samples); returns how many. step() runs
+  // it at range_samples.map_check_iteration; total so far: range_samples_dropped().
+  std::size_t check_range_samples_against_map();
+  std::size_t range_samples_dropped() const { return range_samples_dropped_; }
   // Scales the whole scene about the world origin: Gaussian means and sizes, view
   // positions and the fixed extent (metric scale found after mapping started).
   void apply_scale(double s);
@@ -269,6 +280,7 @@ class Trainer {
   std::size_t floor_moved_ = 0;
   DensifyStats stats_;
   GaussianGradients grads_;
+  GaussianGradients grads_photometric_;  // densification statistics without the depth term (loss.depth_densifies false)
   RenderOutput render_;
   std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_, dL_ddepth_sq_;
   std::vector<float> mean_lr_scale_;  // per-Gaussian position-rate factor (scratch)
@@ -279,6 +291,7 @@ class Trainer {
   float extent_override_ = -1.0f;
   std::size_t nonfinite_removed_ = 0;
   std::size_t size_bound_removed_ = 0;
+  std::size_t range_samples_dropped_ = 0;
   std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
   GrowthStop growth_stop_;                   // DensifyOptions::growth_stop_gain
   double round_loss_sum_ = 0.0;              // photometric loss since the last densification round
