@@ -140,6 +140,7 @@ void loss_fields(V& v, O& o) {
   v("depth_min_alpha", o.depth_min_alpha);
   v("depth_per_layer", o.depth_per_layer);
   v("depth_densifies", o.depth_densifies);
+  v("depth_hidden_margin", o.depth_hidden_margin);
   v("opacity_weight", o.opacity_weight);
   v("distortion_weight", o.distortion_weight);
 }

@@ -100,7 +100,10 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
                                   {"map_check_iteration", to.range_samples.map_check_iteration > 0
                                                               ? Json(trainer.scaled(to.range_samples.map_check_iteration))
                                                               : Json(nullptr)},
-                                  {"dropped_by_map_check", trainer.range_samples_dropped()}}
+                                  {"dropped_by_map_check", trainer.range_samples_dropped()},
+                                  {"hidden_margin", to.loss.depth_hidden_margin},
+                                  {"uses", trainer.depth_samples_used()},
+                                  {"hidden", trainer.depth_samples_hidden()}}
                            : Json(nullptr);
   const splat::GrowthStop& gs = trainer.growth_stop();
   j["growth_stop"] = gs.enabled() ? Json{{"min_gain_per_doubling", trainer.options().densify.growth_stop_gain},

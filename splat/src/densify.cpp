@@ -122,127 +122,171 @@ void reset_opacity(GaussianModel* model, AdamOptimizer* adam, float value) {
   if (adam) adam->reset_moments(Param::kOpacity);
 }
 
+namespace {
+
+// The Gaussians densify_and_prune works on, and what it decides for them.
+struct DensifyRound {
+  std::vector<std::size_t> candidates;  // to clone or split
+  std::vector<float> score;             // per Gaussian: the gradient over its threshold (0: none)
+  std::vector<std::uint8_t> keep;       // 0: removed at the end of the round
+};
+
+// Candidates: mean NDC gradient at or above the Gaussian's threshold, unless the Gaussian
+// already explains its pixels (explained_l1).
+void select_gradient_candidates(const DensifyStats& stats, const DensifyOptions& options, DensifyRound* round,
+                                DensifyResult* result) {
+  const std::size_t n = stats.size();
+  round->score.assign(n, 0.0f);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (stats.denom[i] <= 0.0f) continue;
+    const float g = stats.grad_accum[i] / stats.denom[i];
+    if (!(g >= stats.threshold[i])) continue;
+    if (options.explained_l1 > 0.0f && stats.error_accum[i] / stats.denom[i] < options.explained_l1) {
+      ++result->skipped_explained;
+      continue;
+    }
+    round->score[i] = g / stats.threshold[i];
+    round->candidates.push_back(i);
+  }
+}
+
+// Gaussians above the screen radius become split candidates ahead of every gradient
+// candidate, the largest first. One of clone size (near a camera) would only be copied: left
+// alone.
+void add_screen_large_candidates(const GaussianModel& model, const DensifyStats& stats, const DensifyOptions& options,
+                                 float dense_size, DensifyRound* round, DensifyResult* result) {
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    if (round->score[i] > 0.0f || !(stats.max_radius[i] > options.max_screen_radius)) continue;
+    if (max_scale_of(model, i) <= dense_size) continue;
+    round->score[i] = kScreenLargeScore * stats.max_radius[i];
+    round->candidates.push_back(i);
+    ++result->screen_large;
+  }
+  std::sort(round->candidates.begin(), round->candidates.end());
+}
+
+// A split left out by the budget replaces the least opaque Gaussian that is no candidate,
+// when that one is less opaque than the split parent.
+void exchange_for_weakest(const GaussianModel& model, const std::vector<std::size_t>& dropped, float dense_size,
+                          DensifyRound* round, DensifyResult* result) {
+  const std::size_t n = model.size();
+  std::vector<std::uint8_t> is_candidate(n, 0);
+  for (const std::size_t i : round->candidates) is_candidate[i] = 1;
+  for (const std::size_t i : dropped) is_candidate[i] = 1;
+  std::vector<std::size_t> weakest;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!is_candidate[i]) weakest.push_back(i);
+  std::sort(weakest.begin(), weakest.end(), [&](std::size_t a, std::size_t b) {
+    return model.opacity[a] < model.opacity[b] || (model.opacity[a] == model.opacity[b] && a < b);
+  });
+  std::size_t next = 0;
+  for (const std::size_t i : dropped) {
+    if (max_scale_of(model, i) <= dense_size) continue;  // clones stay within the budget
+    if (next >= weakest.size() || !(model.opacity[weakest[next]] < model.opacity[i])) break;
+    round->keep[weakest[next++]] = 0;
+    round->candidates.push_back(i);
+    ++result->exchanged;
+  }
+}
+
+// Budget: each clone or split adds one Gaussian net; strongest scores first.
+void apply_budget(const GaussianModel& model, const DensifyOptions& options, float dense_size, DensifyRound* round,
+                  DensifyResult* result) {
+  const std::size_t n = model.size();
+  const std::size_t room = options.max_gaussians > n ? options.max_gaussians - n : 0;
+  std::vector<std::size_t>& candidates = round->candidates;
+  if (candidates.size() <= room) return;
+  const std::vector<float>& score = round->score;
+  std::stable_sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return score[a] > score[b]; });
+  std::vector<std::size_t> dropped(candidates.begin() + static_cast<std::ptrdiff_t>(room), candidates.end());
+  candidates.resize(room);
+  if (options.split_by_exchange) exchange_for_weakest(model, dropped, dense_size, round, result);
+  result->skipped_budget = dropped.size() - result->exchanged;
+  std::sort(candidates.begin(), candidates.end());
+}
+
+// Clones (an exact copy: both follow their own gradients from now on) and split children
+// (sampled from the parent's Gaussian, scale / (0.8 N); the parent is removed), returned as
+// a model to append.
+GaussianModel clone_and_split(const GaussianModel& model, const DensifyOptions& options, float dense_size,
+                              std::mt19937_64* rng, DensifyRound* round, DensifyResult* result) {
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  GaussianModel added;
+  added.max_sh_degree = model.max_sh_degree;
+  added.active_sh_degree = model.active_sh_degree;
+  const float shrink = std::log(0.8f * options.split_count);
+  for (const std::size_t i : round->candidates) {
+    if (max_scale_of(model, i) <= dense_size) {
+      added.append_from(model, i);
+      ++result->cloned;
+      continue;
+    }
+    const float* q = &model.quat[i * 4];
+    const Eigen::Matrix3f R = Eigen::Quaternionf(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
+    const float* ls = &model.log_scale[i * 3];
+    const Eigen::Vector3f s(std::exp(ls[0]), std::exp(ls[1]), std::exp(ls[2]));
+    for (int c = 0; c < options.split_count; ++c) {
+      const Eigen::Vector3f sample(normal(*rng) * s.x(), normal(*rng) * s.y(), normal(*rng) * s.z());
+      const Eigen::Vector3f p = R * sample;
+      const std::size_t j = added.size();
+      added.append_from(model, i);
+      for (int a = 0; a < 3; ++a) {
+        added.mean[j * 3 + a] += p[a];
+        added.log_scale[j * 3 + a] = ls[a] - shrink;
+      }
+    }
+    round->keep[i] = 0;
+    ++result->split;
+  }
+  return added;
+}
+
+// Prune: low opacity; once `prune_big` also a huge screen (screen_prune) or world footprint.
+void mark_pruned(const GaussianModel& model, const DensifyStats& stats, const DensifyOptions& options, float extent,
+                 bool prune_big, bool screen_prune, DensifyRound* round, DensifyResult* result) {
+  const float min_logit = options.min_opacity > 0 ? inverse_sigmoid(options.min_opacity) : -INFINITY;
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    if (!round->keep[i]) continue;
+    bool prune = model.opacity[i] < min_logit || !std::isfinite(model.opacity[i]);
+    if (prune_big) {
+      if (screen_prune && stats.max_radius[i] > options.max_screen_radius) prune = true;
+      if (options.max_world_size > 0 && max_scale_of(model, i) > options.max_world_size * extent) prune = true;
+    }
+    if (prune) {
+      round->keep[i] = 0;
+      ++result->pruned;
+    }
+  }
+}
+
+}  // namespace
+
 DensifyResult densify_and_prune(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats,
                                 const DensifyOptions& options, float extent, bool prune_big, std::mt19937_64* rng) {
   const std::size_t n = model->size();
   if (stats->size() != n || !adam->consistent_with(*model))
     throw std::invalid_argument("densify_and_prune: model, moments and statistics differ in size");
   DensifyResult result;
-  // Candidates: mean NDC gradient at or above the Gaussian's threshold.
-  std::vector<std::size_t> candidates;
-  std::vector<float> score(n, 0.0f);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (stats->denom[i] <= 0.0f) continue;
-    const float g = stats->grad_accum[i] / stats->denom[i];
-    if (!(g >= stats->threshold[i])) continue;
-    if (options.explained_l1 > 0.0f && stats->error_accum[i] / stats->denom[i] < options.explained_l1) {
-      ++result.skipped_explained;
-      continue;
-    }
-    score[i] = g / stats->threshold[i];
-    candidates.push_back(i);
-  }
+  DensifyRound round;
+  round.keep.assign(n, 1);
+  select_gradient_candidates(*stats, options, &round, &result);
   const float dense_size = options.percent_dense * extent;
-  // Gaussians above the screen radius: split (ahead of every gradient candidate, the largest
-  // first) or pruned (below; under a budget only when asked). A Gaussian of clone size (near a
-  // camera) would only be copied: left alone by the split.
+  // Gaussians above the screen radius: split or pruned (below); under a budget only when asked.
   const bool screen_rule =
       options.max_screen_radius > 0 && (options.max_gaussians == 0 || options.screen_rule_with_budget);
   const bool screen_split = screen_rule && options.screen_split;
   const bool screen_prune = screen_rule && !options.screen_split;
-  if (prune_big && screen_split) {
-    for (std::size_t i = 0; i < n; ++i) {
-      if (score[i] > 0.0f || !(stats->max_radius[i] > options.max_screen_radius)) continue;
-      if (max_scale_of(*model, i) <= dense_size) continue;
-      score[i] = kScreenLargeScore * stats->max_radius[i];
-      candidates.push_back(i);
-      ++result.screen_large;
-    }
-    std::sort(candidates.begin(), candidates.end());
-  }
-  std::vector<std::uint8_t> keep(n, 1);
-  // Budget: each clone or split adds one Gaussian net; strongest gradients first.
-  if (options.max_gaussians > 0) {
-    const std::size_t room = options.max_gaussians > n ? options.max_gaussians - n : 0;
-    if (candidates.size() > room) {
-      std::stable_sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) { return score[a] > score[b]; });
-      std::vector<std::size_t> dropped(candidates.begin() + static_cast<std::ptrdiff_t>(room), candidates.end());
-      candidates.resize(room);
-      if (options.split_by_exchange) {
-        // A split left out by the budget replaces the least opaque Gaussian that is no
-        // candidate, when that one is less opaque than the split parent.
-        std::vector<std::uint8_t> is_candidate(n, 0);
-        for (const std::size_t i : candidates) is_candidate[i] = 1;
-        for (const std::size_t i : dropped) is_candidate[i] = 1;
-        std::vector<std::size_t> weakest;
-        for (std::size_t i = 0; i < n; ++i)
-          if (!is_candidate[i]) weakest.push_back(i);
-        std::sort(weakest.begin(), weakest.end(), [&](std::size_t a, std::size_t b) {
-          return model->opacity[a] < model->opacity[b] || (model->opacity[a] == model->opacity[b] && a < b);
-        });
-        std::size_t next = 0;
-        for (const std::size_t i : dropped) {
-          if (max_scale_of(*model, i) <= dense_size) continue;  // clones stay within the budget
-          if (next >= weakest.size() || !(model->opacity[weakest[next]] < model->opacity[i])) break;
-          keep[weakest[next++]] = 0;
-          candidates.push_back(i);
-          ++result.exchanged;
-        }
-      }
-      result.skipped_budget = dropped.size() - result.exchanged;
-      std::sort(candidates.begin(), candidates.end());
-    }
-  }
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  GaussianModel added;
-  added.max_sh_degree = model->max_sh_degree;
-  added.active_sh_degree = model->active_sh_degree;
-  for (const std::size_t i : candidates) {
-    if (max_scale_of(*model, i) <= dense_size) {
-      added.append_from(*model, i);  // clone: an exact copy; both follow their own gradients from now on
-      ++result.cloned;
-      continue;
-    }
-    // Split: children sampled from the parent's Gaussian, scale / (0.8 N).
-    const float* q = &model->quat[i * 4];
-    const Eigen::Matrix3f R = Eigen::Quaternionf(q[0], q[1], q[2], q[3]).normalized().toRotationMatrix();
-    const float* ls = &model->log_scale[i * 3];
-    const Eigen::Vector3f s(std::exp(ls[0]), std::exp(ls[1]), std::exp(ls[2]));
-    const float shrink = std::log(0.8f * options.split_count);
-    for (int c = 0; c < options.split_count; ++c) {
-      const Eigen::Vector3f sample(normal(*rng) * s.x(), normal(*rng) * s.y(), normal(*rng) * s.z());
-      const Eigen::Vector3f p = R * sample;
-      const std::size_t j = added.size();
-      added.append_from(*model, i);
-      for (int a = 0; a < 3; ++a) {
-        added.mean[j * 3 + a] += p[a];
-        added.log_scale[j * 3 + a] = ls[a] - shrink;
-      }
-    }
-    keep[i] = 0;
-    ++result.split;
-  }
+  if (prune_big && screen_split) add_screen_large_candidates(*model, *stats, options, dense_size, &round, &result);
+  if (options.max_gaussians > 0) apply_budget(*model, options, dense_size, &round, &result);
+  const GaussianModel added = clone_and_split(*model, options, dense_size, rng, &round, &result);
   // Append the new Gaussians (zero moments and statistics), drop the split parents.
   const std::size_t n_added = added.size();
   for (std::size_t j = 0; j < n_added; ++j) model->append_from(added, j);
   adam->append_zero(n_added);
   stats->append_zero(n_added);
-  keep.resize(n + n_added, 1);
-  // Prune: low opacity; after big_prune_after also huge screen or world footprint.
-  const float min_logit = options.min_opacity > 0 ? inverse_sigmoid(options.min_opacity) : -INFINITY;
-  for (std::size_t i = 0; i < model->size(); ++i) {
-    if (!keep[i]) continue;
-    bool prune = model->opacity[i] < min_logit || !std::isfinite(model->opacity[i]);
-    if (prune_big) {
-      if (screen_prune && stats->max_radius[i] > options.max_screen_radius) prune = true;
-      if (options.max_world_size > 0 && max_scale_of(*model, i) > options.max_world_size * extent) prune = true;
-    }
-    if (prune) {
-      keep[i] = 0;
-      ++result.pruned;
-    }
-  }
-  remove_gaussians(model, adam, stats, keep);
+  round.keep.resize(n + n_added, 1);
+  mark_pruned(*model, *stats, options, extent, prune_big, screen_prune, &round, &result);
+  remove_gaussians(model, adam, stats, round.keep);
   stats->reset(model->size());
   return result;
 }

@@ -57,6 +57,8 @@ void LossOptions::check() const {
     throw InputError("train.loss.mask_top_fraction and train.loss.mask_bottom_fraction must be >= 0 and sum to < 1");
   if (!(depth_weight >= 0.0f) || !std::isfinite(depth_weight)) throw InputError("train.loss.depth_weight must be finite and >= 0");
   if (!(depth_min_alpha > 0.0f && depth_min_alpha <= 1.0f)) throw InputError("train.loss.depth_min_alpha must be in (0, 1]");
+  if (!(depth_hidden_margin >= 0.0f) || !std::isfinite(depth_hidden_margin))
+    throw InputError("train.loss.depth_hidden_margin must be finite and >= 0");
   if (!(distortion_weight >= 0.0f) || !std::isfinite(distortion_weight))
     throw InputError("train.loss.distortion_weight must be finite and >= 0");
   if (!(opacity_weight >= 0.0f) || !std::isfinite(opacity_weight))
@@ -80,26 +82,48 @@ std::vector<DepthSample> depth_samples(const CameraModel& camera, const std::vec
   return out;
 }
 
+namespace {
+
+enum class SampleUse { kSkipped, kHidden, kUsed };
+
+// Which samples a depth term uses: on the image, with a finite positive range, at a pixel the
+// map covers (alpha >= depth_min_alpha), and not behind the rendered surface by more than
+// depth_hidden_margin (LossOptions).
+SampleUse classify_sample(const DepthSample& s, const float* depth, const float* alpha, std::size_t num_pixels,
+                          const LossOptions& options) {
+  if (s.pixel < 0 || static_cast<std::size_t>(s.pixel) >= num_pixels || !(s.range > 0.0f)) return SampleUse::kSkipped;
+  const float A = alpha[s.pixel];
+  if (!(A >= options.depth_min_alpha)) return SampleUse::kSkipped;
+  if (options.depth_hidden_margin > 0.0f && s.range > (1.0f + options.depth_hidden_margin) * (depth[s.pixel] / A))
+    return SampleUse::kHidden;
+  return SampleUse::kUsed;
+}
+
+}  // namespace
+
 DepthLossValue sparse_depth_loss(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
                                  std::size_t num_pixels, const LossOptions& options, float* dL_ddepth, float* dL_dalpha) {
   DepthLossValue v;
   if (options.depth_weight <= 0.0f || samples.empty()) return v;
+  std::vector<char> use(samples.size());
   double sum = 0.0;
-  for (const DepthSample& s : samples) {
-    if (s.pixel < 0 || static_cast<std::size_t>(s.pixel) >= num_pixels) continue;
-    const float A = alpha[s.pixel];
-    if (!(A >= options.depth_min_alpha)) continue;
-    sum += std::abs(depth[s.pixel] / A - s.range) / s.range;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const DepthSample& s = samples[i];
+    const SampleUse u = classify_sample(s, depth, alpha, num_pixels, options);
+    v.hidden += u == SampleUse::kHidden;
+    use[i] = u == SampleUse::kUsed;
+    if (!use[i]) continue;
+    sum += std::abs(depth[s.pixel] / alpha[s.pixel] - s.range) / s.range;
     ++v.used;
   }
   if (v.used == 0) return v;
   v.mean_rel_error = sum / static_cast<double>(v.used);
   v.loss = options.depth_weight * v.mean_rel_error;
   const float k = options.depth_weight / static_cast<float>(v.used);
-  for (const DepthSample& s : samples) {
-    if (s.pixel < 0 || static_cast<std::size_t>(s.pixel) >= num_pixels) continue;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!use[i]) continue;
+    const DepthSample& s = samples[i];
     const float A = alpha[s.pixel];
-    if (!(A >= options.depth_min_alpha)) continue;
     const float D = depth[s.pixel], e = D / A - s.range;
     const float sg = e > 0 ? 1.0f : (e < 0 ? -1.0f : 0.0f);
     dL_ddepth[s.pixel] += k * sg / (s.range * A);
@@ -216,28 +240,29 @@ DepthLossValue sparse_layer_depth_loss(const std::vector<DepthSample>& samples, 
                                        float* dL_dalpha) {
   DepthLossValue v;
   if (options.depth_weight <= 0.0f || samples.empty()) return v;
-  auto usable = [&](const DepthSample& s) {
-    return s.pixel >= 0 && static_cast<std::size_t>(s.pixel) < num_pixels && s.range > 0.0f &&
-           alpha[s.pixel] >= options.depth_min_alpha;
-  };
   // q in double: M2 - 2 r D + r^2 A cancels to a small number for a ray on the sample.
   auto layer_q = [&](const DepthSample& s) {
     const double r = s.range, A = alpha[s.pixel], D = depth[s.pixel], M2 = depth_sq[s.pixel];
     return std::max(0.0, (M2 - 2.0 * r * D + r * r * A) / (r * r));
   };
   const double eps = kLayerDepthEps;
+  std::vector<char> use(samples.size());
   double sum = 0.0;
-  for (const DepthSample& s : samples) {
-    if (!usable(s)) continue;
-    sum += std::sqrt(layer_q(s) + eps * eps) - eps;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const SampleUse u = classify_sample(samples[i], depth, alpha, num_pixels, options);
+    v.hidden += u == SampleUse::kHidden;
+    use[i] = u == SampleUse::kUsed;
+    if (!use[i]) continue;
+    sum += std::sqrt(layer_q(samples[i]) + eps * eps) - eps;
     ++v.used;
   }
   if (v.used == 0) return v;
   v.mean_rel_error = sum / static_cast<double>(v.used);
   v.loss = options.depth_weight * v.mean_rel_error;
   const double k = options.depth_weight / static_cast<double>(v.used);
-  for (const DepthSample& s : samples) {
-    if (!usable(s)) continue;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (!use[i]) continue;
+    const DepthSample& s = samples[i];
     const double r = s.range, dl_dq = k * 0.5 / std::sqrt(layer_q(s) + eps * eps);
     // dq/dM2 = 1 / r^2, dq/dD = -2 / r, dq/dA = 1 (q clamped at 0 only by rounding).
     dL_ddepth_sq[s.pixel] += static_cast<float>(dl_dq / (r * r));

@@ -230,6 +230,48 @@ void Trainer::range_lr_scale(const Eigen::Vector3d& centre, float reference, std
   }
 }
 
+// The range terms of a step (depth distortion, sparse range samples) on this step's render:
+// their losses into *r, their image gradients into the trainer's buffers, named in *ig.
+void Trainer::add_range_terms(const View& view, bool depth_term, bool distortion_term, bool layer_depth, StepResult* r,
+                              ImageGradients* ig) {
+  const std::size_t np = static_cast<std::size_t>(view.width()) * view.height();
+  dL_ddepth_.assign(np, 0.0f);
+  dL_dalpha_.assign(np, 0.0f);
+  if (distortion_term || layer_depth) dL_ddepth_sq_.assign(np, 0.0f);
+  if (distortion_term) {
+    const DepthDistortionValue dd =
+        depth_distortion_loss(render_.alpha.data(), render_.depth.data(), render_.depth_sq.data(), np,
+                              options_.loss.distortion_weight, dL_dalpha_.data(), dL_ddepth_.data(), dL_ddepth_sq_.data());
+    r->loss += dd.loss;
+    r->distortion_loss = dd.loss;
+    r->distortion_rel_var = dd.mean_rel_var;
+    ig->dL_ddepth = dL_ddepth_.data();
+    ig->dL_dalpha = dL_dalpha_.data();
+    ig->dL_ddepth_sq = dL_ddepth_sq_.data();
+  }
+  if (depth_term) {
+    const std::vector<DepthSample> samples = depth_samples(*view.camera, view.depth_points, options_.render.near);
+    const DepthLossValue dv =
+        layer_depth ? sparse_layer_depth_loss(samples, render_.depth.data(), render_.depth_sq.data(), render_.alpha.data(),
+                                              np, options_.loss, dL_ddepth_.data(), dL_ddepth_sq_.data(),
+                                              dL_dalpha_.data())
+                    : sparse_depth_loss(samples, render_.depth.data(), render_.alpha.data(), np, options_.loss,
+                                        dL_ddepth_.data(), dL_dalpha_.data());
+    r->loss += dv.loss;
+    r->depth_loss = dv.loss;
+    r->depth_rel_error = dv.mean_rel_error;
+    r->depth_samples = dv.used;
+    r->depth_hidden = dv.hidden;
+    depth_samples_used_ += dv.used;
+    depth_samples_hidden_ += dv.hidden;
+    if (dv.used > 0) {
+      ig->dL_ddepth = dL_ddepth_.data();
+      ig->dL_dalpha = dL_dalpha_.data();
+      if (layer_depth) ig->dL_ddepth_sq = dL_ddepth_sq_.data();
+    }
+  }
+}
+
 StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::fit_view: bad view index");
   if (model_.empty()) throw std::logic_error("Trainer::fit_view: the model has no Gaussians");
@@ -259,41 +301,7 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   r.psnr = psnr(render_.rgb.data(), view.rgb.data(), W, H);
   ImageGradients ig;
   ig.dL_drgb = dL_drgb_.data();
-  const std::size_t np = static_cast<std::size_t>(W) * H;
-  if (depth_term || distortion_term) {
-    dL_ddepth_.assign(np, 0.0f);
-    dL_dalpha_.assign(np, 0.0f);
-  }
-  if (distortion_term || layer_depth) dL_ddepth_sq_.assign(np, 0.0f);
-  if (distortion_term) {
-    const DepthDistortionValue dd =
-        depth_distortion_loss(render_.alpha.data(), render_.depth.data(), render_.depth_sq.data(), np,
-                              options_.loss.distortion_weight, dL_dalpha_.data(), dL_ddepth_.data(), dL_ddepth_sq_.data());
-    r.loss += dd.loss;
-    r.distortion_loss = dd.loss;
-    r.distortion_rel_var = dd.mean_rel_var;
-    ig.dL_ddepth = dL_ddepth_.data();
-    ig.dL_dalpha = dL_dalpha_.data();
-    ig.dL_ddepth_sq = dL_ddepth_sq_.data();
-  }
-  if (depth_term) {
-    const std::vector<DepthSample> samples = depth_samples(*view.camera, view.depth_points, options_.render.near);
-    const DepthLossValue dv =
-        layer_depth ? sparse_layer_depth_loss(samples, render_.depth.data(), render_.depth_sq.data(), render_.alpha.data(),
-                                              np, options_.loss, dL_ddepth_.data(), dL_ddepth_sq_.data(),
-                                              dL_dalpha_.data())
-                    : sparse_depth_loss(samples, render_.depth.data(), render_.alpha.data(), np, options_.loss,
-                                        dL_ddepth_.data(), dL_dalpha_.data());
-    r.loss += dv.loss;
-    r.depth_loss = dv.loss;
-    r.depth_rel_error = dv.mean_rel_error;
-    r.depth_samples = dv.used;
-    if (dv.used > 0) {
-      ig.dL_ddepth = dL_ddepth_.data();
-      ig.dL_dalpha = dL_dalpha_.data();
-      if (layer_depth) ig.dL_ddepth_sq = dL_ddepth_sq_.data();
-    }
-  }
+  if (depth_term || distortion_term) add_range_terms(view, depth_term, distortion_term, layer_depth, &r, &ig);
   timings_.loss += seconds_since(t0);
 
   t0 = Clock::now();

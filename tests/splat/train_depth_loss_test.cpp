@@ -3,6 +3,7 @@
 // the rendered range toward the samples; with weight 0 nothing changes).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -11,8 +12,12 @@
 #include "odgs/splat/init.h"
 #include "odgs/splat/loss.h"
 #include "odgs/splat/trainer.h"
+#include "shell_scene.h"
 
 using namespace odgs::splat;
+using odgs::splat::testing::shell_trainer;
+using odgs::splat::testing::shell_view;
+using odgs::splat::testing::sphere_directions;
 
 namespace {
 
@@ -21,17 +26,6 @@ LossOptions depth_options(float weight) {
   o.depth_weight = weight;
   o.depth_min_alpha = 0.5f;
   return o;
-}
-
-// Unit directions spread evenly over the sphere (Fibonacci lattice).
-std::vector<Eigen::Vector3f> sphere_directions(int n) {
-  std::vector<Eigen::Vector3f> d;
-  const double golden = M_PI * (3.0 - std::sqrt(5.0));
-  for (int i = 0; i < n; ++i) {
-    const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y), phi = golden * i;
-    d.emplace_back(float(r * std::cos(phi)), float(y), float(r * std::sin(phi)));
-  }
-  return d;
 }
 
 }  // namespace
@@ -160,6 +154,45 @@ TEST(DepthLoss, OffOrLowAlphaMeansNoTerm) {
   EXPECT_EQ(sparse_depth_loss(bad, D.data(), A.data(), 2, depth_options(1.0f), gD.data(), gA.data()).used, 0u);
 }
 
+// depth_hidden_margin: a sample farther than (1 + margin) x the rendered range is behind
+// what the map shows (hidden: no loss, no gradient); one nearer than the render, however far
+// off, is used (the ray is free up to it). Both forms of the term.
+TEST(DepthLoss, SamplesBehindTheRenderedSurfaceAreSkipped) {
+  // Pixel 0 renders range 2 (D = 2, A = 1), pixel 1 range 4, pixel 2 range 3.
+  const std::vector<float> D = {2.0f, 4.0f, 3.0f}, M2 = {4.0f, 16.0f, 9.0f}, A = {1.0f, 1.0f, 1.0f};
+  const std::vector<DepthSample> s = {{0, 3.0f},    // 50 % behind the render at pixel 0: hidden
+                                      {1, 2.0f},    // in front of the render by half: used
+                                      {2, 3.2f}};   // 6.7 % behind: within the margin, used
+  for (const bool per_layer : {false, true}) {
+    SCOPED_TRACE(per_layer ? "per layer" : "expected range");
+    LossOptions o = depth_options(1.0f);
+    auto run = [&](float margin, std::vector<float>* gD) {
+      o.depth_hidden_margin = margin;
+      gD->assign(3, 0.0f);
+      std::vector<float> gM(3, 0.0f), gA(3, 0.0f);
+      return per_layer ? sparse_layer_depth_loss(s, D.data(), M2.data(), A.data(), 3, o, gD->data(), gM.data(), gA.data())
+                       : sparse_depth_loss(s, D.data(), A.data(), 3, o, gD->data(), gA.data());
+    };
+    std::vector<float> g_all, g_gated;
+    const DepthLossValue all = run(0.0f, &g_all), gated = run(0.1f, &g_gated);
+    EXPECT_EQ(all.used, 3u);
+    EXPECT_EQ(all.hidden, 0u);
+    EXPECT_EQ(gated.used, 2u);
+    EXPECT_EQ(gated.hidden, 1u);
+    EXPECT_NE(g_all[0], 0.0f);
+    EXPECT_EQ(g_gated[0], 0.0f);
+    EXPECT_NE(g_gated[1], 0.0f);
+    EXPECT_NE(g_gated[2], 0.0f);
+    // Errors 1/3 (|2 - 3| / 3), 1 (|4 - 2| / 2) and 1/16 (|3 - 3.2| / 3.2, single layers):
+    // the gated mean drops the first.
+    const double e1 = per_layer ? std::sqrt(1.0 / 9.0 + 1e-4) - 0.01 : 1.0 / 3.0;
+    const double e2 = per_layer ? std::sqrt(1.0 + 1e-4) - 0.01 : 1.0;
+    const double e3 = per_layer ? std::sqrt(1.0 / 256.0 + 1e-4) - 0.01 : 1.0 / 16.0;
+    EXPECT_NEAR(all.mean_rel_error, (e1 + e2 + e3) / 3.0, 1e-5);
+    EXPECT_NEAR(gated.mean_rel_error, (e2 + e3) / 2.0, 1e-5);
+  }
+}
+
 TEST(DepthLoss, OptionsAreChecked) {
   LossOptions o;
   o.depth_weight = -1.0f;
@@ -167,49 +200,48 @@ TEST(DepthLoss, OptionsAreChecked) {
   o.depth_weight = 0.1f;
   o.depth_min_alpha = 0.0f;
   EXPECT_THROW(o.check(), odgs::InputError);
+  o.depth_min_alpha = 0.5f;
+  o.depth_hidden_margin = -0.1f;
+  EXPECT_THROW(o.check(), odgs::InputError);
+  o.depth_hidden_margin = std::nanf("");
+  EXPECT_THROW(o.check(), odgs::InputError);
+  o.depth_hidden_margin = 0.1f;
+  EXPECT_NO_THROW(o.check());
+}
+
+// The rendered range (alpha-normalised) of the trainer's model, averaged over v's samples.
+double mean_rendered_range(Trainer& tr, const View& v) {
+  RenderOutput out;
+  tr.rasterizer().forward(tr.model(), *v.camera, v.T_wc, tr.options().render, &out);
+  const std::vector<DepthSample> s = depth_samples(*v.camera, v.depth_points, 0.2f);
+  double sum = 0.0;
+  for (const DepthSample& d : s) sum += out.depth[d.pixel] / std::max(1e-6f, out.alpha[d.pixel]);
+  return sum / static_cast<double>(s.size());
 }
 
 // A shell of opaque grey Gaussians at range 2 around an ERP camera, a view whose image is
 // the shell's own render (no photometric pull toward any range) and range samples at 2.6:
 // the depth term moves the rendered range to 2.6.
 double rendered_range_after_fitting(float depth_weight, bool per_layer = false) {
-  PointCloud cloud;
-  for (const Eigen::Vector3f& d : sphere_directions(1500)) {
-    cloud.xyz.push_back(2.0f * d);
-    cloud.rgb.emplace_back(0.5f, 0.5f, 0.5f);
-  }
-  InitOptions io;
-  io.initial_opacity = 0.9f;
-  io.max_sh_degree = 0;
   TrainerOptions to;
   to.render.threads = 1;
   to.loss.depth_weight = depth_weight;
   to.loss.depth_per_layer = per_layer;
-  Trainer tr(to, make_cpu_rasterizer());
-  tr.set_model(init_from_points(cloud, io));
-  View v;
-  v.name = "shell.png";
-  v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
-  v.rgb = tr.render_rgb(*v.camera, v.T_wc);
+  auto tr = shell_trainer(to, 1500, 0.9f);
+  View v = shell_view(*tr, "shell.png");
   for (const Eigen::Vector3f& d : sphere_directions(300))
     if (std::abs(d.y()) < 0.8f) v.depth_points.push_back(2.6f * d);
-  tr.add_view(v);
-  tr.set_extent(2.0f);
-  double rel = 0.0;
+  tr->add_view(v);
+  tr->set_extent(2.0f);
   for (int it = 0; it < 150; ++it) {
-    const StepResult r = tr.fit_view(0, FitPlan{0.01f, false});
+    const StepResult r = tr->fit_view(0, FitPlan{0.01f, false});
     if (depth_weight > 0) {
       EXPECT_GT(r.depth_samples, 100u) << "iteration " << it;
     } else {
       EXPECT_EQ(r.depth_samples, 0u);
     }
   }
-  // Rendered range at the samples (alpha-normalised).
-  RenderOutput out;
-  tr.rasterizer().forward(tr.model(), *v.camera, v.T_wc, to.render, &out);
-  const std::vector<DepthSample> s = depth_samples(*v.camera, v.depth_points, 0.2f);
-  for (const DepthSample& d : s) rel += out.depth[d.pixel] / std::max(1e-6f, out.alpha[d.pixel]);
-  return rel / static_cast<double>(s.size());
+  return mean_rendered_range(*tr, v);
 }
 
 TEST(DepthLoss, TrainerMovesTheRenderedRangeTowardTheSamples) {
@@ -228,33 +260,57 @@ TEST(DepthLoss, TrainerMovesTheRenderedRangeTowardTheSamples) {
 // term are those of the same step without it (the photometric backward alone); with true
 // (the default) the term's gradients add to them.
 TEST(DepthLoss, TheRangeTermNeedNotDriveDensification) {
-  PointCloud cloud;
-  for (const Eigen::Vector3f& d : sphere_directions(800)) {
-    cloud.xyz.push_back(2.0f * d);
-    cloud.rgb.emplace_back(0.3f + 0.4f * std::abs(d.x()), 0.5f, 0.5f);
-  }
   auto grad_accum_after_one_step = [&](float weight, bool densifies) {
-    InitOptions io;
-    io.initial_opacity = 0.6f;
-    io.max_sh_degree = 0;
     TrainerOptions to;
     to.render.threads = 1;
     to.loss.depth_weight = weight;
     to.loss.depth_densifies = densifies;
-    Trainer tr(to, make_cpu_rasterizer());
-    tr.set_model(init_from_points(cloud, io));
-    View v;
-    v.name = "grey.png";
-    v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
-    v.rgb.assign(64 * 32 * 3, 0.5f);  // not the shell's colours: photometric gradients everywhere
+    auto tr = shell_trainer(to, 800, 0.6f, [](const Eigen::Vector3f& d) {
+      return Eigen::Vector3f(0.3f + 0.4f * std::abs(d.x()), 0.5f, 0.5f);
+    });
+    // Not the shell's colours: photometric gradients everywhere.
+    View v = shell_view(*tr, "grey.png", std::vector<float>(64 * 32 * 3, 0.5f));
     for (const Eigen::Vector3f& d : sphere_directions(300)) v.depth_points.push_back(2.6f * d);
-    tr.add_view(v);
-    tr.set_extent(2.0f);
-    const StepResult r = tr.fit_view(0, FitPlan{0.01f, true});
+    tr->add_view(v);
+    tr->set_extent(2.0f);
+    const StepResult r = tr->fit_view(0, FitPlan{0.01f, true});
     EXPECT_EQ(r.depth_samples > 0, weight > 0);
-    return tr.stats().grad_accum;
+    return tr->stats().grad_accum;
   };
   const std::vector<float> photometric = grad_accum_after_one_step(0.0f, true);
   EXPECT_EQ(grad_accum_after_one_step(1.0f, false), photometric);
   EXPECT_NE(grad_accum_after_one_step(1.0f, true), photometric);
+}
+
+// LossOptions::depth_hidden_margin through the Trainer: along each sample direction one
+// sample at 2.2 (10 % behind the shell) and two at 3.2 and 3.4 (points of what lies behind
+// the shell, seen from elsewhere). Without the margin the far ones win the ray (the L1
+// term's median) and the shell moves out past 3; with 0.25 they are hidden at every
+// iteration and the shell goes to 2.2.
+TEST(DepthLoss, SamplesHiddenBehindTheMapDoNotPullIt) {
+  auto fitted_range = [](float margin, std::size_t* hidden) {
+    TrainerOptions to;
+    to.render.threads = 1;
+    to.loss.depth_weight = 1.0f;
+    to.loss.depth_hidden_margin = margin;
+    auto tr = shell_trainer(to, 1500, 0.9f);
+    View v = shell_view(*tr, "shell.png");
+    for (const Eigen::Vector3f& d : sphere_directions(300))
+      if (std::abs(d.y()) < 0.8f)
+        for (const float r : {2.2f, 3.2f, 3.4f}) v.depth_points.push_back(r * d);
+    tr->add_view(v);
+    tr->set_extent(2.0f);
+    for (int it = 0; it < 150; ++it) tr->fit_view(0, FitPlan{0.01f, false});
+    *hidden = tr->depth_samples_hidden();
+    v.depth_points.erase(std::remove_if(v.depth_points.begin(), v.depth_points.end(),
+                                        [](const Eigen::Vector3f& p) { return p.norm() > 2.5f; }),
+                         v.depth_points.end());
+    return mean_rendered_range(*tr, v);  // at the near samples' pixels
+  };
+  std::size_t hidden_without = 0, hidden_with = 0;
+  const double without = fitted_range(0.0f, &hidden_without), with = fitted_range(0.25f, &hidden_with);
+  EXPECT_EQ(hidden_without, 0u);
+  EXPECT_GT(hidden_with, 150u * 300u) << "two thirds of the samples hidden at every iteration";
+  EXPECT_NEAR(with, 2.2, 0.08);
+  EXPECT_GT(without, 2.5) << "the far samples did not pull the shell without the margin";
 }

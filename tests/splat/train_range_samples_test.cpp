@@ -11,6 +11,7 @@
 #include "odgs/splat/init.h"
 #include "odgs/splat/range_samples.h"
 #include "odgs/splat/trainer.h"
+#include "shell_scene.h"
 
 using namespace odgs::splat;
 
@@ -144,17 +145,6 @@ TEST(RangeSamples, OptionsNameTheirKey) {
 // view's samples at 2.2 and 3.0, the check at map_check_iteration (scaled to the schedule)
 // drops those behind the shell and keeps the others, once.
 TEST(RangeSamples, TheTrainerChecksItsSamplesAgainstTheMapOnSchedule) {
-  PointCloud cloud;
-  const double golden = M_PI * (3.0 - std::sqrt(5.0));
-  const int n = 1500;
-  for (int i = 0; i < n; ++i) {
-    const double y = 1.0 - 2.0 * (i + 0.5) / n, r = std::sqrt(1.0 - y * y), phi = golden * i;
-    cloud.xyz.emplace_back(float(2.0 * r * std::cos(phi)), float(2.0 * y), float(2.0 * r * std::sin(phi)));
-    cloud.rgb.emplace_back(0.5f, 0.5f, 0.5f);
-  }
-  InitOptions io;
-  io.initial_opacity = 0.95f;
-  io.max_sh_degree = 0;
   TrainerOptions to;
   to.render.threads = 1;
   to.loss.depth_weight = 0.1f;
@@ -162,14 +152,10 @@ TEST(RangeSamples, TheTrainerChecksItsSamplesAgainstTheMapOnSchedule) {
   to.densify.start_iteration = 0;
   to.densify.stop_iteration = 0;               // nothing else changes the shell
   to.weight_prune_interval = 0;
-  Trainer tr(to, make_cpu_rasterizer());
-  tr.set_model(init_from_points(cloud, io));
+  auto trainer = odgs::splat::testing::shell_trainer(to, 1500, 0.95f);
+  Trainer& tr = *trainer;
   tr.set_schedule_length(100);
-  View v;
-  v.name = "shell.png";
-  v.camera = std::make_shared<odgs::Equirectangular>(64, 32);
-  v.rgb = tr.render_rgb(*v.camera, v.T_wc);
-  tr.add_view(v);
+  tr.add_view(odgs::splat::testing::shell_view(tr, "shell.png"));
   std::vector<Eigen::Vector3f> samples;
   for (int k = 0; k < 40; ++k) {
     const double lon = (k + 0.5) * 2 * M_PI / 40;  // none exactly on the seam

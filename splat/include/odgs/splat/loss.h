@@ -33,6 +33,12 @@ struct LossOptions {
   // backward pass on views whose depth term is active, with depth distortion off), so the
   // range term moves Gaussians without also making more of them.
   bool depth_densifies = true;
+  // A sample whose range exceeds (1 + depth_hidden_margin) x the ray's rendered expected range
+  // lies behind what the map shows in that view (a point of the next room seen through a wall
+  // from another view, which a sparse cloud's visibility test cannot rule out): it is skipped
+  // at that iteration (DepthLossValue::hidden). A sample in front of the rendered surface is
+  // always used: a point on the ray says the ray is free up to it. 0 = use every sample.
+  float depth_hidden_margin = 0.0f;
   // Opacity sparsity (CaRtGS-style L1 on opacity): opacity_weight x sum over the Gaussians the
   // view sees of their opacity sigmoid(o), divided by the view's pixel count, so a Gaussian
   // pays opacity_weight / (W H) per unit opacity, the photometric loss's price of that many
@@ -80,6 +86,7 @@ struct DepthLossValue {
   double loss = 0.0;             // depth_weight x mean relative error over the samples used
   double mean_rel_error = 0.0;   // unweighted
   std::size_t used = 0;          // samples whose pixel reached depth_min_alpha
+  std::size_t hidden = 0;        // samples skipped behind the rendered surface (depth_hidden_margin)
 };
 
 // The per-layer form (LossOptions::depth_per_layer): for one sample of range r at a pixel

@@ -112,6 +112,7 @@ struct StepResult {
   // range variance of the view's rays.
   double distortion_loss = 0.0, distortion_rel_var = 0.0;
   std::size_t depth_samples = 0;
+  std::size_t depth_hidden = 0;  // samples skipped behind the rendered surface (loss.depth_hidden_margin)
 };
 
 // What one fit_view() call does besides render / loss / backward / Adam.
@@ -217,6 +218,10 @@ class Trainer {
   // it at range_samples.map_check_iteration; total so far: range_samples_dropped().
   std::size_t check_range_samples_against_map();
   std::size_t range_samples_dropped() const { return range_samples_dropped_; }
+  // Over all steps so far: depth samples the range term used, and those it skipped as hidden
+  // behind the rendered surface (loss.depth_hidden_margin).
+  std::size_t depth_samples_used() const { return depth_samples_used_; }
+  std::size_t depth_samples_hidden() const { return depth_samples_hidden_; }
   // Scales the whole scene about the world origin: Gaussian means and sizes, view
   // positions and the fixed extent (metric scale found after mapping started).
   void apply_scale(double s);
@@ -267,6 +272,8 @@ class Trainer {
   int next_view();
   // FitPlan::mean_lr_reference: max(1, |mean - centre| / reference) per Gaussian.
   void range_lr_scale(const Eigen::Vector3d& centre, float reference, std::vector<float>* scale) const;
+  void add_range_terms(const View& view, bool depth_term, bool distortion_term, bool layer_depth, StepResult* r,
+                       ImageGradients* ig);
 
   TrainerOptions options_;
   std::unique_ptr<Rasterizer> raster_;
@@ -292,6 +299,7 @@ class Trainer {
   std::size_t nonfinite_removed_ = 0;
   std::size_t size_bound_removed_ = 0;
   std::size_t range_samples_dropped_ = 0;
+  std::size_t depth_samples_used_ = 0, depth_samples_hidden_ = 0;
   std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
   GrowthStop growth_stop_;                   // DensifyOptions::growth_stop_gain
   double round_loss_sum_ = 0.0;              // photometric loss since the last densification round

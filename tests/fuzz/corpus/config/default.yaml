@@ -50,14 +50,18 @@ train:
     depth_weight: 0.0           # sparse range term on views that carry range samples (the mapping node's
                                 # keyframes: the front end's points; odgs train with --init a point cloud: the
                                 # cloud's points each view sees, train.range_samples): weight x mean |D/A - r| / r;
-                                # 0 = off. Off: from the initial cloud at 1.0 with depth_densifies false oa-ego-A meets
-                                # issue 17's depth targets at equal PSNR, but oa-roam-A (a cloud 29 % occluded in its
-                                # views) loses 3.4 dB (README "Range samples from the initial cloud")
+                                # 0 = off. Off: from the initial cloud at 1.0 (depth_densifies false) oa-ego-A's far hall
+                                # is fixed in every run but its floor and PSNR vary by seed (-0.6 to +0.05 dB), and
+                                # oa-roam-A (a cloud 29 % occluded in its views) loses 3.4 dB, 1.4 with
+                                # depth_hidden_margin 0.1; in the node it costs 0.7-0.9 dB (README "Range samples
+                                # from the initial cloud")
     depth_min_alpha: 0.5        # ... only at samples whose pixel reaches this alpha
     depth_per_layer: false      # false: on the ray's expected range D/A; true: the blend-weighted RMS relative error
                                 # of the ray's layers (each layer pulled to the sample, not only their mean)
     depth_densifies: true       # false: densification statistics from the photometric gradients only (a second
                                 # backward on views with samples), so the range term does not also grow the model
+    depth_hidden_margin: 0.0    # skip a sample (that iteration) whose range exceeds (1 + margin) x the rendered range:
+                                # it lies behind what the map shows in that view (0 = use every sample)
     opacity_weight: 0.0         # opacity sparsity: + weight x sum of the seen Gaussians' opacities / pixels (0 = off)
     distortion_weight: 0.0      # depth distortion: + weight x mean alpha^2 x relative range variance along each ray (0 = off).
                                 # Off: 0.5 took oa-ego-A's floor error below -30 deg from 35 to 79 % (3000 iterations;
