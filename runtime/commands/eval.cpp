@@ -1,5 +1,6 @@
 // `odgs eval ate`: trajectory accuracy against ground truth; `odgs eval depth`: a map's
-// rendered range against a log's ray-cast depth.
+// rendered range against a log's ray-cast depth; `odgs eval persp`: the log's perspective
+// views resampled from its own ERP frames (what a map that only reproduces the frames scores).
 #include <cstdio>
 
 #include "command.h"
@@ -9,6 +10,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/slam/trajectory_eval.h"
 #include "odgs/splat/ply.h"
+#include "persp_ceiling.h"
 
 namespace {
 
@@ -89,13 +91,50 @@ int run_eval_depth(odgs::runtime::Args& a) {
   return 0;
 }
 
+int run_eval_persp(odgs::runtime::Args& a) {
+  const std::string log_dir = a.require("log");
+  const std::string json_path = a.get("json", "");
+  const int hold_out_every = static_cast<int>(a.get_int("hold-out-every", 8, 0, 1000000));
+  a.finish();
+  const odgs::runtime::PerspCeiling c = odgs::runtime::erp_resampling_ceiling(log_dir, hold_out_every);
+  std::printf("perspective views of %s resampled from their ERP frames (bilinear, float):\n", log_dir.c_str());
+  for (const odgs::runtime::PerspCeilingView& v : c.views)
+    std::printf("  %-22s from %-12s%s PSNR %6.2f dB  SSIM %.4f\n", v.name.c_str(), v.frame.c_str(),
+                v.frame_held_out ? " (held out)" : "           ", v.psnr, v.ssim);
+  std::printf("  mean over %zu views: PSNR %.2f dB, SSIM %.4f (views of held-out frames %.2f dB over %zu, of trained "
+              "frames %.2f dB over %zu)\n",
+              c.views.size(), c.mean_psnr, c.mean_ssim, c.mean_psnr_held_out, c.held_out, c.mean_psnr_trained, c.trained);
+  std::printf("  pixels per degree at a view's centre: %.2f x the ERP frame's\n", c.views.front().pixels_per_degree_ratio);
+  if (!json_path.empty()) {
+    odgs::runtime::Json j;
+    j["log"] = log_dir;
+    j["definition"] = "persp/ views resampled (bilinear, float) from the ERP frame of their frame id at their relative "
+                      "rotation, against the view's image; mean of per-view PSNR / SSIM";
+    j["mean_psnr"] = number_or_null(c.mean_psnr);
+    j["mean_ssim"] = number_or_null(c.mean_ssim);
+    j["mean_psnr_views_of_held_out_frames"] = number_or_null(c.mean_psnr_held_out);
+    j["mean_psnr_views_of_trained_frames"] = number_or_null(c.mean_psnr_trained);
+    j["hold_out_every"] = hold_out_every;
+    odgs::runtime::Json views = odgs::runtime::Json::array();
+    for (const odgs::runtime::PerspCeilingView& v : c.views)
+      views.push_back({{"name", v.name}, {"frame", v.frame}, {"frame_held_out", v.frame_held_out},
+                       {"psnr", number_or_null(v.psnr)}, {"ssim", number_or_null(v.ssim)},
+                       {"centre_offset_m", v.centre_offset_m}, {"pixels_per_degree_ratio", v.pixels_per_degree_ratio}});
+    j["views"] = views;
+    odgs::runtime::write_json_atomic(json_path, j);
+    std::printf("wrote %s\n", json_path.c_str());
+  }
+  return 0;
+}
+
 int run_eval(odgs::runtime::Args& a) {
   const std::string metric = a.take_positional();
   if (metric == "depth") return run_eval_depth(a);
+  if (metric == "persp") return run_eval_persp(a);
   if (metric != "ate")
     throw odgs::InputError("odgs eval", 0,
-                           "expected a metric: `odgs eval ate --est traj.tum --gt gt.txt` or `odgs eval depth --map M.ply "
-                           "--log DIR`");
+                           "expected a metric: `odgs eval ate --est traj.tum --gt gt.txt`, `odgs eval depth --map M.ply "
+                           "--log DIR` or `odgs eval persp --log DIR`");
   const std::string est_path = a.require("est");
   const std::string gt_path = a.require("gt");
   const std::string json_path = a.get("json", "");
@@ -127,7 +166,7 @@ int run_eval(odgs::runtime::Args& a) {
 }  // namespace
 
 ODGS_COMMAND(odgs::runtime::Command{
-    "eval", "evaluate a result: `eval ate` (trajectory accuracy), `eval depth` (map geometry)",
+    "eval", "evaluate a result: `eval ate` (trajectory accuracy), `eval depth` (map geometry), `eval persp` (the data's own perspective score)",
     "odgs eval ate --est traj.tum --gt gt.txt|traj.tum [--json out.json] [--max-dt S] [--se3] [--rpe-delta N]\n"
     "  Associates poses by timestamp (|dt| <= max-dt, default 0.005 s), aligns the estimate to the\n"
     "  ground truth with Umeyama Sim(3) (SE(3) with --se3), prints ATE RMSE in metres and as % of\n"
@@ -144,5 +183,11 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  edges / on surfaces, per frame. --error-images writes\n"
     "  DIR/<frame>.depth_error.png (median depth's signed error: dark blue <= -error-max, too near;\n"
     "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
-    "  ray empty).",
+    "  ray empty).\n"
+    "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json]\n"
+    "  Resamples every persp/ view from the ERP frame it was taken with (bilinear, in float, the\n"
+    "  view's rotation relative to the frame) and scores it against the view's image: the\n"
+    "  perspective PSNR / SSIM of a map that reproduces each ERP frame exactly and adds nothing\n"
+    "  (a 90-degree view has more pixels per degree at its centre than the ERP frame; a map beats\n"
+    "  this only with detail gathered across frames). Split by whether the frame is held out.",
     run_eval});

@@ -1,0 +1,84 @@
+#include "persp_ceiling.h"
+
+#include <opencv2/core.hpp>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+#include "odgs/capture/resample.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/metrics.h"
+
+namespace odgs::runtime {
+
+namespace {
+
+// Float RGB (H*W*3) of a CV_32FC3 BGR image.
+std::vector<float> bgr32_to_rgb(const cv::Mat& bgr) {
+  std::vector<float> rgb(static_cast<std::size_t>(bgr.rows) * bgr.cols * 3);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3f* row = bgr.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < bgr.cols; ++x)
+      for (int c = 0; c < 3; ++c) rgb[(static_cast<std::size_t>(y) * bgr.cols + x) * 3 + c] = row[x][2 - c];
+  }
+  return rgb;
+}
+
+double mean_or_nan(double sum, std::size_t n) {
+  return n > 0 ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
+}
+
+}  // namespace
+
+PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every) {
+  LogReadOptions ro;
+  ro.require_poses = true;
+  const Log360 log = read_log(log_dir, ro);
+  const std::string views_txt = log_dir + "/persp/views.txt";
+  if (log.views.empty()) throw InputError(views_txt, 0, "the log has no perspective views");
+  std::map<std::int64_t, std::size_t> frame_of_id;
+  for (std::size_t i = 0; i < log.frames.size(); ++i) frame_of_id[log.frames[i].frame_id] = i;
+  // Each ERP frame is read once, in float so the resampling adds no 8-bit rounding.
+  std::map<std::size_t, cv::Mat> erp_cache;
+  const double erp_px_per_deg = log.width / 360.0;
+  PerspCeiling out;
+  double sum_psnr = 0.0, sum_ssim = 0.0, sum_held = 0.0, sum_trained = 0.0;
+  for (const PerspectiveView& pv : log.views) {
+    const auto it = frame_of_id.find(pv.frame_id);
+    if (it == frame_of_id.end())
+      throw InputError(views_txt, 0, "view " + pv.name + " names frame " + std::to_string(pv.frame_id) +
+                                         ", which is not a frame of the log");
+    const std::size_t fi = it->second;
+    const LogFrame& f = log.frames[fi];
+    cv::Mat& erp = erp_cache[fi];
+    if (erp.empty()) read_image_checked(f.image_path, log.width, log.height).convertTo(erp, CV_32FC3, 1.0 / 255.0);
+    const Pose& T_wf = *f.T_wc;
+    // A view direction d_v is R_wf^T R_wv d_v in the frame's camera.
+    const Eigen::Matrix3d R_frame_view = T_wf.rotation().transpose() * pv.T_wc.rotation();
+    const std::vector<float> resampled = bgr32_to_rgb(erp_to_camera(erp, pv.camera, R_frame_view));
+    const std::vector<float> truth =
+        splat::bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
+    PerspCeilingView v;
+    v.name = pv.name;
+    v.frame = f.name;
+    v.frame_held_out = splat::is_held_out(fi, hold_out_every);
+    v.psnr = splat::psnr(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
+    v.ssim = splat::ssim_metric(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
+    v.centre_offset_m = (pv.T_wc.t - T_wf.t).norm();
+    v.pixels_per_degree_ratio = pv.camera.fx() * (M_PI / 180.0) / erp_px_per_deg;
+    sum_psnr += v.psnr;
+    sum_ssim += v.ssim;
+    (v.frame_held_out ? sum_held : sum_trained) += v.psnr;
+    ++(v.frame_held_out ? out.held_out : out.trained);
+    out.views.push_back(std::move(v));
+  }
+  out.mean_psnr = sum_psnr / static_cast<double>(out.views.size());
+  out.mean_ssim = sum_ssim / static_cast<double>(out.views.size());
+  out.mean_psnr_held_out = mean_or_nan(sum_held, out.held_out);
+  out.mean_psnr_trained = mean_or_nan(sum_trained, out.trained);
+  return out;
+}
+
+}  // namespace odgs::runtime

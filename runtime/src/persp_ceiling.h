@@ -1,0 +1,35 @@
+#pragma once
+// What a log's perspective views score when rendered from its own ERP frames: every persp/
+// view is resampled (bilinear, erp_to_camera) from the ERP frame it was taken with (same
+// centre, its rotation relative to the frame's) and compared with the view's image. It is the
+// perspective PSNR / SSIM of a map that reproduces each ERP frame exactly and adds nothing:
+// a 90-degree pinhole view has more pixels per degree at its centre than the ERP frame, so a
+// map beats it only with detail it gathers across frames (what a few Gaussians cannot hold).
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace odgs::runtime {
+
+struct PerspCeilingView {
+  std::string name;            // persp/ file name
+  std::string frame;           // the ERP frame it was resampled from
+  bool frame_held_out = false;  // that frame is a held-out one (hold_out_every)
+  double psnr = 0.0, ssim = 0.0;
+  double centre_offset_m = 0.0;  // |view centre - frame centre| (0 in a 360VO log)
+  double pixels_per_degree_ratio = 0.0;  // the view's pixels per degree at its centre over the ERP frame's
+};
+
+struct PerspCeiling {
+  std::vector<PerspCeilingView> views;
+  double mean_psnr = 0.0, mean_ssim = 0.0;                    // over all views
+  double mean_psnr_held_out = 0.0, mean_psnr_trained = 0.0;   // split by their frame (NaN when none)
+  std::size_t held_out = 0, trained = 0;
+};
+
+// Reads the log (images/, gt.txt, persp/views.txt) and resamples every view. Throws InputError
+// naming persp/views.txt when the log has no perspective view or a view's frame id is not a
+// frame of the log, and naming the image when one cannot be read.
+PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every);
+
+}  // namespace odgs::runtime

@@ -1,0 +1,108 @@
+// `odgs eval persp` as library code (erp_resampling_ceiling): a log whose perspective views
+// are exactly their ERP frames resampled scores near-exactly (the view / frame rotation is
+// composed the right way round), the ray-traced views of a generated log score lower the
+// more pixels per degree they have, and a view naming a frame the log lacks is refused.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "odgs/capture/error.h"
+#include "odgs/capture/log_io.h"
+#include "odgs/capture/resample.h"
+#include "odgs/synth/synth.h"
+#include "persp_ceiling.h"
+
+namespace odgs::runtime {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+std::string make_log(const std::string& name, int width, int persp_size) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("odgs_persp_ceiling_" + name + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  synth::SynthOptions o;
+  o.width = width;
+  o.num_frames = 11;
+  o.threads = 2;
+  o.samples_per_axis = 2;
+  o.depth = false;
+  o.sparse_points = 0;
+  o.persp_every = 10;  // frames 0 and 10, four views each
+  o.persp_size = persp_size;
+  synth::write_synth_log(dir.string(), o);
+  return dir.string();
+}
+
+TEST(PerspCeiling, ViewsResampledFromTheirFramesScoreNearExactly) {
+  const std::string log_dir = make_log("exact", 128, 48);
+  // Overwrite every view with its frame resampled at the view's relative rotation (8-bit).
+  LogReadOptions ro;
+  ro.require_poses = true;
+  const Log360 log = read_log(log_dir, ro);
+  ASSERT_EQ(log.views.size(), 8u);
+  for (const PerspectiveView& pv : log.views) {
+    const LogFrame& f = log.frames[static_cast<std::size_t>(pv.frame_id)];
+    const cv::Mat erp = cv::imread(f.image_path, cv::IMREAD_COLOR);
+    const Eigen::Matrix3d R = f.T_wc->rotation().transpose() * pv.T_wc.rotation();
+    ASSERT_TRUE(cv::imwrite(pv.image_path, erp_to_camera(erp, pv.camera, R)));
+  }
+  const PerspCeiling c = erp_resampling_ceiling(log_dir, 8);
+  ASSERT_EQ(c.views.size(), 8u);
+  // What is left is the 8-bit rounding of the written views (<= 0.5 / 255: >= 54 dB).
+  for (const PerspCeilingView& v : c.views) {
+    EXPECT_GT(v.psnr, 50.0) << v.name;
+    EXPECT_NEAR(v.centre_offset_m, 0.0, 1e-9) << v.name;
+  }
+  EXPECT_EQ(c.held_out, 4u);  // frame 0 is held out (every 8th), frame 10 is not
+  EXPECT_EQ(c.trained, 4u);
+  EXPECT_NEAR(c.views.front().pixels_per_degree_ratio, (48 / 2.0) * (M_PI / 180.0) / (128 / 360.0), 1e-9);
+  fs::remove_all(log_dir);
+}
+
+TEST(PerspCeiling, MorePixelsPerDegreeThanTheFramesCostTheResampling) {
+  // Ray-traced views at 0.49 and 1.96 x the ERP frame's pixels per degree at their centre
+  // (size / 2 px per radian against 256 / 360 px per degree); measured 22.9 / 19.8 dB.
+  const std::string coarse_dir = make_log("coarse", 256, 40), fine_dir = make_log("fine", 256, 160);
+  const PerspCeiling coarse = erp_resampling_ceiling(coarse_dir, 8), fine = erp_resampling_ceiling(fine_dir, 8);
+  EXPECT_GT(coarse.mean_psnr, fine.mean_psnr + 1.0) << "coarse " << coarse.mean_psnr << " fine " << fine.mean_psnr;
+  EXPECT_GT(coarse.mean_ssim, fine.mean_ssim);
+  EXPECT_LT(fine.mean_psnr, 30.0);  // the frames cannot hold the fine views' detail
+  EXPECT_NEAR(fine.views.front().pixels_per_degree_ratio, 80.0 * (M_PI / 180.0) / (256 / 360.0), 1e-9);
+  fs::remove_all(coarse_dir);
+  fs::remove_all(fine_dir);
+}
+
+TEST(PerspCeiling, AViewOfAFrameTheLogLacksIsRefused) {
+  const std::string log_dir = make_log("bad", 128, 16);
+  const fs::path views = fs::path(log_dir) / "persp" / "views.txt";
+  std::ifstream in(views);
+  std::stringstream text;
+  text << in.rdbuf();
+  in.close();
+  std::string s = text.str();
+  // The first data row's frame id (second field) becomes 999.
+  std::size_t row = 0;
+  while (row < s.size() && s[row] == '#') row = s.find('\n', row) + 1;
+  const std::size_t a = s.find(' ', row) + 1, b = s.find(' ', a);
+  s.replace(a, b - a, "999");
+  std::ofstream(views) << s;
+  try {
+    erp_resampling_ceiling(log_dir, 8);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("views.txt"));
+    EXPECT_THAT(e.what(), HasSubstr("999"));
+  }
+  fs::remove_all(log_dir);
+}
+
+}  // namespace
+}  // namespace odgs::runtime
