@@ -20,7 +20,6 @@
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
-#include "odgs/splat/range_samples.h"
 #include "odgs/splat/rasterizer.h"
 #include "odgs/splat/trainer.h"
 #include "stop_signal.h"
@@ -107,21 +106,6 @@ struct InitOutcome {
   std::size_t range_samples = 0;                      // attached to the views (train.loss.depth_weight > 0)
 };
 
-// Each training view gets the cloud's points it sees as range samples (splat/range_samples.h).
-std::size_t attach_range_samples(Trainer& trainer, const PointCloud& pc, const TrainConfig& cfg) {
-  std::size_t n = 0;
-  const std::vector<float> spacing = odgs::splat::neighbour_spacing(pc.xyz, cfg.init.knn);
-  const std::vector<Eigen::Vector3f> normal = odgs::splat::neighbour_normals(pc.xyz, 8);
-  for (std::size_t i = 0; i < trainer.views().size(); ++i) {
-    const View& v = trainer.views()[i];
-    std::vector<Eigen::Vector3f> s =
-        odgs::splat::visible_range_samples(pc.xyz, spacing, normal, *v.camera, v.T_wc, cfg.trainer.range_samples);
-    n += s.size();
-    trainer.set_view_depth_points(static_cast<int>(i), std::move(s));
-  }
-  return n;
-}
-
 // The initial model: a 3DGS map to continue from, a point cloud, or random points in the
 // cameras' box (init_file empty). A point cloud also gives the floor bound its plane
 // (train.floor.fit) and, with train.loss.depth_weight > 0, the views their range samples.
@@ -145,7 +129,7 @@ InitOutcome init_model(Trainer& trainer, const TrainConfig& cfg, const std::stri
       o.floor = odgs::runtime::fit_training_floor(pc, trainer.views());
       trainer.set_floor_plane(o.floor->plane);
     }
-    if (cfg.trainer.loss.depth_weight > 0) o.range_samples = attach_range_samples(trainer, pc, cfg);
+    if (cfg.trainer.loss.depth_weight > 0) o.range_samples = trainer.attach_range_samples(pc.xyz, cfg.init.knn);
   }
   if (cfg.extent_from_points)
     trainer.set_extent(std::max(trainer.extent(), scene_radius(trainer.model(), trainer.views())));
@@ -201,7 +185,11 @@ int run_train(Args& a) {
   std::cout << "odgs train: init " << init.desc << "; extent " << trainer.extent() << " m; loaded in "
             << format_duration(seconds_since(t_load)) << std::endl;
   if (init.floor) std::cout << "odgs train: " << describe(*init.floor) << std::endl;
-  if (job.cfg.trainer.loss.depth_weight > 0)
+  if (job.cfg.trainer.loss.depth_weight > 0 && init.range_samples == 0)
+    std::cerr << "odgs train: warning: train.loss.depth_weight is " << job.cfg.trainer.loss.depth_weight
+              << " but no view has a range sample (they come from --init as a point cloud; init: " << init.desc
+              << "); the range term is inactive" << std::endl;
+  else if (job.cfg.trainer.loss.depth_weight > 0)
     std::cout << "odgs train: " << init.range_samples << " range samples from the initial cloud over "
               << trainer.views().size() << " views (train.loss.depth_weight " << job.cfg.trainer.loss.depth_weight
               << (job.cfg.trainer.loss.depth_per_layer ? ", per layer" : ", expected range") << ")" << std::endl;

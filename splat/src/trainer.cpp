@@ -10,6 +10,7 @@
 #include "odgs/capture/resample.h"
 #include "odgs/splat/depth_distortion.h"
 #include "odgs/splat/floor_bound.h"
+#include "odgs/splat/init.h"
 #include "odgs/splat/metrics.h"
 #include "odgs/splat/ply.h"
 
@@ -351,6 +352,17 @@ void Trainer::set_view_depth_points(int vi, std::vector<Eigen::Vector3f> points_
   if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size())
     throw std::out_of_range("Trainer::set_view_depth_points: bad view index");
   views_[vi].depth_points = std::move(points_c);
+}
+
+std::size_t Trainer::attach_range_samples(const std::vector<Eigen::Vector3f>& cloud_world, int knn) {
+  const std::vector<float> spacing = neighbour_spacing(cloud_world, knn);
+  const std::vector<Eigen::Vector3f> normal = neighbour_normals(cloud_world, 8);
+  std::size_t n = 0;
+  for (View& v : views_) {
+    v.depth_points = visible_range_samples(cloud_world, spacing, normal, *v.camera, v.T_wc, options_.range_samples);
+    n += v.depth_points.size();
+  }
+  return n;
 }
 
 std::size_t Trainer::check_range_samples_against_map() {

@@ -213,6 +213,10 @@ class Trainer {
   void set_view_pose(int view_index, const Pose& T_wc);
   // Replaces a training view's range samples (View::depth_points, camera frame).
   void set_view_depth_points(int view_index, std::vector<Eigen::Vector3f> points_c);
+  // Gives every training view the points of a world-frame cloud it sees as range samples
+  // (visible_range_samples with options().range_samples; spacing from the cloud's `knn`
+  // nearest neighbours, as init_from_points uses); returns how many in all.
+  std::size_t attach_range_samples(const std::vector<Eigen::Vector3f>& cloud_world, int knn);
   // Drops every view's range samples that lie behind the map's rendered median range
   // (filter_by_rendered_range with options().range_samples); returns how many. step() runs
   // it at range_samples.map_check_iteration; total so far: range_samples_dropped().
