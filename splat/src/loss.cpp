@@ -99,29 +99,37 @@ SampleUse classify_sample(const DepthSample& s, const float* depth, const float*
   return SampleUse::kUsed;
 }
 
+// The indices of the samples a depth term uses, in order; counts them and the hidden ones in *v.
+std::vector<std::size_t> used_samples(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
+                                      std::size_t num_pixels, const LossOptions& options, DepthLossValue* v) {
+  std::vector<std::size_t> used;
+  used.reserve(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const SampleUse u = classify_sample(samples[i], depth, alpha, num_pixels, options);
+    v->hidden += u == SampleUse::kHidden;
+    if (u == SampleUse::kUsed) used.push_back(i);
+  }
+  v->used = used.size();
+  return used;
+}
+
 }  // namespace
 
 DepthLossValue sparse_depth_loss(const std::vector<DepthSample>& samples, const float* depth, const float* alpha,
                                  std::size_t num_pixels, const LossOptions& options, float* dL_ddepth, float* dL_dalpha) {
   DepthLossValue v;
   if (options.depth_weight <= 0.0f || samples.empty()) return v;
-  std::vector<char> use(samples.size());
+  const std::vector<std::size_t> used = used_samples(samples, depth, alpha, num_pixels, options, &v);
+  if (used.empty()) return v;
   double sum = 0.0;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
+  for (const std::size_t i : used) {
     const DepthSample& s = samples[i];
-    const SampleUse u = classify_sample(s, depth, alpha, num_pixels, options);
-    v.hidden += u == SampleUse::kHidden;
-    use[i] = u == SampleUse::kUsed;
-    if (!use[i]) continue;
     sum += std::abs(depth[s.pixel] / alpha[s.pixel] - s.range) / s.range;
-    ++v.used;
   }
-  if (v.used == 0) return v;
   v.mean_rel_error = sum / static_cast<double>(v.used);
   v.loss = options.depth_weight * v.mean_rel_error;
   const float k = options.depth_weight / static_cast<float>(v.used);
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (!use[i]) continue;
+  for (const std::size_t i : used) {
     const DepthSample& s = samples[i];
     const float A = alpha[s.pixel];
     const float D = depth[s.pixel], e = D / A - s.range;
@@ -246,22 +254,14 @@ DepthLossValue sparse_layer_depth_loss(const std::vector<DepthSample>& samples, 
     return std::max(0.0, (M2 - 2.0 * r * D + r * r * A) / (r * r));
   };
   const double eps = kLayerDepthEps;
-  std::vector<char> use(samples.size());
+  const std::vector<std::size_t> used = used_samples(samples, depth, alpha, num_pixels, options, &v);
+  if (used.empty()) return v;
   double sum = 0.0;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    const SampleUse u = classify_sample(samples[i], depth, alpha, num_pixels, options);
-    v.hidden += u == SampleUse::kHidden;
-    use[i] = u == SampleUse::kUsed;
-    if (!use[i]) continue;
-    sum += std::sqrt(layer_q(samples[i]) + eps * eps) - eps;
-    ++v.used;
-  }
-  if (v.used == 0) return v;
+  for (const std::size_t i : used) sum += std::sqrt(layer_q(samples[i]) + eps * eps) - eps;
   v.mean_rel_error = sum / static_cast<double>(v.used);
   v.loss = options.depth_weight * v.mean_rel_error;
   const double k = options.depth_weight / static_cast<double>(v.used);
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (!use[i]) continue;
+  for (const std::size_t i : used) {
     const DepthSample& s = samples[i];
     const double r = s.range, dl_dq = k * 0.5 / std::sqrt(layer_q(s) + eps * eps);
     // dq/dM2 = 1 / r^2, dq/dD = -2 / r, dq/dA = 1 (q clamped at 0 only by rounding).
