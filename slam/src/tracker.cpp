@@ -172,6 +172,41 @@ TrackResult Tracker::track(const Frame& frame) {
   return results_.back();
 }
 
+namespace {
+
+// The two-view map of initialisation: inliers of the relative pose triangulated in the
+// reference frame (T_w1 = I, T_w2 = rel, |t| = 1), and the median ray angles that tell
+// parallax from pure rotation.
+struct InitialPoints {
+  std::vector<std::pair<int, Eigen::Vector3d>> good;  // (match index, X in the reference frame)
+  std::vector<double> distance;                       // |X| of each good point
+  double median_parallax_deg = 0.0, median_parallax_rotation_deg = 0.0;
+};
+
+InitialPoints triangulate_initial_points(const Bearings& f1, const Bearings& f2, const PoseEstimate& rel,
+                                         const PoseEstimate& rot, const TriangulationOptions& to) {
+  InitialPoints out;
+  const Pose I;
+  std::vector<double> parallax, parallax_rot;
+  for (int i : rel.inliers) {
+    // Ray angle of every inlier: pure rotation gives ~0 here whatever t the 5-point
+    // solver returned (triangulated points alone would pass the parallax gate by noise).
+    parallax.push_back(angle_between(f1[i], rel.pose.q * f2[i]) * 180.0 / kPi<double>);
+    // Same against the rotation-only model: under pure rotation the 5-point rotation can
+    // be a wrong decomposition, the rotation-only fit cannot.
+    parallax_rot.push_back(angle_between(f1[i], rot.pose.q * f2[i]) * 180.0 / kPi<double>);
+    Eigen::Vector3d X;
+    if (!triangulate_point(I, f1[i], rel.pose, f2[i], to, &X)) continue;
+    out.good.emplace_back(i, X);
+    out.distance.push_back(X.norm());
+  }
+  out.median_parallax_deg = median(parallax);
+  out.median_parallax_rotation_deg = median(parallax_rot);
+  return out;
+}
+
+}  // namespace
+
 bool Tracker::try_initialise(const FrameFeatures& f, FrameState* s, double timestamp) {
   (void)timestamp;
   const double thr_deg = options_.ransac_px / ppr_ * 180.0 / kPi<double>;
@@ -221,38 +256,31 @@ bool Tracker::try_initialise(const FrameFeatures& f, FrameState* s, double times
                  matches.size(), rot.inliers.size(), rel.inliers.size());
   if (!rel.success || static_cast<int>(rel.inliers.size()) < options_.init_min_points) return wait();
   if (rot.inliers.size() >= options_.init_rotation_inlier_ratio * rel.inliers.size()) return wait();
-  // Triangulate in the reference frame (T_w1 = I, T_w2 = T_12, |t| = 1).
   TriangulationOptions to;
   to.min_parallax_deg = options_.triangulation_min_parallax_deg;
   to.max_error_deg = 2 * thr_deg;
-  const Pose I;
-  std::vector<std::pair<int, Eigen::Vector3d>> good;  // (match index, X in ref frame)
-  std::vector<double> parallax, parallax_rot, dist;
-  for (int i : rel.inliers) {
-    // Ray angle of every inlier: pure rotation gives ~0 here whatever t the 5-point
-    // solver returned (triangulated points alone would pass the parallax gate by noise).
-    parallax.push_back(angle_between(f1[i], rel.pose.q * f2[i]) * 180.0 / kPi<double>);
-    // Same against the rotation-only model: under pure rotation the 5-point rotation can
-    // be a wrong decomposition, the rotation-only fit cannot.
-    parallax_rot.push_back(angle_between(f1[i], rot.pose.q * f2[i]) * 180.0 / kPi<double>);
-    Eigen::Vector3d X;
-    if (!triangulate_point(I, f1[i], rel.pose, f2[i], to, &X)) continue;
-    good.emplace_back(i, X);
-    dist.push_back(X.norm());
-  }
+  const InitialPoints points = triangulate_initial_points(f1, f2, rel, rot, to);
   if (std::getenv("ODGS_SLAM_DEBUG"))
     std::fprintf(stderr, "[init] frame %lld: %zu matches, rot %zu, rel %zu inliers, %zu points, median parallax %.2f (%.2f)\n",
-                 static_cast<long long>(s->index), matches.size(), rot.inliers.size(), rel.inliers.size(), good.size(),
-                 median(parallax), median(parallax_rot));
-  if (static_cast<int>(good.size()) < options_.init_min_points || median(parallax) < options_.init_min_parallax_deg ||
-      median(parallax_rot) < options_.init_min_parallax_deg)
+                 static_cast<long long>(s->index), matches.size(), rot.inliers.size(), rel.inliers.size(),
+                 points.good.size(), points.median_parallax_deg, points.median_parallax_rotation_deg);
+  if (static_cast<int>(points.good.size()) < options_.init_min_points ||
+      points.median_parallax_deg < options_.init_min_parallax_deg ||
+      points.median_parallax_rotation_deg < options_.init_min_parallax_deg)
     return wait();
+  build_initial_map(ref, f, matches, rel.pose, points.good, 1.0 / std::max(1e-9, median(points.distance)), s);
+  return true;
+}
 
-  // Build the map: world = reference camera rotated by the followed rotation, median
-  // point distance 1.
-  const double scale = 1.0 / std::max(1e-9, median(dist));
+// The map of two keyframes: world = the reference camera rotated by the followed rotation,
+// median point distance 1 (`scale`); the current frame becomes keyframe 1 and the reference
+// keyframe of tracking.
+void Tracker::build_initial_map(const FrameFeatures& ref, const FrameFeatures& f,
+                                const std::vector<DescriptorMatch>& matches, const Pose& rel,
+                                const std::vector<std::pair<int, Eigen::Vector3d>>& good, double scale,
+                                FrameState* s) {
   const Pose T_w0(init_ref_q_, Eigen::Vector3d::Zero());
-  const Pose T_w1 = T_w0 * Pose(rel.pose.q, rel.pose.t * scale);
+  const Pose T_w1 = T_w0 * Pose(rel.q, rel.t * scale);
   Keyframe k0, k1;
   k0.frame_index = init_ref_result_;
   k0.timestamp = results_[init_ref_result_].timestamp;
@@ -290,7 +318,6 @@ bool Tracker::try_initialise(const FrameFeatures& f, FrameState* s, double times
   reference_kf_ = id1;
   last_kf_frame_ = static_cast<int>(s->index);
   init_ref_.reset();
-  return true;
 }
 
 std::vector<int> Tracker::local_points(int ref_kf) const {

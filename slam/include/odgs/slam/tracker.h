@@ -106,6 +106,9 @@ class Tracker {
  private:
   struct FrameState;
   bool try_initialise(const FrameFeatures& f, FrameState* s, double timestamp);
+  void build_initial_map(const FrameFeatures& ref, const FrameFeatures& f, const std::vector<DescriptorMatch>& matches,
+                         const Pose& rel, const std::vector<std::pair<int, Eigen::Vector3d>>& good, double scale,
+                         FrameState* s);
   bool track_motion_model(FrameState* s);
   bool track_reference(FrameState* s);
   bool relocalise(FrameState* s);
