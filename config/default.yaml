@@ -80,6 +80,10 @@ train:
                                 # mapped into the view (other camera pairs: centre). Measured on the 10-min ODGS maps:
                                 # per_gaussian vs centre +0.23 / +0.02 dB perspective PSNR but -0.015 / -0.026 SSIM
                                 # (oa-ego-A / oa-roam-A), so centre stays the default
+    pinhole_via_erp: 0.0        # evaluation renders of pinhole views: 0 = each Gaussian's pinhole projection; s > 0 = through
+                                # the ERP projection the model was fitted with, at s x the view's pixels per radian, resampled.
+                                # 2 on 60k-90k maps: +2.1 to +2.5 dB perspective PSNR; uncapped +0.2 / +0.3 dB, -0.02 SSIM;
+                                # ~4x the evaluation time (README "Perspective views through the ERP projection")
   init:
     knn: 3                      # initial scale = RMS distance to the k nearest points
     opacity: 0.1                # initial alpha
@@ -115,6 +119,9 @@ train:
     screen_radius_from_budget: false  # with screen_rule_with_budget: the rule's radius is prune_max_screen_radius x
                                 # max(1, sqrt(pixels of a training view / max_gaussians)), large for the budget. 10 minutes,
                                 # 20k-100k: oa-ego-A +0.0 to +1.6 dB held-out, oa-roam-A -0.35 to -0.76 dB (README, trainer section)
+    screen_error_ratio: 0.0     # error gate of the screen-size rule: a view counts a Gaussian as large only where the mean error in
+                                # the box of its footprint is >= this x the view's mean error (0 = off: every view counts). 1.0 at
+                                # 90k / 75k, 4000 its: +0.09 / +0.22 dB held-out, -0.25 / -0.30 dB perspective (README "An error gate")
     prune_max_world_size: 0.0   # prune when max scale > this x extent (0 = off; 3DGS uses 0.1, ODGS effectively off via its +100 m)
     size_bound: 10.0            # remove a Gaussian larger than this x extent, every interval for the whole run (also after
                                 # stop_iteration; 0 = off): log-scales otherwise grow without bound into backgrounds (README "Size bound")

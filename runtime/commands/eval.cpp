@@ -10,6 +10,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/slam/trajectory_eval.h"
 #include "odgs/splat/ply.h"
+#include "odgs/splat/rasterizer.h"
 #include "persp_ceiling.h"
 
 namespace {
@@ -95,9 +96,24 @@ int run_eval_persp(odgs::runtime::Args& a) {
   const std::string log_dir = a.require("log");
   const std::string json_path = a.get("json", "");
   const int hold_out_every = static_cast<int>(a.get_int("hold-out-every", 8, 0, 1000000));
+  const std::string map_path = a.get("map", "");
+  const int erp_width = static_cast<int>(a.get_int("erp-width", 0, 0, 65536));
+  const std::string backend = a.get("backend", "auto");
+  const int threads = static_cast<int>(a.get_int("threads", 0, 0, 4096));
   a.finish();
-  const odgs::runtime::PerspCeiling c = odgs::runtime::erp_resampling_ceiling(log_dir, hold_out_every);
-  std::printf("perspective views of %s resampled from their ERP frames (bilinear, float):\n", log_dir.c_str());
+  if (map_path.empty() && erp_width > 0) throw odgs::InputError("--erp-width needs --map");
+  odgs::runtime::PerspCeiling c;
+  if (map_path.empty()) {
+    c = odgs::runtime::erp_resampling_ceiling(log_dir, hold_out_every);
+    std::printf("perspective views of %s resampled from their ERP frames (bilinear, float):\n", log_dir.c_str());
+  } else {
+    const std::unique_ptr<odgs::splat::Rasterizer> rasterizer = odgs::splat::make_rasterizer(backend);
+    const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
+    int width = 0;
+    c = odgs::runtime::map_erp_resampling(log_dir, hold_out_every, model, *rasterizer, erp_width, threads, &width);
+    std::printf("perspective views of %s resampled from ERP renders (%d x %d) of %s at their frames' poses:\n",
+                log_dir.c_str(), width, width / 2, map_path.c_str());
+  }
   for (const odgs::runtime::PerspCeilingView& v : c.views)
     std::printf("  %-22s from %-12s%s PSNR %6.2f dB  SSIM %.4f\n", v.name.c_str(), v.frame.c_str(),
                 v.frame_held_out ? " (held out)" : "           ", v.psnr, v.ssim);
@@ -108,8 +124,11 @@ int run_eval_persp(odgs::runtime::Args& a) {
   if (!json_path.empty()) {
     odgs::runtime::Json j;
     j["log"] = log_dir;
-    j["definition"] = "persp/ views resampled (bilinear, float) from the ERP frame of their frame id at their relative "
-                      "rotation, against the view's image; mean of per-view PSNR / SSIM";
+    j["definition"] = std::string("persp/ views resampled (bilinear, float) from ") +
+                      (map_path.empty() ? "the ERP frame" : "an ERP render of the map at the pose") +
+                      " of their frame id at their relative rotation, against the view's image; mean of per-view "
+                      "PSNR / SSIM";
+    j["map"] = map_path.empty() ? odgs::runtime::Json(nullptr) : odgs::runtime::Json(map_path);
     j["mean_psnr"] = number_or_null(c.mean_psnr);
     j["mean_ssim"] = number_or_null(c.mean_ssim);
     j["mean_psnr_views_of_held_out_frames"] = number_or_null(c.mean_psnr_held_out);
@@ -184,10 +203,13 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  DIR/<frame>.depth_error.png (median depth's signed error: dark blue <= -error-max, too near;\n"
     "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
     "  ray empty).\n"
-    "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json]\n"
+    "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json] [--map M.ply [--erp-width W] [--backend B] [--threads N]]\n"
     "  Resamples every persp/ view from the ERP frame it was taken with (bilinear, in float, the\n"
     "  view's rotation relative to the frame) and scores it against the view's image: the\n"
     "  perspective PSNR / SSIM of a map that reproduces each ERP frame exactly and adds nothing\n"
     "  (a 90-degree view has more pixels per degree at its centre than the ERP frame; a map beats\n"
-    "  this only with detail gathered across frames). Split by whether the frame is held out.",
+    "  this only with detail gathered across frames). Split by whether the frame is held out.\n"
+    "  With --map: the views resampled from ERP renders of the map (W x W/2, default the frames'\n"
+    "  size, low-pass filter matched to it) at the frames' gt.txt poses instead of the frames: the\n"
+    "  map's perspective score through its own ERP projection.",
     run_eval});

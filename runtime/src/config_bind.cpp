@@ -153,6 +153,7 @@ void render_fields(V& v, C& c) {
   v("threads", c.trainer.render.threads);
   v("deterministic_backward", c.trainer.render.deterministic_backward);
   v.choice("eval_dilation", c.trainer.eval_dilation, splat::parse_eval_dilation, {"plain", "centre", "per_gaussian"});
+  v("pinhole_via_erp", c.trainer.pinhole_via_erp);
 }
 
 template <class V, class C>
@@ -185,6 +186,7 @@ void densify_fields(V& v, O& o) {
   v("split_screen_large", o.densify.screen_split);
   v("screen_rule_with_budget", o.densify.screen_rule_with_budget);
   v("screen_radius_from_budget", o.densify.screen_radius_from_budget);
+  v("screen_error_ratio", o.densify.screen_error_ratio);
   v("prune_max_world_size", o.densify.max_world_size);
   v("size_bound", o.densify.size_bound);
   v("max_gaussians", o.densify.max_gaussians);

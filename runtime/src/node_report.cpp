@@ -1,6 +1,7 @@
 #include "node_report.h"
 
 #include "depth_json.h"
+#include "training_report.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -78,31 +79,28 @@ std::string fmt(double v, int prec = 2) {
 
 }  // namespace
 
-void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeReport* rep) {
-  Json& j = rep->extra;
-  const SourceStats st = source.stats();
-  const splat::IncrementalMapper& m = *n.mapper;
-  j["source"] = source.describe();
-  j["mode"] = n.opt.realtime ? "realtime" : "deterministic";
-  j["poses"] = n.opt.poses;
-  j["interrupted"] = rep->interrupted;
-  std::size_t held_out_posed = 0, trained = 0;
+namespace {
+
+Json frames_json(const MappingNode::Impl& n, const NodeReport& rep) {
+  std::size_t trained = 0;
   for (const auto& f : n.frames) trained += f.sent_to_mapper;
-  held_out_posed = rep->test.views.size();
   Json frames;
   frames["read"] = n.frames.size();
   // Final count: frames tracked before initialisation (held-out ones included) are posed
   // once the front end initialises; the live counter of the progress line misses those.
-  frames["posed"] = rep->frames_posed;
+  frames["posed"] = rep.frames_posed;
   frames["posed_while_running"] = n.n_posed.load();
   frames["sent_to_mapper"] = trained;
   frames["mapped"] = n.n_mapped.load();
   frames["held_out"] = n.held_out.size() + n.held_out_skipped;
-  frames["held_out_evaluated"] = held_out_posed;
-  frames["held_out_pose_refined"] = rep->held_out_refined;
+  frames["held_out_evaluated"] = rep.test.views.size();
+  frames["held_out_pose_refined"] = rep.held_out_refined;
   frames["unposed_dropped"] = n.unposed_dropped;
   frames["keyframes"] = n.keyframes_seen;
-  j["frames"] = frames;
+  return frames;
+}
+
+Json drops_json(const MappingNode::Impl& n, const SourceStats& st) {
   Json drops;
   drops["source_mailbox_overwrites"] = st.mailbox_overwrites;
   drops["source_driver_drops"] = st.driver_drops;
@@ -110,24 +108,31 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   drops["mapper_queue_drops"] = n.queue.drops();
   drops["queue_capacity"] = n.queue.capacity();
   drops["queue_max_depth"] = n.queue.max_depth();
-  j["drops"] = drops;
+  return drops;
+}
+
+Json stages_json(const MappingNode::Impl& n, const NodeReport& rep) {
   Json stages;
   stages["tracking"] = stage(n.track_ms);
   stages["mapping_frame"] = stage(n.frame_map_ms);
   stages["mapping_keyframe"] = stage(n.keyframe_map_ms);
   stages["online_wall_s"] = n.online_seconds;
   stages["online_fps"] = n.online_seconds > 0 ? n.frames.size() / n.online_seconds : 0.0;
-  stages["refine_s"] = rep->refine_seconds;
-  stages["refine_iterations"] = rep->refine_iterations;
-  stages["pose_refine_held_out_s"] = rep->pose_refine_seconds;
-  stages["eval_s"] = rep->eval_seconds;
-  stages["save_s"] = rep->save_seconds;
+  stages["refine_s"] = rep.refine_seconds;
+  stages["refine_iterations"] = rep.refine_iterations;
+  stages["pose_refine_held_out_s"] = rep.pose_refine_seconds;
+  stages["eval_s"] = rep.eval_seconds;
+  stages["save_s"] = rep.save_seconds;
   stages["checkpoints"] = n.checkpoints;
   stages["checkpoint_failures"] = n.checkpoint_failures;
   stages["checkpoint_ms_mean"] = n.checkpoints ? n.checkpoint_ms / n.checkpoints : 0.0;
-  stages["total_wall_s"] = rep->total_seconds;
+  stages["total_wall_s"] = rep.total_seconds;
   stages["peak_rss_mb"] = peak_rss_kb() / 1024.0;
-  j["stages"] = stages;
+  return stages;
+}
+
+Json map_json(const MappingNode::Impl& n) {
+  const splat::IncrementalMapper& m = *n.mapper;
   Json map;
   map["gaussians"] = m.model().size();
   map["bytes_per_gaussian"] = splat::gaussian_ply_row_bytes(m.model().max_sh_degree);
@@ -149,10 +154,14 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
                      {"from_new_points", ins.from_new_points}, {"from_floor", ins.from_floor},
                      {"floor_clamped", ins.floor_clamped},     {"no_depth", ins.no_depth},
                      {"budget_limited", ins.budget_limited}};
+  map["densify"] = densify_json(m.trainer());  // this process's rounds (not those before a resume)
   Json over_time = Json::array();
   for (const auto& [index, count] : n.gaussians_over_time) over_time.push_back(Json::array({index, count}));
   map["gaussians_over_time"] = over_time;
-  j["map"] = map;
+  return map;
+}
+
+Json scale_json(const MappingNode::Impl& n) {
   Json scale;
   scale["camera_height_m"] = n.opt.camera_height > 0 ? Json(n.opt.camera_height) : Json(nullptr);
   scale["metric"] = n.scale.applied || n.opt.poses == "gt";
@@ -164,7 +173,11 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
                   : n.scale.applied   ? "scaled to metres from the camera height above the floor"
                   : n.opt.camera_height > 0 ? "camera height given but no floor found yet: " + n.scale.reason
                                             : "arbitrary (monocular; set slam.camera_height for metres)";
-  j["scale"] = scale;
+  return scale;
+}
+
+Json floor_json(const MappingNode::Impl& n) {
+  const splat::IncrementalMapper& m = *n.mapper;
   Json floor;
   floor["fits"] = n.floor_fits;
   floor["failures"] = n.floor_failures;
@@ -172,7 +185,23 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   floor["gaussians_moved_onto_floor"] = m.floor_moved();
   const auto& fp = m.floor_plane();
   floor["plane_map_frame"] = fp ? Json::array({(*fp)[0], (*fp)[1], (*fp)[2], (*fp)[3]}) : Json(nullptr);
-  j["floor"] = floor;
+  return floor;
+}
+
+}  // namespace
+
+void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeReport* rep) {
+  Json& j = rep->extra;
+  j["source"] = source.describe();
+  j["mode"] = n.opt.realtime ? "realtime" : "deterministic";
+  j["poses"] = n.opt.poses;
+  j["interrupted"] = rep->interrupted;
+  j["frames"] = frames_json(n, *rep);
+  j["drops"] = drops_json(n, source.stats());
+  j["stages"] = stages_json(n, *rep);
+  j["map"] = map_json(n);
+  j["scale"] = scale_json(n);
+  j["floor"] = floor_json(n);
   if (rep->has_ate) {
     j["trajectory"] = ate_json(*rep->ate);
     j["trajectory_frontend"] = ate_json(*rep->ate_frontend);

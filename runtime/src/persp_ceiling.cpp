@@ -2,6 +2,7 @@
 
 #include <opencv2/core.hpp>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -30,19 +31,16 @@ double mean_or_nan(double sum, std::size_t n) {
   return n > 0 ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
 }
 
-}  // namespace
+// The ERP image (CV_32FC3 BGR in [0, 1]) a view is resampled from: its frame's, by index.
+using ErpOfFrame = std::function<cv::Mat(std::size_t frame_index, const LogFrame& frame)>;
 
-PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every) {
-  LogReadOptions ro;
-  ro.require_poses = true;
-  const Log360 log = read_log(log_dir, ro);
+PerspCeiling resample_views(const Log360& log, const std::string& log_dir, int hold_out_every,
+                            const ErpOfFrame& erp_of_frame) {
   const std::string views_txt = log_dir + "/persp/views.txt";
   if (log.views.empty()) throw InputError(views_txt, 0, "the log has no perspective views");
   std::map<std::int64_t, std::size_t> frame_of_id;
   for (std::size_t i = 0; i < log.frames.size(); ++i) frame_of_id[log.frames[i].frame_id] = i;
-  // Each ERP frame is read once, in float so the resampling adds no 8-bit rounding.
-  std::map<std::size_t, cv::Mat> erp_cache;
-  const double erp_px_per_deg = log.width / 360.0;
+  std::map<std::size_t, cv::Mat> erp_cache;  // each frame's ERP image once
   PerspCeiling out;
   double sum_psnr = 0.0, sum_ssim = 0.0, sum_held = 0.0, sum_trained = 0.0;
   for (const PerspectiveView& pv : log.views) {
@@ -53,7 +51,7 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
     const std::size_t fi = it->second;
     const LogFrame& f = log.frames[fi];
     cv::Mat& erp = erp_cache[fi];
-    if (erp.empty()) read_image_checked(f.image_path, log.width, log.height).convertTo(erp, CV_32FC3, 1.0 / 255.0);
+    if (erp.empty()) erp = erp_of_frame(fi, f);
     const Pose& T_wf = *f.T_wc;
     // A view direction d_v is R_wf^T R_wv d_v in the frame's camera.
     const Eigen::Matrix3d R_frame_view = T_wf.rotation().transpose() * pv.T_wc.rotation();
@@ -67,7 +65,7 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
     v.psnr = splat::psnr(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
     v.ssim = splat::ssim_metric(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
     v.centre_offset_m = (pv.T_wc.t - T_wf.t).norm();
-    v.pixels_per_degree_ratio = pv.camera.fx() * (M_PI / 180.0) / erp_px_per_deg;
+    v.pixels_per_degree_ratio = pv.camera.fx() * (M_PI / 180.0) / (erp.cols / 360.0);
     sum_psnr += v.psnr;
     sum_ssim += v.ssim;
     (v.frame_held_out ? sum_held : sum_trained) += v.psnr;
@@ -79,6 +77,46 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
   out.mean_psnr_held_out = mean_or_nan(sum_held, out.held_out);
   out.mean_psnr_trained = mean_or_nan(sum_trained, out.trained);
   return out;
+}
+
+Log360 read_posed_log(const std::string& log_dir) {
+  LogReadOptions ro;
+  ro.require_poses = true;
+  return read_log(log_dir, ro);
+}
+
+}  // namespace
+
+PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every) {
+  const Log360 log = read_posed_log(log_dir);
+  return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
+    cv::Mat erp;  // in float, so the resampling adds no 8-bit rounding
+    read_image_checked(f.image_path, log.width, log.height).convertTo(erp, CV_32FC3, 1.0 / 255.0);
+    return erp;
+  });
+}
+
+PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
+                                splat::Rasterizer& rasterizer, int erp_width, int threads, int* width_used) {
+  if (erp_width < 0 || erp_width % 2 != 0) throw InputError("--erp-width must be an even number (0: the frames' width)");
+  const Log360 log = read_posed_log(log_dir);
+  const int width = erp_width > 0 ? erp_width : log.width;
+  if (width_used) *width_used = width;
+  const Equirectangular trained(log.width, log.height), render_camera(width, width / 2);
+  splat::RenderOptions ro;
+  ro.threads = threads;
+  ro.dilation = splat::matched_dilation(trained, render_camera);
+  splat::RenderOutput out;
+  return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
+    rasterizer.forward(model, render_camera, *f.T_wc, ro, &out);
+    cv::Mat erp(out.height, out.width, CV_32FC3);
+    for (int y = 0; y < out.height; ++y) {
+      cv::Vec3f* row = erp.ptr<cv::Vec3f>(y);
+      for (int x = 0; x < out.width; ++x)
+        for (int c = 0; c < 3; ++c) row[x][2 - c] = out.rgb[(static_cast<std::size_t>(y) * out.width + x) * 3 + c];
+    }
+    return erp;
+  });
 }
 
 }  // namespace odgs::runtime

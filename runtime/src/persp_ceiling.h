@@ -9,6 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "odgs/splat/gaussian_model.h"
+#include "odgs/splat/rasterizer.h"
+
 namespace odgs::runtime {
 
 struct PerspCeilingView {
@@ -31,5 +34,15 @@ struct PerspCeiling {
 // naming persp/views.txt when the log has no perspective view or a view's frame id is not a
 // frame of the log, and naming the image when one cannot be read.
 PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every);
+
+// The same views resampled from a map's ERP renders instead of the frames: the map rendered
+// in its own projection (the one it was trained with) as an ERP image erp_width x erp_width / 2
+// (0: the log's frame size) at each view's frame pose (gt.txt), low-pass filter matched to the
+// frame size (matched_dilation), then resampled like the frames. Against the map's pinhole
+// renders it tells what the pinhole projection of the Gaussians costs from what the map holds.
+// `threads`: the CPU rasterizer's (0 = all cores); `width_used` (optional) gets the ERP width.
+PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
+                                splat::Rasterizer& rasterizer, int erp_width, int threads = 0,
+                                int* width_used = nullptr);
 
 }  // namespace odgs::runtime

@@ -112,6 +112,7 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
                                          {"gaussians_at_stop", gs.stopped() ? Json(gs.count_at_stop()) : Json(nullptr)},
                                          {"last_gain_per_doubling", number_or_null(gs.last_gain())}}
                                   : Json(nullptr);
+  j["densify"] = densify_json(trainer);
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["size_bound_removed"] = trainer.size_bound_removed();
   j["num_train_views"] = trainer.views().size();
@@ -131,6 +132,23 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
   j["persp_views"] = views_json(persp);
   return j;
 }
+
+}  // namespace
+
+Json densify_json(const splat::Trainer& trainer) {
+  const splat::DensifyResult& t = trainer.densify_totals();
+  return Json{{"cloned", t.cloned},
+              {"split", t.split},
+              {"screen_large_split", t.screen_large},
+              {"exchanged_at_budget", t.exchanged},
+              {"pruned", t.pruned},
+              {"skipped_for_budget", t.skipped_budget},
+              {"skipped_explained", t.skipped_explained},
+              {"screen_error_ratio", trainer.options().densify.screen_error_ratio},
+              {"screen_gate_refused", trainer.screen_gate_refused()}};
+}
+
+namespace {
 
 std::string test_line(const EvalResult& test) {
   if (test.empty()) return "n/a";

@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "json.h"
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/depth_eval.h"
 #include "odgs/splat/trainer.h"
@@ -39,6 +40,11 @@ struct MetricsReportInfo {
 
 // The data-set fields of the report (dataset, kind, camera model, size, view counts).
 MetricsReportInfo metrics_report_info(const splat::Dataset& ds, int downscale);
+
+// What the trainer's densification rounds did, summed (metrics.json and the node's
+// report.json "densify"): clones, splits (screen-large ones), exchanges at the budget,
+// prunes, candidates left out, and the screen-size rule's error gate.
+Json densify_json(const splat::Trainer& trainer);
 
 // Writes OUT/metrics.json and OUT/summary.txt (atomically); returns the summary text.
 std::string write_metrics_report(const std::string& out_dir, const splat::Trainer& trainer,

@@ -51,6 +51,14 @@ void DensifyOptions::check() const {
   if (!(growth_fraction >= 0 && growth_fraction <= 1)) fail("growth_fraction", "must be in [0, 1]");
   if (!(growth_stop_gain >= 0) || !std::isfinite(growth_stop_gain)) fail("growth_stop_gain", "must be finite and >= 0");
   if (growth_stop_rounds < 2) fail("growth_stop_rounds", "must be >= 2");
+  if (!(screen_error_ratio >= 0) || !std::isfinite(screen_error_ratio))
+    fail("screen_error_ratio", "must be finite and >= 0");
+}
+
+DensifyResult& DensifyResult::operator+=(const DensifyResult& o) {
+  cloned += o.cloned, split += o.split, pruned += o.pruned, skipped_explained += o.skipped_explained;
+  skipped_budget += o.skipped_budget, exchanged += o.exchanged, screen_large += o.screen_large;
+  return *this;
 }
 
 float latitude_threshold(float latitude, const DensifyOptions& o) {
@@ -84,9 +92,11 @@ void DensifyStats::keep_only(const std::vector<std::uint8_t>& keep) {
 }
 
 void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera,
-                              float view_l1, const DensifyOptions& options) {
+                              float view_l1, const DensifyOptions& options,
+                              const std::vector<std::uint8_t>* radius_counts) {
   const std::size_t n = size();
-  if (render.visible.size() != n || render.radius_sphere_px.size() != n || grads.mean2d_px.size() != 2 * n)
+  if (render.visible.size() != n || render.radius_sphere_px.size() != n || grads.mean2d_px.size() != 2 * n ||
+      (radius_counts && radius_counts->size() != n))
     throw std::invalid_argument("DensifyStats::accumulate: render/gradient sizes differ from the statistics");
   const float sx = 0.5f * render.width, sy = 0.5f * render.height;  // pixel -> NDC gradient units
   for (std::size_t i = 0; i < n; ++i) {
@@ -94,10 +104,31 @@ void DensifyStats::accumulate(const RenderOutput& render, const GaussianGradient
     const float gx = grads.mean2d_px[2 * i] * sx, gy = grads.mean2d_px[2 * i + 1] * sy;
     grad_accum[i] += std::sqrt(gx * gx + gy * gy);
     denom[i] += 1.0f;
-    max_radius[i] = std::max(max_radius[i], render.radius_sphere_px[i]);
+    if (!radius_counts || (*radius_counts)[i]) max_radius[i] = std::max(max_radius[i], render.radius_sphere_px[i]);
     threshold[i] = erp_camera ? latitude_threshold(render.latitude[i], options) : options.grad_threshold_pinhole;
     error_accum[i] += view_l1;
   }
+}
+
+std::vector<std::uint8_t> screen_radius_counts(const RenderOutput& render, const PixelErrorTable& errors,
+                                               const GaussianModel& model, const CameraModel& camera,
+                                               const Pose& T_wc, float ratio, float radius) {
+  const std::size_t n = model.size();
+  if (render.radius_sphere_px.size() != n || render.radius_px.size() != n || errors.width() != render.width ||
+      errors.height() != render.height)
+    throw std::invalid_argument("screen_radius_counts: render, error table and model differ in size");
+  std::vector<std::uint8_t> counts(n, 1);
+  const double limit = static_cast<double>(ratio) * errors.view_mean();
+  const bool wrap_u = camera.type() == CameraType::kEquirectangular;
+  const Eigen::Matrix3d R_cw = T_wc.rotation().transpose();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(render.radius_sphere_px[i] > radius)) continue;
+    const Eigen::Vector3d d = R_cw * (Eigen::Vector3d(model.mean[3 * i], model.mean[3 * i + 1], model.mean[3 * i + 2]) - T_wc.t);
+    Eigen::Vector2d px;
+    const bool on_image = camera.project(d, &px);
+    counts[i] = on_image && errors.box_mean(px.x(), px.y(), render.radius_px[i], wrap_u) >= limit;
+  }
+  return counts;
 }
 
 std::size_t prune_larger_than(GaussianModel* model, AdamOptimizer* adam, DensifyStats* stats, float max_scale) {

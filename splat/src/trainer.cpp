@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
 
+#include "odgs/capture/conventions.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/resample.h"
 #include "odgs/splat/depth_distortion.h"
@@ -48,6 +50,8 @@ void TrainerOptions::check() const {
   if (sh_increase_interval < 1) throw InputError("train.sh_increase_interval must be >= 1");
   if (!(extent_floor > 0)) throw InputError("train.extent_floor must be > 0");
   if (reference_iterations < 1) throw InputError("train.reference_iterations must be >= 1");
+  if (!(pinhole_via_erp >= 0 && pinhole_via_erp <= 8))
+    throw InputError("train.render.pinhole_via_erp must be in [0, 8] (0 = off)");
   if (min_densify_interval < 1) throw InputError("train.densify.min_interval must be >= 1");
   if (min_opacity_reset_interval < 1) throw InputError("train.densify.min_opacity_reset_interval must be >= 1");
   if (weight_prune_interval < 0 || weight_prune_views < 1 || min_blend_weight < 0)
@@ -321,9 +325,18 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   timings_.backward += seconds_since(t0);
 
   t0 = Clock::now();
-  if (plan.accumulate_stats)
+  if (plan.accumulate_stats) {
+    const std::vector<std::uint8_t>* radius_counts = nullptr;
+    if (options_.densify.screen_error_ratio > 0.0f && options_.densify.max_screen_radius > 0.0f) {
+      error_table_.build(render_.rgb.data(), view.rgb.data(), W, H);
+      radius_counts_ = screen_radius_counts(render_, error_table_, model_, *view.camera, view.T_wc,
+                                            options_.densify.screen_error_ratio, screen_radius_for_budget());
+      radius_counts = &radius_counts_;
+      for (std::size_t i = 0; i < radius_counts_.size(); ++i) screen_gate_refused_ += render_.visible[i] && !radius_counts_[i];
+    }
     stats_.accumulate(render_, photometric_stats ? grads_photometric_ : grads_, view.is_erp(), static_cast<float>(lv.l1),
-                      options_.densify);
+                      options_.densify, radius_counts);
+  }
   const bool per_range = plan.mean_lr_reference > 0.0f;
   if (per_range) range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
   adam_.step(&model_, grads_, lr, per_range ? &mean_lr_scale_ : nullptr);
@@ -465,7 +478,9 @@ DensifyResult Trainer::densify_and_prune(bool prune_big) {
   // larger Gaussians: the screen-size rule stays as without a cap.
   if (options_.densify.max_gaussians == 0) d.screen_rule_with_budget = true;
   d.max_screen_radius = screen_radius_for_budget();
-  return splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
+  const DensifyResult r = splat::densify_and_prune(&model_, &adam_, &stats_, d, extent(), prune_big, &rng_);
+  densify_totals_ += r;
+  return r;
 }
 
 std::size_t Trainer::prune_by_blend_weight() {
@@ -540,9 +555,29 @@ std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_
       ro.dilation = matched_dilation(trained, camera, options_.render.dilation);
     }
   }
+  if (options_.pinhole_via_erp > 0.0f && camera.type() == CameraType::kPinhole && !views_.empty() &&
+      views_.front().camera->type() == CameraType::kEquirectangular)
+    return render_pinhole_via_erp(static_cast<const Pinhole&>(camera), T_wc, ro);
   RenderOutput out;
   raster_->forward(model_, camera, T_wc, ro, &out);
   return std::move(out.rgb);
+}
+
+std::vector<float> Trainer::render_pinhole_via_erp(const Pinhole& camera, const Pose& T_wc, const RenderOptions& options) {
+  const double px_per_rad = options_.pinhole_via_erp * std::max(camera.fx(), camera.fy());
+  const int height = std::max(2, static_cast<int>(std::ceil(kPi<double> * px_per_rad)));
+  const Equirectangular erp(2 * height, height);
+  RenderOptions ro = options;
+  ro.ref_erp_width = 0;
+  ro.dilation = matched_dilation(*views_.front().camera, erp, options_.render.dilation);
+  RenderOutput out;
+  raster_->forward(model_, erp, T_wc, ro, &out);
+  const cv::Mat view = erp_to_camera(rgb_to_mat32(out.rgb.data(), erp.width(), erp.height()), camera,
+                                     Eigen::Matrix3d::Identity());
+  std::vector<float> rgb(static_cast<std::size_t>(camera.width()) * camera.height() * 3);
+  for (int y = 0; y < view.rows; ++y)
+    std::memcpy(&rgb[static_cast<std::size_t>(y) * view.cols * 3], view.ptr<float>(y), sizeof(float) * view.cols * 3);
+  return rgb;
 }
 
 std::vector<float> Trainer::render_view(const View& view, CameraMode mode, int face_size) {

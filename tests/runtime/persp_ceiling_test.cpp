@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
 #include <cmath>
+#include <random>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -16,6 +18,8 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/resample.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/init.h"
 #include "odgs/synth/synth.h"
 #include "persp_ceiling.h"
 
@@ -78,6 +82,55 @@ TEST(PerspCeiling, MorePixelsPerDegreeThanTheFramesCostTheResampling) {
   EXPECT_NEAR(fine.views.front().pixels_per_degree_ratio, 80.0 * (M_PI / 180.0) / (256 / 360.0), 1e-9);
   fs::remove_all(coarse_dir);
   fs::remove_all(fine_dir);
+}
+
+// `odgs eval persp --map`: views written as a map's ERP renders (at 2x the frames' width, at
+// their frames' poses) resampled into them score near-exactly against that map and poorly
+// against another; the width defaults to the frames' and must be even.
+TEST(PerspCeiling, ViewsResampledFromAMapsErpRendersScoreThatMap) {
+  const std::string log_dir = make_log("map", 128, 48);
+  LogReadOptions ro;
+  ro.require_poses = true;
+  const Log360 log = read_log(log_dir, ro);
+  auto random_map = [&](unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> pos(-4.0f, 4.0f), unit(0.0f, 1.0f);
+    splat::PointCloud cloud;
+    for (int i = 0; i < 3000; ++i) {
+      cloud.xyz.emplace_back(pos(rng), pos(rng), pos(rng));
+      cloud.rgb.emplace_back(unit(rng), unit(rng), unit(rng));
+    }
+    splat::InitOptions io;
+    io.initial_opacity = 0.9f;
+    io.max_sh_degree = 0;
+    return splat::init_from_points(cloud, io);
+  };
+  const splat::GaussianModel map = random_map(1), other = random_map(2);
+  auto rasterizer = splat::make_cpu_rasterizer();
+  const Equirectangular frames(log.width, log.height), render(256, 128);
+  splat::RenderOptions opt;
+  opt.dilation = splat::matched_dilation(frames, render);
+  for (const PerspectiveView& pv : log.views) {
+    const LogFrame& f = log.frames[static_cast<std::size_t>(pv.frame_id)];
+    splat::RenderOutput out;
+    rasterizer->forward(map, render, *f.T_wc, opt, &out);
+    cv::Mat erp = splat::rgb_to_mat32(out.rgb.data(), 256, 128), bgr8;
+    const Eigen::Matrix3d R = f.T_wc->rotation().transpose() * pv.T_wc.rotation();
+    erp_to_camera(erp, pv.camera, R).convertTo(bgr8, CV_8UC3, 255.0);
+    cv::cvtColor(bgr8, bgr8, cv::COLOR_RGB2BGR);
+    ASSERT_TRUE(cv::imwrite(pv.image_path, bgr8));
+  }
+  int width = 0;
+  const PerspCeiling own = map_erp_resampling(log_dir, 8, map, *rasterizer, 256, 1, &width);
+  EXPECT_EQ(width, 256);
+  ASSERT_EQ(own.views.size(), 8u);
+  for (const PerspCeilingView& v : own.views) EXPECT_GT(v.psnr, 45.0) << v.name;
+  const PerspCeiling wrong = map_erp_resampling(log_dir, 8, other, *rasterizer, 256);
+  EXPECT_LT(wrong.mean_psnr, own.mean_psnr - 15.0);
+  map_erp_resampling(log_dir, 8, map, *rasterizer, 0, 1, &width);
+  EXPECT_EQ(width, 128) << "0: the frames' width";
+  EXPECT_THROW(map_erp_resampling(log_dir, 8, map, *rasterizer, 255), InputError);
+  fs::remove_all(log_dir);
 }
 
 TEST(PerspCeiling, AViewOfAFrameTheLogLacksIsRefused) {

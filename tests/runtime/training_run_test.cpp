@@ -272,11 +272,13 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
                                             "num_gaussians", "bytes_per_gaussian", "map_file_bytes", "depth", "floor",
-                                            "range_samples", "growth_stop", "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "range_samples", "growth_stop", "densify", "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));
   EXPECT_EQ(j["loss_definition"], "(1 - l) L1 + l (1 - SSIM), l = 0.2, uniform pixel weights");
+  EXPECT_EQ(j["densify"]["split"].get<std::size_t>(), trainer->densify_totals().split);
+  EXPECT_EQ(j["densify"]["screen_gate_refused"].get<std::size_t>(), 0u);  // the gate is off by default
   {  // With the automatic end of growth on: its settings, and null until it stops.
     auto with_stop = tiny_trainer(0.02f);
     with_stop->step();

@@ -9,8 +9,11 @@
 #include <random>
 #include <vector>
 
+#include "odgs/capture/camera_model.h"
+#include "odgs/capture/pose.h"
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/optimizer.h"
+#include "odgs/splat/pixel_error_table.h"
 #include "odgs/splat/rasterizer.h"
 
 namespace odgs::splat {
@@ -49,6 +52,12 @@ struct DensifyOptions {
   // max_screen_radius * max(1, sqrt(P / N)) (Trainer, from the largest training view and the
   // final budget): it splits Gaussians that are large for the budget, not those the budget needs large.
   bool screen_radius_from_budget = false;
+  // Error gate of that screen-size rule: a view counts a Gaussian's radius above the rule's
+  // only where the mean photometric error in the box of its footprint (centre +- its screen
+  // radius) is at least screen_error_ratio x the view's mean error (screen_radius_counts). A
+  // Gaussian large on screen over pixels the map already explains (a plain sky, a flat wall)
+  // is then neither split nor pruned for its size. 0 = off (every view counts, as in 3DGS).
+  float screen_error_ratio = 0.0f;
   float max_world_size = 0.0f;        // prune when max scale > max_world_size * extent; 0 = off (3DGS: 0.1)
   // Size bound for the whole run (Trainer::step, every `interval` iterations, also after
   // stop_iteration): a Gaussian whose max scale exceeds size_bound * extent is removed. Nothing
@@ -93,16 +102,28 @@ struct DensifyStats {
   void append_zero(std::size_t count);
   void keep_only(const std::vector<std::uint8_t>& keep);
   // Adds one training view's statistics: visibility, radius and latitude from `render`,
-  // mean2d gradients from `grads`, and the view's L1 error.
+  // mean2d gradients from `grads`, and the view's L1 error. `radius_counts` (size N, or null
+  // for all): 0 where this view does not count the Gaussian's radius (screen_radius_counts).
   void accumulate(const RenderOutput& render, const GaussianGradients& grads, bool erp_camera, float view_l1,
-                  const DensifyOptions& options);
+                  const DensifyOptions& options, const std::vector<std::uint8_t>* radius_counts = nullptr);
 };
 
 struct DensifyResult {
   std::size_t cloned = 0, split = 0, pruned = 0, skipped_explained = 0, skipped_budget = 0;
   std::size_t exchanged = 0;  // splits admitted at the budget for the removal of a less opaque Gaussian
   std::size_t screen_large = 0;  // split candidates added for their screen size (screen_split)
+  DensifyResult& operator+=(const DensifyResult& o);
 };
+
+// The screen-size rule's error gate for one view (DensifyOptions::screen_error_ratio): per
+// Gaussian, 1 when the view counts its screen radius. Those at or below `radius`
+// (radius_sphere_px) always count; a larger one counts only where errors.box_mean around its
+// projected mean, half-size its screen radius in the view's pixels (radius_px), is at least
+// ratio x errors.view_mean(). `errors` is the view's table (same size as `render`), `T_wc`
+// its pose, `camera` its model (the box wraps across the ERP seam).
+std::vector<std::uint8_t> screen_radius_counts(const RenderOutput& render, const PixelErrorTable& errors,
+                                               const GaussianModel& model, const CameraModel& camera,
+                                               const Pose& T_wc, float ratio, float radius);
 
 // Latitude-aware threshold (latitude in radians).
 float latitude_threshold(float latitude, const DensifyOptions& options);

@@ -61,6 +61,14 @@ struct TrainerOptions {
   // trained on 512x256 ERP) shows them thinner than in training and aliases unless the filter
   // is matched to the training pixel size.
   EvalDilation eval_dilation = EvalDilation::kCentre;
+  // render_rgb()/evaluate() of a pinhole view of an ERP-trained model: 0 = the pinhole
+  // projection of every Gaussian (3DGS's local affine Jacobian); s > 0 = through the model's
+  // own projection: an ERP image with s x the view's pixels per radian at its centre (even
+  // width 2 pi s max(fx, fy)) rendered at the view's pose (filter matched to the training
+  // frames), then resampled bilinearly into the view. The Gaussians were fitted under the
+  // spherical projection; large ones near the camera (what a budget makes) project
+  // differently through a pinhole's Jacobian (README "Perspective views through the ERP projection").
+  float pinhole_via_erp = 0.0f;
   std::uint64_t seed = 0;
   float extent_floor = 1.0f;         // scene extent = max(camera extent, this) in metres
   long long reference_iterations = 30000;  // run length the iteration numbers above are written for
@@ -257,6 +265,11 @@ class Trainer {
   const GrowthStop& growth_stop() const { return growth_stop_; }
   // Gaussians removed by DensifyOptions::size_bound so far.
   std::size_t size_bound_removed() const { return size_bound_removed_; }
+  // What the densification rounds of this process did, summed (clones, splits, prunes, ...),
+  // and how many times a view did not count a Gaussian above the screen radius as large
+  // (DensifyOptions::screen_error_ratio: over pixels its view explains).
+  const DensifyResult& densify_totals() const { return densify_totals_; }
+  std::size_t screen_gate_refused() const { return screen_gate_refused_; }
   // Blending-weight sweep (see TrainerOptions); returns the number pruned.
   std::size_t prune_by_blend_weight();
 
@@ -264,6 +277,8 @@ class Trainer {
   // rendered as six faces of `face_size` stitched back to ERP.
   std::vector<float> render_rgb(const CameraModel& camera, const Pose& T_wc);
   std::vector<float> render_view(const View& view, CameraMode mode, int face_size);
+  // A pinhole view through an ERP render of the model (TrainerOptions::pinhole_via_erp).
+  std::vector<float> render_pinhole_via_erp(const Pinhole& camera, const Pose& T_wc, const RenderOptions& options);
   EvalResult evaluate(const std::vector<View>& views, CameraMode mode, int face_size, const EvalSink& sink = {});
 
   // Writes the model (after remove_nonfinite(): a saved map is always finite).
@@ -292,6 +307,8 @@ class Trainer {
   DensifyStats stats_;
   GaussianGradients grads_;
   GaussianGradients grads_photometric_;  // densification statistics without the depth term (loss.depth_densifies false)
+  PixelErrorTable error_table_;               // the screen-size rule's error gate (densify.screen_error_ratio)
+  std::vector<std::uint8_t> radius_counts_;
   RenderOutput render_;
   std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_, dL_ddepth_sq_;
   std::vector<float> mean_lr_scale_;  // per-Gaussian position-rate factor (scratch)
@@ -302,6 +319,8 @@ class Trainer {
   float extent_override_ = -1.0f;
   std::size_t nonfinite_removed_ = 0;
   std::size_t size_bound_removed_ = 0;
+  DensifyResult densify_totals_;
+  std::size_t screen_gate_refused_ = 0;
   std::size_t range_samples_dropped_ = 0;
   std::size_t depth_samples_used_ = 0, depth_samples_hidden_ = 0;
   std::optional<std::size_t> growth_base_;  // model size at the first densification round (budget_now)
