@@ -102,6 +102,7 @@ int run_eval_persp(odgs::runtime::Args& a) {
   const int threads = static_cast<int>(a.get_int("threads", 0, 0, 4096));
   a.finish();
   if (map_path.empty() && erp_width > 0) throw odgs::InputError("--erp-width needs --map");
+  if (erp_width % 2 != 0) throw odgs::InputError("--erp-width must be an even number (0: the frames' width)");
   odgs::runtime::PerspCeiling c;
   if (map_path.empty()) {
     c = odgs::runtime::erp_resampling_ceiling(log_dir, hold_out_every);

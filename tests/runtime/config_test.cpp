@@ -225,13 +225,19 @@ TEST(ConfigBind, CheckedLoadRejectsBadValuesInEverySection) {
 }
 
 // Every configuration the project ships loads and passes its checks (config/refit_sh1.yaml:
-// the refit of an `odgs export --sh-degree 1` map, README "Compact maps").
+// the refit of an `odgs export --sh-degree 1` map, README "Compact maps"; config/compact.yaml:
+// the growth stop with perspective views through the ERP projection).
 TEST(ConfigBind, ShippedConfigurationsLoad) {
   const std::filesystem::path dir = std::filesystem::path(default_config_path()).parent_path();
   EXPECT_NO_THROW(load_checked_config((dir / "refit_sh1.yaml").string()));
   const TrainConfig refit = bind_train(load_config((dir / "refit_sh1.yaml").string()));
   EXPECT_EQ(refit.trainer.sh_degree, 1);
   EXPECT_GT(refit.trainer.densify.start_iteration, 100000);
+  EXPECT_NO_THROW(load_checked_config((dir / "compact.yaml").string()));
+  const TrainConfig compact = bind_train(load_config((dir / "compact.yaml").string()));
+  EXPECT_FLOAT_EQ(compact.trainer.densify.growth_stop_gain, 0.02f);
+  EXPECT_FLOAT_EQ(compact.trainer.pinhole_via_erp, 2.0f);
+  EXPECT_EQ(compact.trainer.densify.max_gaussians, 0u) << "no budget: the growth stop decides";
 }
 
 TEST(ConfigBind, TrainHonoursLogQuatOrder) {
