@@ -1,6 +1,7 @@
 #include "persp_ceiling.h"
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -16,22 +17,18 @@ namespace odgs::runtime {
 
 namespace {
 
-// Float RGB (H*W*3) of a CV_32FC3 BGR image.
-std::vector<float> bgr32_to_rgb(const cv::Mat& bgr) {
-  std::vector<float> rgb(static_cast<std::size_t>(bgr.rows) * bgr.cols * 3);
-  for (int y = 0; y < bgr.rows; ++y) {
-    const cv::Vec3f* row = bgr.ptr<cv::Vec3f>(y);
-    for (int x = 0; x < bgr.cols; ++x)
-      for (int c = 0; c < 3; ++c) rgb[(static_cast<std::size_t>(y) * bgr.cols + x) * 3 + c] = row[x][2 - c];
-  }
-  return rgb;
+// Float RGB (H*W*3) of a CV_32FC3 RGB image.
+std::vector<float> mat32_to_rgb(const cv::Mat& rgb) {
+  const cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
+  const float* p = c.ptr<float>(0);
+  return std::vector<float>(p, p + static_cast<std::size_t>(c.rows) * c.cols * 3);
 }
 
 double mean_or_nan(double sum, std::size_t n) {
   return n > 0 ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
 }
 
-// The ERP image (CV_32FC3 BGR in [0, 1]) a view is resampled from: its frame's, by index.
+// The ERP image (CV_32FC3 RGB in [0, 1]) a view is resampled from: its frame's, by index.
 using ErpOfFrame = std::function<cv::Mat(std::size_t frame_index, const LogFrame& frame)>;
 
 PerspCeiling resample_views(const Log360& log, const std::string& log_dir, int hold_out_every,
@@ -55,7 +52,7 @@ PerspCeiling resample_views(const Log360& log, const std::string& log_dir, int h
     const Pose& T_wf = *f.T_wc;
     // A view direction d_v is R_wf^T R_wv d_v in the frame's camera.
     const Eigen::Matrix3d R_frame_view = T_wf.rotation().transpose() * pv.T_wc.rotation();
-    const std::vector<float> resampled = bgr32_to_rgb(erp_to_camera(erp, pv.camera, R_frame_view));
+    const std::vector<float> resampled = mat32_to_rgb(erp_to_camera(erp, pv.camera, R_frame_view));
     const std::vector<float> truth =
         splat::bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
     PerspCeilingView v;
@@ -92,6 +89,7 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
   return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
     cv::Mat erp;  // in float, so the resampling adds no 8-bit rounding
     read_image_checked(f.image_path, log.width, log.height).convertTo(erp, CV_32FC3, 1.0 / 255.0);
+    cv::cvtColor(erp, erp, cv::COLOR_BGR2RGB);
     return erp;
   });
 }
@@ -109,13 +107,7 @@ PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, 
   splat::RenderOutput out;
   return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
     rasterizer.forward(model, render_camera, *f.T_wc, ro, &out);
-    cv::Mat erp(out.height, out.width, CV_32FC3);
-    for (int y = 0; y < out.height; ++y) {
-      cv::Vec3f* row = erp.ptr<cv::Vec3f>(y);
-      for (int x = 0; x < out.width; ++x)
-        for (int c = 0; c < 3; ++c) row[x][2 - c] = out.rgb[(static_cast<std::size_t>(y) * out.width + x) * 3 + c];
-    }
-    return erp;
+    return splat::rgb_to_mat32(out.rgb.data(), out.width, out.height);
   });
 }
 

@@ -136,3 +136,20 @@ TEST(ScreenErrorGate, TheRuleSplitsOnlyWhatTheGateCounts) {
   const std::vector<std::uint8_t> wrong_size = {1, 0};
   EXPECT_THROW(stats.accumulate(r, g, true, 0.1f, o, &wrong_size), std::invalid_argument);
 }
+
+// The run's totals (metrics.json "densify") add every field of every round.
+TEST(DensifyResult, TotalsAddEveryField) {
+  DensifyResult a, b;
+  a.cloned = 1, a.split = 2, a.pruned = 3, a.skipped_explained = 4, a.skipped_budget = 5, a.exchanged = 6, a.screen_large = 7;
+  b.cloned = 10, b.split = 20, b.pruned = 30, b.skipped_explained = 40, b.skipped_budget = 50, b.exchanged = 60,
+  b.screen_large = 70;
+  a += b;
+  a += b;
+  EXPECT_EQ(a.cloned, 21u);
+  EXPECT_EQ(a.split, 42u);
+  EXPECT_EQ(a.pruned, 63u);
+  EXPECT_EQ(a.skipped_explained, 84u);
+  EXPECT_EQ(a.skipped_budget, 105u);
+  EXPECT_EQ(a.exchanged, 126u);
+  EXPECT_EQ(a.screen_large, 147u);
+}
