@@ -102,13 +102,14 @@ void post(benchmark::State& state, const char* camera, const char* output) {
 }
 
 void direct(benchmark::State& state, const CameraModel& camera, bool depth, bool png,
-            splat::DepthStatistic statistic = splat::kNavigationDepth) {
+            splat::DepthStatistic statistic = splat::kNavigationDepth, float via_erp = 0.0f) {
   const splat::GaussianModel& model = bench::room_model(kGaussians);
   auto raster = splat::make_rasterizer("cpu");
   ViewRenderOptions o;
   o.threads = 0;
   o.depth = depth;
   o.depth_statistic = statistic;
+  o.via_erp = via_erp;
   // A fresh rasterizer's first render sizes its buffers (the service's is warm): not timed.
   render_view(*raster, model, camera, bench::room_pose(), o);
   for (auto _ : state) {
@@ -131,6 +132,13 @@ void BM_Direct_Pinhole320x240_Depth32_Expected(benchmark::State& s) {
   direct(s, kPinhole, true, false, splat::DepthStatistic::kExpected);
 }
 void BM_Direct_Erp512x256_Rgb(benchmark::State& s) { direct(s, kErp, false, true); }
+// Through an ERP render of 2 x the view's pixels per radian (--via-erp 2: a 2012 x 1006 ERP).
+void BM_Direct_Pinhole320x240_Rgb_ViaErp2(benchmark::State& s) {
+  direct(s, kPinhole, false, true, splat::kNavigationDepth, 2.0f);
+}
+void BM_Direct_Pinhole320x240_Depth16_ViaErp2(benchmark::State& s) {
+  direct(s, kPinhole, true, true, splat::kNavigationDepth, 2.0f);
+}
 void BM_Post_Pinhole320x240_Rgb(benchmark::State& s) { post(s, kPinholeCamera, "rgb"); }
 void BM_Post_Pinhole320x240_Depth16(benchmark::State& s) { post(s, kPinholeCamera, "depth16"); }
 void BM_Post_Pinhole320x240_Depth32(benchmark::State& s) { post(s, kPinholeCamera, "depth32"); }
@@ -160,6 +168,8 @@ BENCHMARK(BM_Direct_Pinhole320x240_Depth32_Expected)->Unit(benchmark::kMilliseco
 BENCHMARK(BM_Post_Pinhole320x240_Depth32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Rgbd32)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Direct_Erp512x256_Rgb)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Direct_Pinhole320x240_Rgb_ViaErp2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Direct_Pinhole320x240_Depth16_ViaErp2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Erp512x256_Rgb)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Post_Pinhole320x240_Depth16_Clients)->Unit(benchmark::kMillisecond)->UseRealTime()->Threads(1)->Threads(2)->Threads(4);
 BENCHMARK(BM_Get_Map)->Unit(benchmark::kMicrosecond)->UseRealTime();

@@ -279,6 +279,7 @@ node:                           # (the hold-out split is train.hold_out_every: t
   serve_publish_interval_s: 1.0 # seconds between map snapshots handed to the service
   serve_render_threads: 1       # rasterizer threads per request (the other cores map)
   serve_nice: 10                # niceness (0..19) of the threads that answer requests: a busy service yields the cores to tracking
+  serve_via_erp: 0.0            # pinhole requests without "via_erp": 0 = direct; 2 = through an ERP render (compact maps, README)
   pose_refine:                  # held-out frames' poses refined against the map at the end
     iterations: 25              # Adam steps
     lr_rotation: 5.0e-4         # radians per step

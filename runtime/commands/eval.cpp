@@ -100,13 +100,35 @@ int run_eval_persp(odgs::runtime::Args& a) {
   const int erp_width = static_cast<int>(a.get_int("erp-width", 0, 0, 65536));
   const std::string backend = a.get("backend", "auto");
   const int threads = static_cast<int>(a.get_int("threads", 0, 0, 4096));
+  const bool pinhole = a.flag("pinhole");
+  const double via_erp = a.get_double("via-erp", 0.0);
   a.finish();
-  if (map_path.empty() && erp_width > 0) throw odgs::InputError("--erp-width needs --map");
+  if (map_path.empty() && (erp_width > 0 || pinhole)) throw odgs::InputError(erp_width > 0 ? "--erp-width needs --map" : "--pinhole needs --map");
+  if (via_erp != 0.0 && !pinhole) throw odgs::InputError("--via-erp needs --pinhole (the views as odgs render makes them)");
+  if (pinhole && erp_width > 0) throw odgs::InputError("--erp-width is for the ERP resampling; --pinhole renders each view itself");
   if (erp_width % 2 != 0) throw odgs::InputError("--erp-width must be an even number (0: the frames' width)");
   odgs::runtime::PerspCeiling c;
   if (map_path.empty()) {
     c = odgs::runtime::erp_resampling_ceiling(log_dir, hold_out_every);
     std::printf("perspective views of %s resampled from their ERP frames (bilinear, float):\n", log_dir.c_str());
+  } else if (pinhole) {
+    odgs::runtime::ViewRenderOptions vo;
+    vo.threads = threads;
+    vo.via_erp = static_cast<float>(via_erp);
+    try {
+      vo.check();
+    } catch (const odgs::InputError& e) {
+      throw odgs::InputError(std::string("odgs eval persp: --via-erp: ") + e.what());
+    }
+    const std::unique_ptr<odgs::splat::Rasterizer> rasterizer = odgs::splat::make_rasterizer(backend);
+    const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
+    c = odgs::runtime::map_view_renders(log_dir, hold_out_every, model, *rasterizer, vo);
+    if (via_erp > 0)
+      std::printf("perspective views of %s as odgs render --via-erp %g makes them from %s (through an ERP render):\n",
+                  log_dir.c_str(), via_erp, map_path.c_str());
+    else
+      std::printf("perspective views of %s as odgs render makes them from %s (pinhole projection):\n", log_dir.c_str(),
+                  map_path.c_str());
   } else {
     const std::unique_ptr<odgs::splat::Rasterizer> rasterizer = odgs::splat::make_rasterizer(backend);
     const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
@@ -125,10 +147,16 @@ int run_eval_persp(odgs::runtime::Args& a) {
   if (!json_path.empty()) {
     odgs::runtime::Json j;
     j["log"] = log_dir;
-    j["definition"] = std::string("persp/ views resampled (bilinear, float) from ") +
+    j["definition"] =
+        pinhole ? std::string("persp/ views rendered from the map at their own pose and camera as odgs render makes them (") +
+                      (via_erp > 0 ? "through an ERP render of via_erp x their pixels per radian" : "pinhole projection") +
+                      ", 8-bit), against the view's image; mean of per-view PSNR / SSIM"
+                : std::string("persp/ views resampled (bilinear, float) from ") +
                       (map_path.empty() ? "the ERP frame" : "an ERP render of the map at the pose") +
                       " of their frame id at their relative rotation, against the view's image; mean of per-view "
                       "PSNR / SSIM";
+    j["render"] = pinhole ? odgs::runtime::Json(via_erp > 0 ? "via_erp" : "pinhole") : odgs::runtime::Json(nullptr);
+    j["via_erp"] = via_erp;
     j["map"] = map_path.empty() ? odgs::runtime::Json(nullptr) : odgs::runtime::Json(map_path);
     j["mean_psnr"] = number_or_null(c.mean_psnr);
     j["mean_ssim"] = number_or_null(c.mean_ssim);
@@ -204,7 +232,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  DIR/<frame>.depth_error.png (median depth's signed error: dark blue <= -error-max, too near;\n"
     "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
     "  ray empty).\n"
-    "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json] [--map M.ply [--erp-width W] [--backend B] [--threads N]]\n"
+    "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json]\n"
+    "                [--map M.ply [--erp-width W | --pinhole [--via-erp S]] [--backend B] [--threads N]]\n"
     "  Resamples every persp/ view from the ERP frame it was taken with (bilinear, in float, the\n"
     "  view's rotation relative to the frame) and scores it against the view's image: the\n"
     "  perspective PSNR / SSIM of a map that reproduces each ERP frame exactly and adds nothing\n"
@@ -212,5 +241,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  this only with detail gathered across frames). Split by whether the frame is held out.\n"
     "  With --map: the views resampled from ERP renders of the map (W x W/2, default the frames'\n"
     "  size, low-pass filter matched to it) at the frames' gt.txt poses instead of the frames: the\n"
-    "  map's perspective score through its own ERP projection.",
+    "  map's perspective score through its own ERP projection. With --map and --pinhole: each view\n"
+    "  rendered at its own pose and camera as odgs render / the service make it (8-bit; the Gaussians'\n"
+    "  pinhole projection, or with --via-erp S through an ERP render of S x its pixels per radian).",
     run_eval});

@@ -11,6 +11,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/trajectory_io.h"
+#include "odgs/splat/erp_view.h"
 #include "odgs/splat/ply.h"
 #include "odgs/splat/rasterizer.h"
 #include "output_dir.h"
@@ -107,6 +108,7 @@ int render_batch(const GaussianModel& model, Rasterizer& rasterizer, const odgs:
       vo.depth ? odgs::runtime::Json(odgs::splat::to_string(vo.depth_statistic)) : odgs::runtime::Json(nullptr);
   manifest["depth_units"] = "map units (metres when the map is metric); png16: millimetres; 0 = no depth";
   manifest["min_alpha"] = vo.min_alpha;
+  manifest["via_erp"] = camera.type() == odgs::CameraType::kPinhole ? vo.via_erp : 0.0f;  // 0 = direct
   manifest["views"] = views;
   odgs::runtime::write_json_atomic((fs::path(out_dir) / "renders.json").string(), manifest);
   std::cout << "odgs render: " << poses.size() << " views of " << model.size() << " Gaussians, " << camera.describe()
@@ -130,6 +132,7 @@ int run_render(odgs::runtime::Args& a) {
   vo.depth_statistic = odgs::splat::parse_depth_statistic(
       a.get("depth-statistic", odgs::splat::to_string(odgs::splat::kNavigationDepth)), "odgs render: --depth-statistic");
   vo.min_alpha = static_cast<float>(a.get_double("min-alpha", vo.min_alpha));
+  vo.via_erp = static_cast<float>(a.get_double("via-erp", vo.via_erp));
   const DepthOutputs depth_outputs = parse_depth_formats(a.get("depth-format", "png16,f32"));
   const std::string backend = a.get("backend", "auto");
   a.finish();
@@ -143,6 +146,9 @@ int run_render(odgs::runtime::Args& a) {
   } catch (const odgs::InputError& e) {
     throw odgs::InputError(std::string("odgs render: ") + e.what());
   }
+  if (vo.via_erp > 0 && camera->type() != odgs::CameraType::kPinhole)
+    throw odgs::InputError("odgs render: --via-erp is for --pinhole views (an --erp view renders directly)");
+  if (vo.via_erp > 0) odgs::splat::via_erp_camera(static_cast<const odgs::Pinhole&>(*camera), vo.via_erp);  // size check
   if (vo.depth && vo.depth_kind == DepthKind::kZ && camera->type() != odgs::CameraType::kPinhole)
     throw odgs::InputError("odgs render: --depth z needs --pinhole (an ERP view has rays behind the camera): use --depth range");
   const GaussianModel model = load_gaussian_ply(map);
@@ -166,7 +172,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "render", "render views of a Gaussian map (.ply) to PNG, with depth",
     "odgs render --map M.ply (--pose tx ty tz qx qy qz qw --out img.png | --poses FILE.tum --out DIR)\n"
     "            (--erp W | --pinhole fx fy cx cy w h) [--depth [range|z]] [--depth-format png16,f32]\n"
-    "            [--depth-statistic median|expected] [--min-alpha A=0.5] [--background r g b] [--threads N] [--sh-degree D] [--backend NAME]\n"
+    "            [--depth-statistic median|expected] [--min-alpha A=0.5] [--background r g b] [--threads N] [--sh-degree D]\n"
+    "            [--via-erp S=0] [--backend NAME]\n"
     "  --pose    camera-to-world pose, OpenCV camera axes, quaternion x y z w\n"
     "  --poses   every pose of a TUM file (or a 360VO gt.txt): DIR/<timestamp>.png (the timestamp as\n"
     "            written in the file), DIR/renders.json\n"
@@ -180,5 +187,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --depth-statistic  median (default: the depth where the ray's transmittance crosses 0.5, the\n"
     "            first surface; none where alpha stays below 0.5) or expected (depth / alpha, which\n"
     "            blends semi-transparent layers with what is behind)\n"
+    "  --via-erp a --pinhole view through an ERP render of S x its pixels per radian at the same pose,\n"
+    "            resampled (0: each Gaussian's pinhole projection). Maps fitted to ERP frames render\n"
+    "            their perspective views better so (README: +2 dB on budgeted maps), ~4x the time\n"
     "  --backend rasterizer backend: auto (default: cuda when built and a GPU answers, else cpu), cpu, cuda",
     [](odgs::runtime::Args& a) -> int { return run_render(a); }});

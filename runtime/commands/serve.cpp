@@ -70,6 +70,7 @@ int run_serve(Args& a) {
   o.backend = a.get("backend", o.backend);
   o.render_threads = static_cast<int>(a.get_int("threads", 0, 0, 1024));
   o.max_concurrent_renders = static_cast<int>(a.get_int("max-concurrent", o.max_concurrent_renders, 1, 64));
+  o.via_erp = static_cast<float>(a.get_double("via-erp", o.via_erp));
   o.quiet = a.flag("quiet");
   const std::string scale_flag = a.get("scale", "");
   const bool watch = a.flag("watch");
@@ -118,7 +119,7 @@ int run_serve(Args& a) {
 ODGS_COMMAND(odgs::runtime::Command{
     "serve", "serve renders of a map over HTTP (RGB, depth, alpha) for navigation",
     "odgs serve --map M.ply [--port P=8090] [--bind 127.0.0.1] [--threads N] [--max-concurrent K=2]\n"
-    "           [--backend NAME] [--scale metric|arbitrary|unknown] [--watch] [--quiet]\n"
+    "           [--backend NAME] [--scale metric|arbitrary|unknown] [--via-erp S=0] [--watch] [--quiet]\n"
     "  GET  /        viewer page: progress, top view of the cameras, a render you steer (drag, WASD)\n"
     "  GET  /map     JSON metadata: num_gaussians, bounds, sh degree, scale, revision, source\n"
     "  GET  /status  JSON progress; GET /path: camera centres (trajectory.tum beside the map)\n"
@@ -127,7 +128,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "                                | {\"model\": \"erp\", \"width\": W},\n"
     "                      \"output\": \"rgb\" | \"depth16\" | \"depth32\" | \"alpha\" | \"rgbd32\",\n"
     "                      \"depth\": \"range\" | \"z\",\n"
-    "                      \"min_alpha\": 0.5}\n"
+    "                      \"min_alpha\": 0.5, \"via_erp\": S}\n"
     "                or {\"pose\": [tx,ty,tz,qx,qy,qz,qw], \"pinhole\": [fx,fy,cx,cy,w,h] | \"erp\": W, ...}\n"
     "                -> PNG (rgb, alpha; depth16: uint16 millimetres, 0 = no depth) or raw float32\n"
     "                   (depth32, little endian, row-major); rgbd32: raw RGB8 then that float32 depth,\n"
@@ -135,6 +136,9 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --port     0 = any free port (printed: 'listening on http://ADDRESS:PORT' on stderr)\n"
     "  --watch    reload the map when the file changes (a new revision; a node's atomic saves)\n"
     "  --bind     loopback by default; another address serves the map to the network (warned)\n"
+    "  --via-erp  pinhole requests without \"via_erp\" render through an ERP image of S x their pixels\n"
+    "             per radian at the same pose, resampled (0 = each Gaussian's pinhole projection);\n"
+    "             maps fitted to ERP frames look better so (~4x the time); header X-Odgs-Via-Erp\n"
     "  --scale    what GET /map says of the map's units (default: report.json beside the map, else unknown)\n"
     "  Limits: width and height <= 8192, width x height <= 4096 x 4096, body <= 64 KiB (413 above).",
     [](Args& a) -> int { return run_serve(a); }});

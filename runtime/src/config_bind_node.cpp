@@ -56,6 +56,7 @@ void node_fields(V& v, O& o) {
   v("serve_publish_interval_s", o.serve_publish_interval_s);
   v("serve_render_threads", o.serve_render_threads);
   v("serve_nice", o.serve_nice);
+  v("serve_via_erp", o.serve_via_erp);
   v.section("pose_refine", [&](auto& s) {
     s("iterations", o.pose_refine.iterations);
     s("lr_rotation", o.pose_refine.lr_rotation);

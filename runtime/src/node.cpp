@@ -11,6 +11,7 @@
 #include "output_dir.h"
 #include "render_service.h"
 #include "odgs/capture/error.h"
+#include "odgs/splat/erp_view.h"
 
 namespace odgs::runtime {
 
@@ -31,6 +32,9 @@ void NodeOptions::check() const {
   if (!(serve_publish_interval_s > 0)) throw InputError("node.serve_publish_interval_s must be > 0");
   if (serve_render_threads < 0) throw InputError("node.serve_render_threads must be >= 0");
   if (serve_nice < 0 || serve_nice > 19) throw InputError("node.serve_nice must be in [0, 19]");
+  if (!(serve_via_erp >= 0.0f && serve_via_erp <= splat::kMaxViaErpScale))
+    throw InputError("node.serve_via_erp must be in [0, " + std::to_string(static_cast<int>(splat::kMaxViaErpScale)) +
+                     "] (0 = direct)");
   pose_refine.check();
 }
 
@@ -132,6 +136,7 @@ NodeResult MappingNode::run(FrameSource& source, const StopToken& stop) {
     so.backend = n.backend;
     so.render_threads = n.opt.serve_render_threads;
     so.handler_nice = n.opt.serve_nice;
+    so.via_erp = n.opt.serve_via_erp;
     so.max_concurrent_renders = 1;
     so.quiet = n.opt.quiet;
     so.status = [&n] { return progress_json(n); };

@@ -72,6 +72,9 @@ struct NodeOptions {
   // measured on oa-roam-A in real time with 2 clients nonstop, 10 kept tracking's median at
   // 18.1 ms (17.8 without clients) where 0 let it rise to 25.6 ms (README "Render service").
   int serve_nice = 10;
+  // Pinhole requests without "via_erp": through an ERP render of serve_via_erp x their pixels
+  // per radian (RenderServiceOptions::via_erp; 0 = the Gaussians' pinhole projection).
+  float serve_via_erp = 0.0f;
   void check() const;                // throws InputError naming the field
 };
 

@@ -6,6 +6,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
@@ -28,16 +29,29 @@ double mean_or_nan(double sum, std::size_t n) {
   return n > 0 ? sum / static_cast<double>(n) : std::numeric_limits<double>::quiet_NaN();
 }
 
+// A view's RGB (H*W*3 in [0, 1]) from the view and its frame (by index in the log).
+using ViewRgb = std::function<std::vector<float>(const PerspectiveView& view, std::size_t frame_index, const LogFrame& frame)>;
+
 // The ERP image (CV_32FC3 RGB in [0, 1]) a view is resampled from: its frame's, by index.
 using ErpOfFrame = std::function<cv::Mat(std::size_t frame_index, const LogFrame& frame)>;
 
-PerspCeiling resample_views(const Log360& log, const std::string& log_dir, int hold_out_every,
-                            const ErpOfFrame& erp_of_frame) {
+// Views resampled from their frame's ERP image (each made once).
+ViewRgb resampled_from(const ErpOfFrame& erp_of_frame) {
+  auto cache = std::make_shared<std::map<std::size_t, cv::Mat>>();
+  return [cache, erp_of_frame](const PerspectiveView& pv, std::size_t fi, const LogFrame& f) {
+    cv::Mat& erp = (*cache)[fi];
+    if (erp.empty()) erp = erp_of_frame(fi, f);
+    // A view direction d_v is R_wf^T R_wv d_v in the frame's camera.
+    const Eigen::Matrix3d R_frame_view = f.T_wc->rotation().transpose() * pv.T_wc.rotation();
+    return mat32_to_rgb(erp_to_camera(erp, pv.camera, R_frame_view));
+  };
+}
+
+PerspCeiling score_views(const Log360& log, const std::string& log_dir, int hold_out_every, const ViewRgb& view_rgb) {
   const std::string views_txt = log_dir + "/persp/views.txt";
   if (log.views.empty()) throw InputError(views_txt, 0, "the log has no perspective views");
   std::map<std::int64_t, std::size_t> frame_of_id;
   for (std::size_t i = 0; i < log.frames.size(); ++i) frame_of_id[log.frames[i].frame_id] = i;
-  std::map<std::size_t, cv::Mat> erp_cache;  // each frame's ERP image once
   PerspCeiling out;
   double sum_psnr = 0.0, sum_ssim = 0.0, sum_held = 0.0, sum_trained = 0.0;
   for (const PerspectiveView& pv : log.views) {
@@ -47,22 +61,18 @@ PerspCeiling resample_views(const Log360& log, const std::string& log_dir, int h
                                          ", which is not a frame of the log");
     const std::size_t fi = it->second;
     const LogFrame& f = log.frames[fi];
-    cv::Mat& erp = erp_cache[fi];
-    if (erp.empty()) erp = erp_of_frame(fi, f);
     const Pose& T_wf = *f.T_wc;
-    // A view direction d_v is R_wf^T R_wv d_v in the frame's camera.
-    const Eigen::Matrix3d R_frame_view = T_wf.rotation().transpose() * pv.T_wc.rotation();
-    const std::vector<float> resampled = mat32_to_rgb(erp_to_camera(erp, pv.camera, R_frame_view));
+    const std::vector<float> resampled = view_rgb(pv, fi, f);
     const std::vector<float> truth =
         splat::bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
-    PerspCeilingView v;
+  PerspCeilingView v;
     v.name = pv.name;
     v.frame = f.name;
     v.frame_held_out = splat::is_held_out(fi, hold_out_every);
     v.psnr = splat::psnr(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
     v.ssim = splat::ssim_metric(resampled.data(), truth.data(), pv.camera.width(), pv.camera.height());
     v.centre_offset_m = (pv.T_wc.t - T_wf.t).norm();
-    v.pixels_per_degree_ratio = pv.camera.fx() * (M_PI / 180.0) / (erp.cols / 360.0);
+    v.pixels_per_degree_ratio = pv.camera.fx() * (M_PI / 180.0) / (log.width / 360.0);
     sum_psnr += v.psnr;
     sum_ssim += v.ssim;
     (v.frame_held_out ? sum_held : sum_trained) += v.psnr;
@@ -86,12 +96,12 @@ Log360 read_posed_log(const std::string& log_dir) {
 
 PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every) {
   const Log360 log = read_posed_log(log_dir);
-  return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
+  return score_views(log, log_dir, hold_out_every, resampled_from([&](std::size_t, const LogFrame& f) {
     cv::Mat erp;  // in float, so the resampling adds no 8-bit rounding
     read_image_checked(f.image_path, log.width, log.height).convertTo(erp, CV_32FC3, 1.0 / 255.0);
     cv::cvtColor(erp, erp, cv::COLOR_BGR2RGB);
     return erp;
-  });
+  }));
 }
 
 PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
@@ -105,9 +115,19 @@ PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, 
   ro.threads = threads;
   ro.dilation = splat::matched_dilation(trained, render_camera);
   splat::RenderOutput out;
-  return resample_views(log, log_dir, hold_out_every, [&](std::size_t, const LogFrame& f) {
+  return score_views(log, log_dir, hold_out_every, resampled_from([&](std::size_t, const LogFrame& f) {
     rasterizer.forward(model, render_camera, *f.T_wc, ro, &out);
     return splat::rgb_to_mat32(out.rgb.data(), out.width, out.height);
+  }));
+}
+
+PerspCeiling map_view_renders(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
+                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options) {
+  ViewRenderOptions o = options;
+  o.depth = false;
+  const Log360 log = read_posed_log(log_dir);
+  return score_views(log, log_dir, hold_out_every, [&](const PerspectiveView& pv, std::size_t, const LogFrame&) {
+    return splat::bgr8_to_rgb(render_view(rasterizer, model, pv.camera, pv.T_wc, o).bgr);
   });
 }
 

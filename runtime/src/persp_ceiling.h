@@ -11,6 +11,7 @@
 
 #include "odgs/splat/gaussian_model.h"
 #include "odgs/splat/rasterizer.h"
+#include "view_render.h"
 
 namespace odgs::runtime {
 
@@ -44,5 +45,11 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
 PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
                                 splat::Rasterizer& rasterizer, int erp_width, int threads = 0,
                                 int* width_used = nullptr);
+
+// The views as `odgs render` and the render service make them (render_view at each view's
+// own pose and camera, 8-bit colour as they return it): the pinhole projection of the
+// Gaussians, or with options.via_erp > 0 the view through an ERP render (view_render.h).
+PerspCeiling map_view_renders(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
+                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options);
 
 }  // namespace odgs::runtime

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "odgs/capture/error.h"
+#include "odgs/splat/erp_view.h"
 
 namespace odgs::runtime {
 
@@ -146,7 +147,7 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
   const json j = json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) bad("request body is not valid JSON");
   if (!j.is_object()) bad("request body must be a JSON object");
-  only_keys(j, "request", {"T_wc", "pose", "camera", "pinhole", "erp", "output", "depth", "depth_statistic", "min_alpha"});
+  only_keys(j, "request", {"T_wc", "pose", "camera", "pinhole", "erp", "output", "depth", "depth_statistic", "min_alpha", "via_erp"});
   RenderRequest r;
   // Two spellings of each: the objects (self-describing) and the flat arrays (compact).
   if (j.contains("T_wc") == j.contains("pose")) bad("request: give the pose as \"T_wc\" or as \"pose\", once");
@@ -178,9 +179,29 @@ RenderRequest parse_render_request(const std::string& body, const RequestLimits&
     if (!(a > 0 && a <= 1)) bad("min_alpha must be in (0, 1]");
     r.min_alpha = static_cast<float>(a);
   }
+  if (j.contains("via_erp")) {
+    const double s = finite_number(j["via_erp"], "via_erp");
+    if (!(s >= 0 && s <= splat::kMaxViaErpScale))
+      bad("via_erp must be in [0, " + std::to_string(static_cast<int>(splat::kMaxViaErpScale)) + "] (0 = direct)");
+    r.via_erp = static_cast<float>(s);
+  }
   if (needs_depth(r.output) && r.depth_kind == DepthKind::kZ && r.camera->type() != CameraType::kPinhole)
     bad("depth z needs a pinhole camera (an erp view has rays behind the camera): use range");
   return r;
+}
+
+void check_via_erp_size(const CameraModel& camera, float via_erp, const RequestLimits& limits) {
+  if (!(via_erp > 0) || camera.type() != CameraType::kPinhole) return;
+  Equirectangular erp(2, 1);
+  try {
+    erp = splat::via_erp_camera(static_cast<const Pinhole&>(camera), via_erp);
+  } catch (const InputError& e) {
+    bad(e.what());
+  }
+  if (erp.width() > limits.max_side || static_cast<long long>(erp.width()) * erp.height() > limits.max_pixels)
+    bad("via_erp " + std::to_string(via_erp) + ": this pinhole view renders through a " + std::to_string(erp.width()) +
+        " x " + std::to_string(erp.height()) + " ERP image, over the limit of " + std::to_string(limits.max_pixels) +
+        " pixels (" + std::to_string(limits.max_side) + " a side): lower via_erp or the focal length");
 }
 
 }  // namespace odgs::runtime

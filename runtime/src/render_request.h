@@ -7,12 +7,16 @@
 //    "output": "rgb" | "depth16" | "depth32" | "alpha" | "rgbd32",   optional, default rgb
 //    "depth": "range" | "z",                                 optional, default range
 //    "depth_statistic": "median" | "expected",               optional, default median
-//    "min_alpha": 0.5}                                       optional, (0, 1]
+//    "min_alpha": 0.5,                                       optional, (0, 1]
+//    "via_erp": 2}                                           optional, pinhole only: through an ERP
+//                                                            render of 2x its pixels per radian
+//                                                            (0 = direct; default: the service's)
 // or, compactly: "pose": [tx, ty, tz, qx, qy, qz, qw] for T_wc, and "pinhole": [fx, fy, cx,
 // cy, width, height] or "erp": W for the camera.
 // Unknown keys are refused (a typo must not silently render the default).
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -53,9 +57,13 @@ struct RenderRequest {
   DepthKind depth_kind = DepthKind::kRange;
   splat::DepthStatistic depth_statistic = splat::kNavigationDepth;
   float min_alpha = 0.5f;
+  std::optional<float> via_erp;  // absent: the service's default (RenderServiceOptions::via_erp)
 };
 
 // Throws BadRequest (never anything else for any input text).
 RenderRequest parse_render_request(const std::string& body, const RequestLimits& limits);
+// BadRequest when a pinhole view through an ERP render of `via_erp` x its pixels per radian
+// needs an ERP image over the limits (the render's real size, not the view's).
+void check_via_erp_size(const CameraModel& camera, float via_erp, const RequestLimits& limits);
 
 }  // namespace odgs::runtime

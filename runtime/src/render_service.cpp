@@ -1,6 +1,8 @@
 // The map's render service: see render_service.h.
 #include "render_service.h"
 
+#include "odgs/splat/erp_view.h"
+
 #include <sys/resource.h>
 #include <cerrno>
 #include <sys/syscall.h>
@@ -49,6 +51,8 @@ void RenderServiceOptions::check() const {
   if (max_concurrent_renders < 1) throw InputError("max concurrent renders must be >= 1");
   if (handler_nice < 0 || handler_nice > 19) throw InputError("handler nice must be in [0, 19]");
   if (http_threads < 1) throw InputError("http threads must be >= 1");
+  if (!(via_erp >= 0.0f && via_erp <= splat::kMaxViaErpScale))
+    throw InputError("via-ERP scale must be in [0, " + std::to_string(static_cast<int>(splat::kMaxViaErpScale)) + "] (0 = direct)");
   if (limits.max_side < 1 || limits.max_pixels < 1 || limits.max_body_bytes < 64)
     throw InputError("request limits must be positive (body at least 64 bytes)");
 }
@@ -176,6 +180,11 @@ struct RenderService::Impl {
     } catch (const BadRequest& e) {
       return reply_error(res, 400, e.what());
     }
+    try {
+      check_via_erp_size(*r.camera, r.via_erp.value_or(opt.via_erp), opt.limits);
+    } catch (const BadRequest& e) {
+      return reply_error(res, 400, e.what());
+    }
     const auto snapshot = maps->current();  // held until the reply is built
     if (!snapshot) return reply_error(res, 503, "no map published yet");
     ViewRenderOptions vo;
@@ -184,6 +193,7 @@ struct RenderService::Impl {
     vo.depth_statistic = r.depth_statistic;
     vo.min_alpha = r.min_alpha;
     vo.threads = opt.render_threads;
+    vo.via_erp = r.camera->type() == CameraType::kPinhole ? r.via_erp.value_or(opt.via_erp) : 0.0f;
     const auto t0 = std::chrono::steady_clock::now();
     ViewImages v;
     {
@@ -208,6 +218,7 @@ struct RenderService::Impl {
     res.set_header("X-Odgs-Height", std::to_string(r.camera->height()));
     res.set_header("X-Odgs-Visible", std::to_string(v.visible));
     res.set_header("X-Odgs-Render-Ms", std::to_string(ms));
+    if (vo.via_erp > 0) res.set_header("X-Odgs-Via-Erp", std::to_string(vo.via_erp));
     if (vo.depth) {
       res.set_header("X-Odgs-Depth", to_string(r.depth_kind));
       res.set_header("X-Odgs-Depth-Statistic", splat::to_string(r.depth_statistic));

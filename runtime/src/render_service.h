@@ -37,6 +37,9 @@ struct RenderServiceOptions {
   // 0 = unchanged. Renders on extra rasterizer threads (render_threads > 1) are not lowered.
   int handler_nice = 0;
   RequestLimits limits;
+  // Pinhole requests without "via_erp": 0 = direct, s > 0 = through an ERP render of s x the
+  // view's pixels per radian (ViewRenderOptions::via_erp).
+  float via_erp = 0.0f;
   bool quiet = false;               // no line on stderr per request
   // The writer's progress for GET /status (frames, tracking state, FPS, ...); called on an
   // HTTP thread, so it must only read what is safe to read there. Empty: {"mode": "map file"}.

@@ -8,6 +8,7 @@
 
 #include "odgs/capture/error.h"
 #include "odgs/splat/dataset.h"
+#include "odgs/splat/erp_view.h"
 
 namespace odgs::runtime {
 
@@ -25,6 +26,8 @@ void ViewRenderOptions::check() const {
   if (sh_degree < -1 || sh_degree > 3) throw InputError("sh_degree must be -1 (the model's) or 0..3");
   for (float b : background)
     if (!(b >= 0.0f && b <= 1.0f)) throw InputError("background must be in [0, 1]");
+  if (!(via_erp >= 0.0f && via_erp <= splat::kMaxViaErpScale))
+    throw InputError("via_erp must be in [0, " + std::to_string(static_cast<int>(splat::kMaxViaErpScale)) + "] (0 = off)");
 }
 
 namespace {
@@ -60,12 +63,26 @@ ViewImages render_view(splat::Rasterizer& rasterizer, const splat::GaussianModel
   if (o.depth) splat::request_depth(o.depth_statistic, &ro);
   ro.background = o.background;
   splat::RenderOutput r;
+  const bool via_erp = o.via_erp > 0.0f && camera.type() == CameraType::kPinhole;
+  // The low-pass filter of the pixels the map was fitted to, at least 0.3 px^2 of the camera
+  // rendered (the view's, or the ERP's it goes through); unknown: 0.3 px^2 of the view.
+  const double fitted = model.fitted_pixels_per_radian > 0 ? model.fitted_pixels_per_radian
+                                                           : splat::pixels_per_radian(camera);
+  auto render = [&](const splat::GaussianModel& m) {
+    if (!via_erp) {
+      ro.dilation = splat::matched_dilation(fitted, camera, ro.dilation);
+      return rasterizer.forward(m, camera, T_wc, ro, &r);
+    }
+    const Pinhole& view = static_cast<const Pinhole&>(camera);
+    ro.dilation = splat::matched_dilation(fitted, splat::via_erp_camera(view, o.via_erp), ro.dilation);
+    splat::render_pinhole_via_erp(rasterizer, m, view, T_wc, o.via_erp, ro, &r);
+  };
   if (o.sh_degree >= 0 && o.sh_degree != model.active_sh_degree) {
     splat::GaussianModel m = model;  // a copy: the caller's model may be shared
     m.active_sh_degree = std::min(o.sh_degree, m.max_sh_degree);
-    rasterizer.forward(m, camera, T_wc, ro, &r);
+    render(m);
   } else {
-    rasterizer.forward(model, camera, T_wc, ro, &r);
+    render(model);
   }
   ViewImages v;
   v.visible = r.stats.visible;

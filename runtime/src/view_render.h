@@ -35,6 +35,11 @@ struct ViewRenderOptions {
   int threads = 0;                   // rasterizer threads (0 = all cores)
   int sh_degree = -1;                // -1: the model's active degree
   std::array<float, 3> background{0, 0, 0};
+  // Pinhole views only: 0 = each Gaussian's pinhole projection; s > 0 = through an ERP render
+  // with s x the view's pixels per radian at the same pose, resampled (splat/erp_view.h; the
+  // maps fitted to ERP frames render their perspective views better so, ~4x the time). The
+  // ERP render's filter matches the view's pixel size. An ERP view renders directly either way.
+  float via_erp = 0.0f;
   void check() const;                // throws InputError naming the field
 };
 
@@ -46,7 +51,7 @@ struct ViewImages {
 };
 
 // Renders one view. Throws InputError for z-depth of an ERP camera (rays behind the camera
-// have no positive z) and for invalid options.
+// have no positive z), for invalid options and for a via-ERP image over kMaxImageSide.
 ViewImages render_view(splat::Rasterizer& rasterizer, const splat::GaussianModel& model, const CameraModel& camera,
                        const Pose& T_wc, const ViewRenderOptions& options);
 

@@ -36,8 +36,12 @@ struct PlyElement {
   }
 };
 
+// The comment that carries GaussianModel::fitted_pixels_per_radian (other readers skip it).
+constexpr const char* kFittedComment = "odgs fitted_pixels_per_radian";
+
 struct PlyHeader {
   PlyFormat format = PlyFormat::kAscii;
+  double fitted_pixels_per_radian = 0.0;  // 0: the file does not say
   std::vector<PlyElement> elements;
   std::size_t data_offset = 0;
 };
@@ -76,7 +80,18 @@ PlyHeader parse_header(const std::string& path, const std::string& data) {
     std::istringstream ls(line);
     std::string key;
     ls >> key;
-    if (key == "ply" || key == "comment" || key == "obj_info" || key.empty()) continue;
+    if (key == "comment") {
+      std::string who, what;
+      ls >> who >> what;
+      if (who + " " + what == kFittedComment) {
+        double v = 0.0;
+        if (!(ls >> v) || !std::isfinite(v) || !(v > 0))
+          throw InputError(path, line_no, std::string("'comment ") + kFittedComment + "' needs a positive number");
+        h.fitted_pixels_per_radian = v;
+      }
+      continue;
+    }
+    if (key == "ply" || key == "obj_info" || key.empty()) continue;
     if (key == "end_header") break;
     if (key == "format") {
       std::string f;
@@ -277,7 +292,12 @@ std::string encode_gaussian_ply(const GaussianModel& model) {
   const int coeffs = (deg + 1) * (deg + 1);
   const int rest = (coeffs - 1) * 3;
   std::ostringstream h;
-  h << "ply\nformat binary_little_endian 1.0\nelement vertex " << model.size() << "\n";
+  h << "ply\nformat binary_little_endian 1.0\n";
+  if (model.fitted_pixels_per_radian > 0) {
+    h.precision(17);  // round trip of the double
+    h << "comment " << kFittedComment << " " << model.fitted_pixels_per_radian << "\n";
+  }
+  h << "element vertex " << model.size() << "\n";
   for (const char* n : {"x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"}) h << "property float " << n << "\n";
   for (int i = 0; i < rest; ++i) h << "property float f_rest_" << i << "\n";
   for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
@@ -357,6 +377,7 @@ GaussianModel load_gaussian_ply(const std::string& path) {
                                   std::to_string(data.size() - std::min(offset, data.size())) + " data bytes");
   GaussianModel m;
   m.max_sh_degree = deg;
+  m.fitted_pixels_per_radian = h.fitted_pixels_per_radian;
   m.active_sh_degree = deg;
   m.resize(vertex->count);
   auto get = [&](std::size_t i, int prop) {

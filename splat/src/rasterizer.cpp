@@ -15,6 +15,8 @@
 namespace odgs::splat {
 
 void RenderOptions::check() const {
+  if (has_window() && !(window[0] >= 0 && window[1] >= 0 && window[2] > window[0] && window[3] > window[1]))
+    throw std::invalid_argument("RenderOptions.window must be {x0, y0, x1, y1} with 0 <= x0 < x1, 0 <= y0 < y1 (or all 0)");
   if (!(near >= 0.0f) || !std::isfinite(near))
     throw std::invalid_argument("RenderOptions.near must be finite and >= 0");
   for (float b : background)
@@ -32,13 +34,13 @@ void RenderOptions::check() const {
     throw std::invalid_argument("RenderOptions.ref_up_world must be a finite non-zero vector");
 }
 
-namespace {
-
 double pixels_per_radian(const CameraModel& c) {
   if (c.type() == CameraType::kEquirectangular) return c.width() / (2.0 * 3.14159265358979323846);
   const auto& p = static_cast<const Pinhole&>(c);
   return std::sqrt(p.fx() * p.fy());
 }
+
+namespace {
 
 // Backends by name. "cuda" is listed when built (usable only with a device: make_rasterizer
 // says why not); "cuda-emulated" is the CUDA backend's program run serially on the CPU
@@ -77,7 +79,12 @@ std::unique_ptr<Rasterizer> make_auto() {
 }  // namespace
 
 float matched_dilation(const CameraModel& trained, const CameraModel& render, float base) {
-  const double ratio = pixels_per_radian(render) / pixels_per_radian(trained);
+  return matched_dilation(pixels_per_radian(trained), render, base);
+}
+
+float matched_dilation(double trained_pixels_per_radian, const CameraModel& render, float base) {
+  if (!(trained_pixels_per_radian > 0)) return base;
+  const double ratio = pixels_per_radian(render) / trained_pixels_per_radian;
   return static_cast<float>(base * std::max(1.0, ratio * ratio));
 }
 

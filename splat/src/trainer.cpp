@@ -11,6 +11,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/resample.h"
 #include "odgs/splat/depth_distortion.h"
+#include "odgs/splat/erp_view.h"
 #include "odgs/splat/floor_bound.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/metrics.h"
@@ -50,7 +51,7 @@ void TrainerOptions::check() const {
   if (sh_increase_interval < 1) throw InputError("train.sh_increase_interval must be >= 1");
   if (!(extent_floor > 0)) throw InputError("train.extent_floor must be > 0");
   if (reference_iterations < 1) throw InputError("train.reference_iterations must be >= 1");
-  if (!(pinhole_via_erp >= 0 && pinhole_via_erp <= 8))
+  if (!(pinhole_via_erp >= 0 && pinhole_via_erp <= kMaxViaErpScale))
     throw InputError("train.render.pinhole_via_erp must be in [0, 8] (0 = off)");
   if (min_densify_interval < 1) throw InputError("train.densify.min_interval must be >= 1");
   if (min_opacity_reset_interval < 1) throw InputError("train.densify.min_opacity_reset_interval must be >= 1");
@@ -89,6 +90,8 @@ void Trainer::add_view(View view) {
   view_weights_.push_back(weights_for(view));
   up_sum_ -= view.T_wc.rotation().col(1);
   views_.push_back(std::move(view));
+  // The map's renders match their filter to these pixels (the first view's, as evaluation does).
+  model_.fitted_pixels_per_radian = pixels_per_radian(*views_.front().camera);
 }
 
 void Trainer::set_extent(float extent) { extent_override_ = extent; }
@@ -101,6 +104,7 @@ float Trainer::extent() const {
 void Trainer::set_model(GaussianModel model) {
   if (!model.consistent()) throw std::invalid_argument("Trainer::set_model: inconsistent model");
   model_ = std::move(model);
+  if (!views_.empty()) model_.fitted_pixels_per_radian = pixels_per_radian(*views_.front().camera);
   model_.max_sh_degree = options_.sh_degree;
   model_.active_sh_degree = std::min(model_.active_sh_degree, model_.max_sh_degree);
   adam_.reset(model_.size());
@@ -564,20 +568,13 @@ std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_
 }
 
 std::vector<float> Trainer::render_pinhole_via_erp(const Pinhole& camera, const Pose& T_wc, const RenderOptions& options) {
-  const double px_per_rad = options_.pinhole_via_erp * std::max(camera.fx(), camera.fy());
-  const int height = std::max(2, static_cast<int>(std::ceil(kPi<double> * px_per_rad)));
-  const Equirectangular erp(2 * height, height);
+  const Equirectangular erp = via_erp_camera(camera, options_.pinhole_via_erp);
   RenderOptions ro = options;
   ro.ref_erp_width = 0;
   ro.dilation = matched_dilation(*views_.front().camera, erp, options_.render.dilation);
   RenderOutput out;
-  raster_->forward(model_, erp, T_wc, ro, &out);
-  const cv::Mat view = erp_to_camera(rgb_to_mat32(out.rgb.data(), erp.width(), erp.height()), camera,
-                                     Eigen::Matrix3d::Identity());
-  std::vector<float> rgb(static_cast<std::size_t>(camera.width()) * camera.height() * 3);
-  for (int y = 0; y < view.rows; ++y)
-    std::memcpy(&rgb[static_cast<std::size_t>(y) * view.cols * 3], view.ptr<float>(y), sizeof(float) * view.cols * 3);
-  return rgb;
+  splat::render_pinhole_via_erp(*raster_, model_, camera, T_wc, options_.pinhole_via_erp, ro, &out);
+  return std::move(out.rgb);
 }
 
 std::vector<float> Trainer::render_view(const View& view, CameraMode mode, int face_size) {

@@ -215,7 +215,7 @@ TEST(ConfigBind, WrongTypesAndValuesNameFileAndLine) {
 // Commands load with load_checked_config: a bad value in a section the command does not
 // bind itself (capture: for `odgs train`) is still an error, with its line.
 TEST(ConfigBind, CheckedLoadRejectsBadValuesInEverySection) {
-  for (const char* text : {"capture:\n  fps: -3\n", "mapper:\n  floor_tolerance: 2\n", "node:\n  refine_iterations: -1\n", "mapper:\n  mean_lr_factor: .inf\n", "node:\n  serve_nice: 20\n",
+  for (const char* text : {"capture:\n  fps: -3\n", "mapper:\n  floor_tolerance: 2\n", "node:\n  refine_iterations: -1\n", "mapper:\n  mean_lr_factor: .inf\n", "node:\n  serve_nice: 20\n", "node:\n  serve_via_erp: 9\n",
                            "slam:\n  ba_window: 0\n", "log:\n  fps_without_gt: -1\n", "train:\n  sh_degree: 9\n"}) {
     const auto path = write_yaml("checked.yaml", text);
     EXPECT_NO_THROW(load_config(path)) << text;

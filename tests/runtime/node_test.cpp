@@ -392,6 +392,7 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
   o.serve_port = 0;
   o.serve_publish_interval_s = 0.05;
   o.serve_render_threads = 1;
+  o.serve_via_erp = 2.0f;  // the service's default for pinhole requests
   o.write_images = false;
   ReplayOptions ro;
   ro.verbose = false;
@@ -414,6 +415,7 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
   // Two clients at once, each polling GET /map and rendering depth16 from the room's middle.
   std::vector<long long> map_revisions[2];
   Json status_seen, path_seen;  // client 0's last GET /status and /path while mapping
+  std::string via_erp_seen;     // client 0's last X-Odgs-Via-Erp of a pinhole view
   std::vector<Answer> answers[2];
   std::size_t max_gaussians[2] = {0, 0};
   int failures[2] = {0, 0};
@@ -438,6 +440,9 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
             auto pa = c.Get("/path");
             if (st && st->status == 200) status_seen = Json::parse(st->body);
             if (pa && pa->status == 200) path_seen = Json::parse(pa->body);
+            auto pv = c.Post("/render", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [20, 20, 16, 12, 32, 24]})",
+                             "application/json");
+            if (pv && pv->status == 200) via_erp_seen = pv->get_header_value("X-Odgs-Via-Erp");
           }
         }
       }
@@ -458,6 +463,11 @@ TEST(MappingNode, ServesRendersFromPublishedSnapshotsWhileMapping) {
     EXPECT_FALSE(answers[k].empty());
     EXPECT_EQ(failures[k], 0);
   }
+  // node.serve_via_erp reaches the service; the maps it serves know the pixels they were
+  // fitted at (their renders match the filter to them).
+  EXPECT_EQ(via_erp_seen, std::to_string(2.0f));
+  ASSERT_FALSE(snapshots.empty());
+  EXPECT_GT(snapshots.rbegin()->second->model.fitted_pixels_per_radian, 0.0);
   // The viewer page's sources: the node's progress and the cameras behind the map.
   ASSERT_TRUE(status_seen.is_object());
   EXPECT_EQ(status_seen["mode"], "mapping");

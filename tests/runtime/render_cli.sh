@@ -38,6 +38,19 @@ cmp -s "$tmp/rm/$(basename "$f32")" "$tmp/re/$(basename "$f32")" && bad "median 
 out=$("$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --erp 64 --depth --depth-statistic mean \
   --out "$tmp/rx" 2>&1) && bad "--depth-statistic mean accepted"
 echo "$out" | grep -q -- "--depth-statistic: 'mean' is not a depth statistic" || bad "unclear error for --depth-statistic mean: $out"
+# --via-erp: the same views through an ERP render (renders.json says so); only for pinhole views.
+"$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --pinhole 30 30 32 24 64 48 --via-erp 2 \
+  --out "$tmp/rv" > "$tmp/render_v.txt" 2>&1 || bad "odgs render --via-erp 2 failed: $(tail -3 "$tmp/render_v.txt")"
+grep -q '"via_erp": 2' "$tmp/rv/renders.json" || bad "renders.json does not say via_erp 2"
+grep -q '"via_erp": 0' "$tmp/r/renders.json" || bad "renders.json does not say via_erp 0 for the direct views"
+stamp=$(basename "${f32%.depth.f32}")
+cmp -s "$tmp/rv/$stamp.png" "$tmp/r/$stamp.png" && bad "the via-ERP view is byte-identical to the direct one"
+out=$("$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --erp 64 --via-erp 2 --out "$tmp/rx" 2>&1) &&
+  bad "--via-erp with --erp accepted"
+echo "$out" | grep -q -- "--via-erp is for --pinhole views" || bad "unclear error for --via-erp with --erp: $out"
+out=$("$odgs" render --map "$tmp/m/map.ply" --poses "$tmp/m/trajectory.tum" --pinhole 30 30 32 24 64 48 --via-erp 9 \
+  --out "$tmp/rx" 2>&1) && bad "--via-erp 9 accepted"
+echo "$out" | grep -q "via_erp must be in \[0, 8\]" || bad "unclear error for --via-erp 9: $out"
 grep -q '"width": 64' "${f32%.f32}.json" || bad "sidecar does not give the width"
 grep -q '"views": ' "$tmp/r/renders.json" || bad "renders.json lists no views"
 # 16-bit PNG: colour type 0 (grey) at bit depth 16 in the IHDR chunk (bytes 25 and 26).

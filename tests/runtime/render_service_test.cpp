@@ -19,6 +19,8 @@
 
 #include "map_publisher.h"
 #include "odgs/capture/error.h"
+#include "odgs/splat/dataset.h"
+#include "odgs/splat/erp_view.h"
 #include "odgs/splat/rasterizer.h"
 #include "render_request.h"
 #include "render_service.h"
@@ -144,6 +146,110 @@ TEST(ViewRender, DepthEncodings) {
   EXPECT_EQ(f, 1.2345f);
 }
 
+// A map fitted at coarser pixels than the view renders with the filter of those pixels
+// (matched_dilation against GaussianModel::fitted_pixels_per_radian), as the trainer
+// evaluates it; a map that does not say renders with 0.3 px^2 of the view.
+TEST(ViewRender, MatchesTheFilterToThePixelsTheMapWasFittedAt) {
+  // Sparse specks (1 cm splats 10 cm apart): the filter decides how much of the view they cover.
+  splat::GaussianModel m = wall(2.0f, 2.0f, 0.1f, 0.8f, 0.4f, 0.2f, 0.1f);
+  const Pinhole cam(40, 40, 32, 24, 64, 48);
+  auto raster = splat::make_rasterizer("cpu");
+  auto forward_bgr = [&](const CameraModel& c, float dilation) {
+    splat::RenderOptions ro;
+    ro.render_depth = false;
+    ro.dilation = dilation;
+    splat::RenderOutput out;
+    raster->forward(m, c, Pose(), ro, &out);
+    return splat::rgb_to_bgr8(out.rgb.data(), out.width, out.height);
+  };
+  ViewRenderOptions o;
+  const ViewImages unknown = render(m, cam, o);
+  EXPECT_EQ(cv::norm(unknown.bgr, forward_bgr(cam, 0.3f), cv::NORM_INF), 0.0);
+  m.fitted_pixels_per_radian = 20.0;  // half the view's 40 px per radian: (2 x)^2 x 0.3 px^2
+  const ViewImages fitted = render(m, cam, o);
+  EXPECT_EQ(cv::norm(fitted.bgr, forward_bgr(cam, 1.2f), cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(fitted.bgr, unknown.bgr, cv::NORM_INF), 0.0);
+  // An ERP view coarser than the fitted pixels keeps 0.3 px^2.
+  const Equirectangular coarse(64, 32);  // 10.2 px per radian
+  EXPECT_EQ(cv::norm(render(m, coarse, o).bgr, forward_bgr(coarse, 0.3f), cv::NORM_INF), 0.0);
+  // Via ERP: the ERP it goes through (2 x 40 px per radian, height rounded up) gets the filter.
+  o.via_erp = 2.0f;
+  const Equirectangular erp = splat::via_erp_camera(cam, 2.0);
+  splat::RenderOptions ro;
+  ro.render_depth = false;
+  ro.dilation = splat::matched_dilation(20.0, erp);
+  EXPECT_NEAR(ro.dilation, 0.3f * 16, 0.05f);
+  splat::RenderOutput erp_out;
+  raster->forward(m, erp, Pose(), ro, &erp_out);
+  const splat::RenderOutput resampled = splat::erp_render_to_pinhole(erp_out, cam);
+  EXPECT_EQ(cv::norm(render(m, cam, o).bgr, splat::rgb_to_bgr8(resampled.rgb.data(), 64, 48), cv::NORM_INF), 0.0);
+}
+
+// A pinhole view via ERP is the ERP render at the view's pose with the view's filter,
+// resampled (splat/erp_view.h), and keeps the wall's geometry: range and z as direct.
+TEST(ViewRender, ViaErpIsTheErpRenderResampledWithTheViewsFilter) {
+  const splat::GaussianModel m = wall(2.0f, 2.0f, 0.03f, 0.8f, 0.4f, 0.2f, 0.5f);
+  const Pinhole cam(40, 40, 32, 24, 64, 48);
+  const Pose T(Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitY())), Eigen::Vector3d(0.1, -0.05, 0.2));
+  ViewRenderOptions o;
+  o.depth = true;
+  o.via_erp = 2.0f;
+  auto raster = splat::make_rasterizer("cpu");
+  const ViewImages via = render_view(*raster, m, cam, T, o);
+
+  const Equirectangular erp = splat::via_erp_camera(cam, 2.0);
+  ASSERT_EQ(erp.height(), 252);
+  splat::RenderOptions ro;
+  ro.render_depth = false;
+  splat::request_depth(o.depth_statistic, &ro);
+  ro.dilation = splat::matched_dilation(cam, erp, ro.dilation);
+  EXPECT_NEAR(ro.dilation, 0.3f * 4, 0.01);  // the view's 0.3 px^2 in ERP pixels, (2 x)^2 (the height rounds up)
+  splat::RenderOutput erp_out;
+  raster->forward(m, erp, T, ro, &erp_out);
+  const splat::RenderOutput expected = splat::erp_render_to_pinhole(erp_out, cam);
+  const cv::Mat bgr = splat::rgb_to_bgr8(expected.rgb.data(), 64, 48);
+  ASSERT_EQ(cv::norm(via.bgr, bgr, cv::NORM_INF), 0.0) << "the ERP render resampled, byte for byte";
+  const std::vector<float> range = splat::view_depth(expected, o.depth_statistic, o.min_alpha);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) ASSERT_EQ(via.depth.at<float>(y, x), range[y * 64 + x]) << x << "," << y;
+
+  // The wall's geometry through the ERP (identity pose; median depth, which on oblique rays
+  // picks a splat in front of the wall): z within 3 % of its distance everywhere, 1.5 % of
+  // the direct render's, and a median error within 0.5 % of the direct one's (measured:
+  // worst at the corners, 45 deg off axis).
+  o.depth_kind = DepthKind::kZ;
+  o.via_erp = 2.0f;
+  const ViewImages z = render(m, cam, o);  // identity pose
+  o.via_erp = 0.0f;
+  const ViewImages z_direct = render(m, cam, o);
+  std::vector<double> err_via, err_direct;
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) {
+      ASSERT_NEAR(z.depth.at<float>(y, x), 2.0, 0.06) << x << "," << y;
+      ASSERT_NEAR(z.depth.at<float>(y, x), z_direct.depth.at<float>(y, x), 0.03) << x << "," << y;
+      err_via.push_back(std::abs(z.depth.at<float>(y, x) - 2.0) / 2.0);
+      err_direct.push_back(std::abs(z_direct.depth.at<float>(y, x) - 2.0) / 2.0);
+    }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("[ depth    ] wall at 2 m, 64x48 pinhole, median depth: median z error %.3f %% via ERP, %.3f %% direct\n",
+              100 * median(err_via), 100 * median(err_direct));
+  EXPECT_LT(median(err_via), median(err_direct) + 0.005);
+  // An ERP camera renders directly whatever via_erp says.
+  const Equirectangular view_erp(64, 32);
+  o.depth_kind = DepthKind::kRange;
+  o.via_erp = 2.0f;
+  const ViewImages e2 = render(m, view_erp, o);
+  o.via_erp = 0.0f;
+  EXPECT_EQ(cv::norm(e2.bgr, render(m, view_erp, o).bgr, cv::NORM_INF), 0.0);
+  o.via_erp = 9.0f;
+  EXPECT_THROW(o.check(), InputError);
+  o.via_erp = -0.5f;
+  EXPECT_THROW(o.check(), InputError);
+}
+
 const char* kGoodBody =
     R"({"T_wc": {"t": [0, 0, 0], "q": [0, 0, 0, 1]},
         "camera": {"model": "pinhole", "fx": 40, "fy": 40, "cx": 32, "cy": 24, "width": 64, "height": 48},
@@ -184,6 +290,23 @@ TEST(RenderRequest, ParsesPinholeAndErp) {
                 .depth_statistic,
             splat::DepthStatistic::kMedian);
   EXPECT_EQ(p.output, RenderOutputKind::kDepthF32);
+  EXPECT_FALSE(p.via_erp.has_value());  // the service's default
+  const RenderRequest v = parse_render_request(
+      R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [40, 41, 32, 24, 64, 48], "via_erp": 1.5})", limits);
+  ASSERT_TRUE(v.via_erp.has_value());
+  EXPECT_EQ(*v.via_erp, 1.5f);
+  EXPECT_NO_THROW(check_via_erp_size(*v.camera, *v.via_erp, limits));
+  // 2 x 1000 px per radian: a 12568 x 6284 ERP behind a 64 x 48 view, over 4096 x 4096.
+  const RenderRequest t = parse_render_request(
+      R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [1000, 1000, 32, 24, 64, 48], "via_erp": 2})", limits);
+  try {
+    check_via_erp_size(*t.camera, *t.via_erp, limits);
+    ADD_FAILURE() << "a 12568-pixel-wide ERP passed the limits";
+  } catch (const BadRequest& e) {
+    EXPECT_THAT(e.what(), HasSubstr("12568 x 6284 ERP image, over the limit"));
+  }
+  EXPECT_NO_THROW(check_via_erp_size(*t.camera, 0.0f, limits));  // direct: the view's own size
+  EXPECT_NO_THROW(check_via_erp_size(*c.camera, 2.0f, limits));  // an ERP view renders directly
 }
 
 TEST(RenderRequest, RefusesEveryBadFieldWithItsName) {
@@ -225,6 +348,9 @@ TEST(RenderRequest, RefusesEveryBadFieldWithItsName) {
       {"{" + pose + ", " + cam + R"(, "depth_statistic": "mean"})", "depth_statistic: 'mean' is not a depth statistic"},
       {"{" + pose + ", " + cam + R"(, "depth_statistic": 1})", "depth_statistic must be"},
       {"{" + pose + ", " + cam + R"(, "outptu": "rgb"})", "unknown key 'outptu'"},
+      {"{" + pose + ", " + cam + R"(, "via_erp": -1})", "via_erp must be in [0, 8]"},
+      {"{" + pose + ", " + cam + R"(, "via_erp": 12})", "via_erp must be in [0, 8]"},
+      {"{" + pose + ", " + cam + R"(, "via_erp": "two"})", "via_erp must be a number"},
       {"{" + pose + ", " + cam + ", \"pad\": \"" + std::string(70000, 'x') + "\"}", "request body over"},
   };
   for (const auto& [body, want] : cases) {
@@ -279,8 +405,9 @@ struct Served {
   std::shared_ptr<MapPublisher> maps = std::make_shared<MapPublisher>();
   std::unique_ptr<RenderService> service;
   std::unique_ptr<httplib::Client> client;
-  explicit Served(int render_threads = 1, const std::string& backend = "cpu") {
+  explicit Served(int render_threads = 1, const std::string& backend = "cpu", float via_erp = 0.0f) {
     RenderServiceOptions o;
+    o.via_erp = via_erp;
     o.backend = backend;
     o.port = 0;
     o.quiet = true;
@@ -345,6 +472,42 @@ TEST(RenderService, ServesTheMapAndRendersWhatARenderGives) {
   EXPECT_EQ(static_cast<unsigned char>(res->body[at + 2]), centre[0]);
   EXPECT_NE(centre[0], centre[2]);  // the wall is orange: the order is tested
   EXPECT_EQ(res->get_header_value("X-Odgs-Depth"), "z");
+}
+
+// A request's via_erp, or the service's default when it has none, renders the pinhole view
+// through the ERP; an explicit 0 renders directly under a via-ERP default.
+TEST(RenderService, PinholeViewsViaErpByRequestOrByDefault) {
+  const splat::GaussianModel m = wall(2.0f);
+  const Pinhole cam(40, 40, 32, 24, 64, 48);
+  ViewRenderOptions o;
+  const std::string direct = encode_png(render(m, cam, o).bgr);
+  o.via_erp = 2.0f;
+  const std::string via = encode_png(render(m, cam, o).bgr);
+  ASSERT_NE(direct, via);  // the two paths differ, so the test can tell which one answered
+  const std::string body = R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [40, 40, 32, 24, 64, 48])";
+  for (float service_default : {0.0f, 2.0f}) {
+    Served s(1, "cpu", service_default);
+    s.maps->publish(m, MapScale::kMetric, "wall", 1, true);
+    auto plain = s.client->Post("/render", body + "}", "application/json");
+    auto asked = s.client->Post("/render", body + R"(, "via_erp": 2})", "application/json");
+    auto off = s.client->Post("/render", body + R"(, "via_erp": 0})", "application/json");
+    auto huge = s.client->Post("/render", R"({"pose": [0, 0, 0, 0, 0, 0, 1], "pinhole": [1200, 1200, 32, 24, 64, 48], "via_erp": 2})",
+                               "application/json");
+    ASSERT_TRUE(plain && asked && off && huge);
+    ASSERT_EQ(plain->status, 200);
+    EXPECT_EQ(plain->body, service_default > 0 ? via : direct) << "default " << service_default;
+    EXPECT_EQ(plain->get_header_value("X-Odgs-Via-Erp").empty(), service_default == 0);
+    ASSERT_EQ(asked->status, 200);
+    EXPECT_EQ(asked->body, via);
+    EXPECT_EQ(asked->get_header_value("X-Odgs-Via-Erp"), std::to_string(2.0f));
+    ASSERT_EQ(off->status, 200);
+    EXPECT_EQ(off->body, direct);
+    EXPECT_EQ(huge->status, 400);
+    EXPECT_THAT(huge->body, HasSubstr("ERP image, over the limit"));
+  }
+  RenderServiceOptions bad;
+  bad.via_erp = 9.0f;
+  EXPECT_THROW(bad.check(), InputError);
 }
 
 // The HTTP threads lower themselves to handler_nice before they answer, so a busy service

@@ -44,6 +44,11 @@ TEST(RasterDilation, MatchedDilationScalesWithTheSquaredPixelRatio) {
   EXPECT_FLOAT_EQ(matched_dilation(erp, erp), 0.3f);
   EXPECT_FLOAT_EQ(matched_dilation(erp, Equirectangular(256, 128)), 0.3f);
   EXPECT_FLOAT_EQ(matched_dilation(persp, Pinhole(32, 32, 32, 32, 64, 64), 0.5f), 0.5f);
+  // Against a map's fitted pixel density: the same, and the base when it is unknown.
+  EXPECT_NEAR(pixels_per_radian(erp), erp_px_per_rad, 1e-9);
+  EXPECT_NEAR(pixels_per_radian(Pinhole(100, 64, 0, 0, 8, 8)), 80.0, 1e-9);  // sqrt(fx fy)
+  EXPECT_FLOAT_EQ(matched_dilation(erp_px_per_rad, persp), matched_dilation(erp, persp));
+  for (double unknown : {0.0, -1.0, std::nan("")}) EXPECT_FLOAT_EQ(matched_dilation(unknown, persp, 0.4f), 0.4f);
 }
 
 TEST(RasterDilation, LargerDilationWidensTheFootprintAndIsChecked) {

@@ -15,6 +15,7 @@
 #include "input_error_message.h"
 #include "odgs/capture/error.h"
 #include "odgs/capture/file_ops.h"
+#include "odgs/capture/log_io.h"
 #include "odgs/splat/init.h"
 #include "odgs/splat/ply.h"
 
@@ -330,4 +331,40 @@ TEST(TrainPly, NonFiniteValuesAreRefusedOnReadAndWrite) {
           << "family " << p;
     }
   }
+}
+
+// The pixel density the map was fitted at travels in a header comment (other readers skip
+// it), to the last bit of the double; a map without it reads as unknown (0); a comment that
+// names it without a positive number is refused with its line.
+TEST(TrainPly, FittedPixelsPerRadianRoundTripsInAComment) {
+  GaussianModel m = random_model(3, 0, 21);
+  const std::string plain = encode_gaussian_ply(m);
+  EXPECT_EQ(plain.find("comment"), std::string::npos);
+  m.fitted_pixels_per_radian = 512 / (2 * 3.14159265358979323846);
+  const std::string path = (temp_dir() / "fitted.ply").string();
+  save_gaussian_ply(path, m);
+  const GaussianModel r = load_gaussian_ply(path);
+  EXPECT_EQ(r.fitted_pixels_per_radian, m.fitted_pixels_per_radian);  // exactly
+  EXPECT_TRUE(bit_equal(r.mean, m.mean));
+  const std::string data = encode_gaussian_ply(m);
+  EXPECT_THAT(data.substr(0, data.find("end_header")), HasSubstr("format binary_little_endian 1.0\ncomment odgs fitted_pixels_per_radian 81.48733086305"));
+  EXPECT_EQ(data.size(), plain.size() + data.find("element") - plain.find("element"));  // one header line more
+  const std::string plain_path = (temp_dir() / "plain.ply").string();
+  odgs::write_file_atomic(plain_path, plain);
+  EXPECT_EQ(load_gaussian_ply(plain_path).fitted_pixels_per_radian, 0.0);
+  for (const char* bad : {"-3", "nan", "lots", ""}) {
+    std::string b = data;
+    const std::size_t at = b.find("81.48");
+    b.replace(at, b.find('\n', at) - at, bad);
+    const std::string bad_path = (temp_dir() / "bad_fitted.ply").string();
+    odgs::write_file_atomic(bad_path, b);
+    EXPECT_THAT(input_error_message([&] { load_gaussian_ply(bad_path); }),
+                AllOf(HasSubstr("bad_fitted.ply:3"), HasSubstr("needs a positive number")))
+        << bad;
+  }
+  // Other comments are still skipped.
+  std::string other = plain;
+  other.insert(other.find("element"), "comment made by someone else\n");
+  odgs::write_file_atomic(plain_path, other);
+  EXPECT_EQ(load_gaussian_ply(plain_path).size(), 3u);
 }

@@ -336,6 +336,8 @@ TEST(TrainTrainer, EvalDilationModes) {
     Trainer t(o, make_cpu_rasterizer());
     for (const auto& v : ds.train) t.add_view(v);
     t.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+    // The model knows the pixels it is fitted at (its PLY carries them for odgs render).
+    EXPECT_DOUBLE_EQ(t.model().fitted_pixels_per_radian, pixels_per_radian(*ds.train[0].camera));
     persp.push_back(t.render_rgb(*ds.persp[0].camera, ds.persp[0].T_wc));
     erp.push_back(t.render_rgb(*ds.test[0].camera, ds.test[0].T_wc));
     for (float x : persp.back()) ASSERT_TRUE(std::isfinite(x));
@@ -344,6 +346,12 @@ TEST(TrainTrainer, EvalDilationModes) {
   EXPECT_NE(persp[1], persp[2]);
   EXPECT_EQ(erp[0], erp[1]);
   EXPECT_EQ(erp[1], erp[2]);
+  // Views added after the model stamp it too.
+  Trainer late(fast_options(1), make_cpu_rasterizer());
+  late.set_model(init_from_points(tiny_cloud(), InitOptions{}));
+  EXPECT_EQ(late.model().fitted_pixels_per_radian, 0.0);
+  late.add_view(ds.train[0]);
+  EXPECT_DOUBLE_EQ(late.model().fitted_pixels_per_radian, ds.train[0].width() / (2 * M_PI));
   EXPECT_EQ(parse_eval_dilation("per_gaussian"), EvalDilation::kPerGaussian);
   try {
     parse_eval_dilation("mip");

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <limits>
 #include <stdexcept>
+#include <string>
 #include <type_traits>
 
 #include "raster/raster_blend.h"
@@ -78,6 +79,36 @@ bool surely_outside_pinhole(const CameraParams<T>& cam, const T* mean, const T* 
   const double ext_v = raster::kExtentSigma * std::sqrt(var_v) * 1.001 + 2.0;
   const double u = fx * x + double(cam.cx), v = fy * y + double(cam.cy);
   return u + ext_u < 0 || u - ext_u > W || v + ext_v < 0 || v - ext_v > H;
+}
+
+// The same for an ERP camera with a tile window (RenderOptions::window): the footprint's
+// box surely misses the window's pixels, the longitude wrapping over the seam. Per-axis
+// sigma bounds from the Jacobian's rows: s_max W / (2 pi rho) for u, s_max H / (pi r) for v
+// (rho = r cos(lat)); near the poles (the u-row's clamp) it never culls.
+template <typename T>
+bool surely_outside_erp_window(const CameraParams<T>& cam, const T* mean, const T* log_scale, T near, int W, int H) {
+  if (!raster::all_finite(mean, 3) || !raster::all_finite(log_scale, 3)) return false;
+  T tc[3];
+  raster::mat3_vec(cam.R, mean, tc);
+  const double x = double(tc[0] + cam.t[0]), y = double(tc[1] + cam.t[1]), z = double(tc[2] + cam.t[2]);
+  const double rho = std::sqrt(x * x + z * z), r = std::sqrt(rho * rho + y * y);
+  if (!(r > double(near)) || !(rho > 0.01 * r)) return false;
+  const double s_max = std::exp(double(std::max({log_scale[0], log_scale[1], log_scale[2]})));
+  const double a = W / (2 * 3.14159265358979323846), b = H / 3.14159265358979323846, d = double(cam.dilation);
+  const double var_u = (s_max * a / rho) * (s_max * a / rho) + d, var_v = (s_max * b / r) * (s_max * b / r) + d;
+  if (!std::isfinite(var_u) || !std::isfinite(var_v)) return false;
+  const double ext_u = raster::kExtentSigma * std::sqrt(var_u) * 1.001 + 2.0;
+  const double ext_v = raster::kExtentSigma * std::sqrt(var_v) * 1.001 + 2.0;
+  if (2 * ext_u >= W) return false;
+  const T tw[3] = {tc[0] + cam.t[0], tc[1] + cam.t[1], tc[2] + cam.t[2]};
+  T u, v, lat;
+  raster::erp_project(tw, W, H, &u, &v, &lat);
+  const double x0 = cam.win_tx0 * kTileSize, x1 = cam.win_tx1 * kTileSize;
+  const double y0 = cam.win_ty0 * kTileSize, y1 = cam.win_ty1 * kTileSize;
+  if (double(v) + ext_v < y0 || double(v) - ext_v > y1) return true;
+  for (int k = -1; k <= 1; ++k)
+    if (!(double(u) + k * W + ext_u < x0 || double(u) + k * W - ext_u > x1)) return false;
+  return true;
 }
 
 // Stable LSD radix sort of (key, payload) by 32-bit key; small lists use insertion sort.
@@ -157,6 +188,16 @@ template CameraParams<double> make_camera_params<double>(const CameraModel&, con
 template <typename T>
 void configure_camera(const RenderOptions& options, CameraParams<T>* cam) {
   cam->dilation = T(options.dilation);
+  cam->win_tx0 = cam->win_tx1 = cam->win_ty0 = cam->win_ty1 = 0;
+  if (options.has_window()) {
+    const auto& w = options.window;
+    if (w[2] > cam->width || w[3] > cam->height)
+      throw std::invalid_argument("RenderOptions.window {" + std::to_string(w[0]) + ", " + std::to_string(w[1]) + ", " +
+                                  std::to_string(w[2]) + ", " + std::to_string(w[3]) + "} is not inside the " +
+                                  std::to_string(cam->width) + " x " + std::to_string(cam->height) + " image");
+    cam->win_tx0 = w[0] / kTileSize, cam->win_tx1 = (w[2] + kTileSize - 1) / kTileSize;
+    cam->win_ty0 = w[1] / kTileSize, cam->win_ty1 = (w[3] + kTileSize - 1) / kTileSize;
+  }
   cam->ref_erp_width = cam->erp ? 0 : options.ref_erp_width;
   if (cam->ref_erp_width > 0) {
     cam->ref_dilation = T(options.ref_dilation);
@@ -374,6 +415,7 @@ template <typename T>
 void RasterEngine<T>::Impl::project(const GaussianSet<T>& g, RasterOutputT<T>* out) {
   const T near = T(opt.near);
   const bool early_cull = opt.pinhole_early_cull && !cam.erp && !(cam.ref_erp_width > 0);
+  const bool window_cull = opt.pinhole_early_cull && cam.erp && cam.win_tx1 > 0;
   pool.parallel_for(nchunks, [&](std::size_t c, int) {
     ChunkStats& st = cstats[c];
     std::uint32_t* hist = &chunk_hist[c * ntiles];
@@ -381,7 +423,8 @@ void RasterEngine<T>::Impl::project(const GaussianSet<T>& g, RasterOutputT<T>* o
     for (std::size_t i = i0; i < i1; ++i) {
       rect[i] = TileRect{};
       // (Non-finite Gaussians take the full path, which counts them.)
-      if (early_cull && surely_outside_pinhole(cam, g.mean + 3 * i, g.log_scale + 3 * i, near, W, H) &&
+      if (((early_cull && surely_outside_pinhole(cam, g.mean + 3 * i, g.log_scale + 3 * i, near, W, H)) ||
+           (window_cull && surely_outside_erp_window(cam, g.mean + 3 * i, g.log_scale + 3 * i, near, W, H))) &&
           raster::all_finite(g.quat + 4 * i, 4) && std::isfinite(g.opacity[i]) &&
           raster::all_finite(g.sh + static_cast<std::size_t>(kShFloats) * i, 3 * (sh_degree + 1) * (sh_degree + 1))) {
         status[i] = static_cast<std::uint8_t>(ProjectStatus::kOk);  // in front, outside the view: no tiles

@@ -73,6 +73,32 @@ ODGS_HD inline bool tile_rect(double u, double v, double ext_u, double ext_v, in
   return true;
 }
 
+// A tile rectangle clipped to the camera's tile window (CameraParams::win_*). An ERP rectangle
+// that wraps over the seam into both ends of the window stays whole (a superset: the tiles it
+// keeps outside the window render as they would in the whole image).
+template <typename T>
+ODGS_HD inline void clip_to_window(const CameraParams<T>& cam, TileRect* r) {
+  if (cam.win_tx1 <= 0 || r->count() == 0) return;
+  const int gx = (cam.width + kTileSize - 1) / kTileSize;
+  const int y0 = r->ty0 > cam.win_ty0 ? r->ty0 : cam.win_ty0;
+  const int y1 = r->ty0 + r->nty < cam.win_ty1 ? r->ty0 + r->nty : cam.win_ty1;
+  // Columns: [a, b) unwrapped, b may pass gx (ERP); its pieces [a, min(b, gx)) and [0, b - gx).
+  const int a = r->tx0, b = r->tx0 + r->ntx;
+  const int p0 = a > cam.win_tx0 ? a : cam.win_tx0;
+  const int p1 = (b < gx ? b : gx) < cam.win_tx1 ? (b < gx ? b : gx) : cam.win_tx1;
+  const int q0 = cam.win_tx0;
+  const int q1 = b - gx < cam.win_tx1 ? b - gx : cam.win_tx1;
+  const bool first = p1 > p0, second = b > gx && q1 > q0;
+  if (!(y1 > y0) || !(first || second)) {
+    *r = TileRect{};
+    return;
+  }
+  r->ty0 = y0, r->nty = y1 - y0;
+  if (first && second) return;  // both ends of the seam: whole columns
+  r->tx0 = first ? p0 : q0;
+  r->ntx = first ? p1 - p0 : q1 - q0;
+}
+
 // kExtentSigma sigma of the largest axis of a 2D covariance with diagonal (a, d), determinant det.
 ODGS_HD inline float footprint_radius_px(double a, double d, double det) {
   const double mid = 0.5 * (a + d);
@@ -150,6 +176,8 @@ ODGS_HD inline GaussianFootprint preprocess_gaussian(const CameraParams<T>& cam,
     }
     if (r.count() > tile_cap || r.count() == 0) return f;
   }
+  clip_to_window(cam, &r);
+  if (r.count() == 0) return f;
   f.rect = r;
   f.radius_px = footprint_radius_px(double(p.cov2d[0]), double(p.cov2d[2]), double(p.det));
   f.radius_sphere_px = cam.erp ? sphere_radius_px(p.cov2d, double(p.lat)) : f.radius_px;

@@ -32,6 +32,12 @@ struct GaussianModel {
   std::vector<float> sh;         // 48N
   int active_sh_degree = 0;      // degree used when rendering (<= max_sh_degree)
   int max_sh_degree = kMaxShDegree;
+  // Pixels per radian of the frames the map was fitted to (ERP: width / 2 pi; pinhole: its
+  // focal length), 0 = unknown. Its Gaussians were fitted under a 0.3 px^2 low-pass filter of
+  // those pixels; renders at finer pixels widen the filter to match (matched_dilation), or
+  // thin Gaussians break up (-2.2 dB on perspective views of a 512-pixel ERP map, README).
+  // The PLY keeps it as a header comment; the Trainer sets it from its views.
+  double fitted_pixels_per_radian = 0.0;
 
   std::size_t size() const { return opacity.size(); }
   bool empty() const { return opacity.empty(); }

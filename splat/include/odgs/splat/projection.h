@@ -69,6 +69,9 @@ struct CameraParams {
   // Pinhole: x/z and y/z are clamped to these bounds inside the covariance Jacobian
   // (3DGS's 1.3 tan(fov) guard, computed from the actual image bounds).
   T lim_x_lo = 0, lim_x_hi = 0, lim_y_lo = 0, lim_y_hi = 0;
+  // Tiles rendered (RenderOptions::window): columns [win_tx0, win_tx1), rows [win_ty0,
+  // win_ty1); win_tx1 == 0: all of them.
+  int win_tx0 = 0, win_tx1 = 0, win_ty0 = 0, win_ty1 = 0;
 
   ODGS_HD void set_pinhole_limits() {
     const T m = T(0.15);

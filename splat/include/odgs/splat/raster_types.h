@@ -50,10 +50,17 @@ struct RenderOptions {
   int ref_erp_width = 0;
   float ref_dilation = 0.3f;
   std::array<double, 3> ref_up_world{0, 0, 1};
-  // Pinhole views: Gaussians whose footprint surely misses the image are dropped before their
-  // covariance is projected (a conservative bound; the image is the same either way). False
-  // only for tests and A/B benchmarks.
+  // Pinhole views, and ERP renders with a window: Gaussians whose footprint surely misses the
+  // image (the window) are dropped before their covariance is projected (a conservative
+  // bound; the image is the same either way). False only for tests and A/B benchmarks.
   bool pinhole_early_cull = true;
+  // Pixels [x0, x1) x [y0, y1) to render, {x0, y0, x1, y1}; all zero: the whole image. Tiles
+  // wholly outside it get no Gaussians (background, alpha 0 there); the tiles inside render
+  // exactly as in the whole image (the same Gaussians in the same order). A view through an
+  // ERP render (erp_view.h) renders only the part of the sphere the view sees. The window
+  // must lie in the image (the rasterizer checks it against the camera).
+  std::array<int, 4> window{0, 0, 0, 0};
+  bool has_window() const { return window[0] != 0 || window[1] != 0 || window[2] != 0 || window[3] != 0; }
   // The cos(latitude) clamp is the constant raster::kMinCosLat (projection.h).
   void check() const;  // throws std::invalid_argument naming the field
 };

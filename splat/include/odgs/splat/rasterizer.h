@@ -19,6 +19,11 @@ namespace odgs::splat {
 // size of a `trained` camera, compared at the image centre (ERP: W/2pi px per radian,
 // pinhole: f px per radian); never below `base` (rendering coarser keeps the usual filter).
 float matched_dilation(const CameraModel& trained, const CameraModel& render, float base = 0.3f);
+// The same against a pixel density (GaussianModel::fitted_pixels_per_radian); `base` when it
+// is unknown (<= 0).
+float matched_dilation(double trained_pixels_per_radian, const CameraModel& render, float base = 0.3f);
+// What matched_dilation compares: W / 2 pi for ERP, sqrt(fx fy) for pinhole.
+double pixels_per_radian(const CameraModel& camera);
 
 struct RenderOutput {
   int width = 0, height = 0;
