@@ -70,16 +70,26 @@ void V4l2Capture::open() {
 }
 
 void V4l2Capture::open_device() {
-  fd_ = sys_.open(options_.device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) {
-    const int e = errno;
-    if (e == ENOENT || e == ENODEV || e == ENXIO)
-      fail("no such device (" + errno_text(e) + "); is the camera plugged in? `odgs devices` lists what is there");
-    if (e == EACCES) fail("permission denied: add the user to the 'video' group");
-    if (e == EBUSY) fail("device is busy (another program is streaming from it)");
-    fail("cannot open: " + errno_text(e));
-  }
+  open_node();
+  check_capabilities();
+  const std::uint32_t want = fourcc_from_string(options_.pixel_format);
+  check_offered_format(want);
+  negotiate_format(want);
+  negotiate_frame_rate();
+}
 
+void V4l2Capture::open_node() {
+  fd_ = sys_.open(options_.device, O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ >= 0) return;
+  const int e = errno;
+  if (e == ENOENT || e == ENODEV || e == ENXIO)
+    fail("no such device (" + errno_text(e) + "); is the camera plugged in? `odgs devices` lists what is there");
+  if (e == EACCES) fail("permission denied: add the user to the 'video' group");
+  if (e == EBUSY) fail("device is busy (another program is streaming from it)");
+  fail("cannot open: " + errno_text(e));
+}
+
+void V4l2Capture::check_capabilities() {
   v4l2_capability cap{};
   if (sys_.ioctl(fd_, VIDIOC_QUERYCAP, &cap) < 0) fail("VIDIOC_QUERYCAP failed: " + errno_text(errno) + "; not a V4L2 device?");
   const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
@@ -94,9 +104,9 @@ void V4l2Capture::open_device() {
     fail(std::string("is not a single-planar video capture node (device_caps ") + hex + ")");
   }
   if (!(caps & V4L2_CAP_STREAMING)) fail(std::string("does not support streaming I/O (device_caps ") + hex + ")");
+}
 
-  // Offered formats.
-  const std::uint32_t want = fourcc_from_string(options_.pixel_format);
+void V4l2Capture::check_offered_format(std::uint32_t want) {
   std::vector<std::uint32_t> offered;
   for (std::uint32_t i = 0; i < 64; ++i) {
     v4l2_fmtdesc d{};
@@ -105,13 +115,14 @@ void V4l2Capture::open_device() {
     if (sys_.ioctl(fd_, VIDIOC_ENUM_FMT, &d) < 0) break;
     offered.push_back(d.pixelformat);
   }
-  if (!offered.empty() && std::find(offered.begin(), offered.end(), want) == offered.end()) {
-    std::string list;
-    for (auto f : offered) list += (list.empty() ? "" : ", ") + fourcc_to_string(f);
-    fail("does not offer pixel format " + options_.pixel_format + " (it offers: " + list + ")");
-  }
+  if (offered.empty() || std::find(offered.begin(), offered.end(), want) != offered.end()) return;
+  std::string list;
+  for (auto f : offered) list += (list.empty() ? "" : ", ") + fourcc_to_string(f);
+  fail("does not offer pixel format " + options_.pixel_format + " (it offers: " + list + ")");
+}
 
-  // S_FMT, then read back: drivers adjust sizes silently.
+// S_FMT, then read back: drivers adjust sizes silently.
+void V4l2Capture::negotiate_format(std::uint32_t want) {
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   fmt.fmt.pix.width = static_cast<std::uint32_t>(options_.width);
@@ -146,8 +157,10 @@ void V4l2Capture::open_device() {
          std::to_string(format_.width) + "x" + std::to_string(format_.height));
   if (format_.pixel_format == kFourccYUYV && format_.bytes_per_line < 2 * format_.width)
     format_.bytes_per_line = 2 * format_.width;
+}
 
-  // Frame rate: S_PARM, then G_PARM to confirm (not every driver supports it).
+// S_PARM, then G_PARM to confirm (not every driver supports it).
+void V4l2Capture::negotiate_frame_rate() {
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (options_.fps > 0) {
@@ -157,14 +170,13 @@ void V4l2Capture::open_device() {
   }
   v4l2_streamparm got{};
   got.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (sys_.ioctl(fd_, VIDIOC_G_PARM, &got) == 0 && got.parm.capture.timeperframe.numerator > 0) {
-    format_.fps = static_cast<double>(got.parm.capture.timeperframe.denominator) /
-                  static_cast<double>(got.parm.capture.timeperframe.numerator);
-    if (options_.fps > 0 && std::fabs(format_.fps - options_.fps) > 0.01 * options_.fps) {
-      char buf[96];
-      std::snprintf(buf, sizeof buf, "driver runs at %.3f fps (asked %.3f)", format_.fps, options_.fps);
-      note(buf);
-    }
+  if (sys_.ioctl(fd_, VIDIOC_G_PARM, &got) != 0 || got.parm.capture.timeperframe.numerator == 0) return;
+  format_.fps = static_cast<double>(got.parm.capture.timeperframe.denominator) /
+                static_cast<double>(got.parm.capture.timeperframe.numerator);
+  if (options_.fps > 0 && std::fabs(format_.fps - options_.fps) > 0.01 * options_.fps) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "driver runs at %.3f fps (asked %.3f)", format_.fps, options_.fps);
+    note(buf);
   }
 }
 

@@ -96,7 +96,12 @@ class V4l2Capture {
     void* address = nullptr;
     std::size_t length = 0;
   };
-  void open_device();                    // throws InputError
+  void open_device();                    // throws InputError; the steps below in order
+  void open_node();
+  void check_capabilities();
+  void check_offered_format(std::uint32_t fourcc);
+  void negotiate_format(std::uint32_t fourcc);
+  void negotiate_frame_rate();
   void start_stream();                   // REQBUFS/mmap/QBUF/STREAMON; throws
   void stop_stream();
   void teardown();                       // stop, unmap, close (never throws)
