@@ -1,5 +1,6 @@
 #include "odgs/capture/resample.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -8,32 +9,75 @@
 namespace odgs {
 namespace {
 
+// Channel c of ERP pixel (xi, yi), any integers: columns wrap over the seam, and over a pole
+// the sphere continues on the opposite meridian (the row reflected, half a lap in longitude).
+template <typename Pix>
+float erp_tap(const cv::Mat& erp, int xi, int yi, int c) {
+  const int W = erp.cols, H = erp.rows;
+  if (yi < 0) {
+    yi = std::min(-yi - 1, H - 1);
+    xi += W / 2;
+  } else if (yi >= H) {
+    yi = std::max(2 * H - yi - 1, 0);
+    xi += W / 2;
+  }
+  xi %= W;
+  if (xi < 0) xi += W;
+  return static_cast<float>(erp.ptr<Pix>(yi)[xi * erp.channels() + c]);
+}
+
 template <typename Pix>
 void bilinear_erp(const cv::Mat& erp, double u, double v, float* out) {
-  const int W = erp.cols, H = erp.rows, C = erp.channels();
+  const int C = erp.channels();
   // Pixel centres sit at +0.5: convert to index space.
   const double x = u - 0.5, y = v - 0.5;
   const double fx = std::floor(x), fy = std::floor(y);
   const double ax = x - fx, ay = y - fy;
   const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  auto fetch = [&](int xi, int yi, int c) -> float {
-    // Over a pole the sphere continues on the opposite meridian: reflect the row and
-    // move half a lap in longitude.
-    if (yi < 0) {
-      yi = -yi - 1;
-      xi += W / 2;
-    } else if (yi >= H) {
-      yi = 2 * H - yi - 1;
-      xi += W / 2;
-    }
-    xi %= W;
-    if (xi < 0) xi += W;
-    return static_cast<float>(erp.ptr<Pix>(yi)[xi * C + c]);
-  };
+  auto fetch = [&](int xi, int yi, int c) { return erp_tap<Pix>(erp, xi, yi, c); };
   for (int c = 0; c < C; ++c) {
     const double top = (1 - ax) * fetch(x0, y0, c) + ax * fetch(x0 + 1, y0, c);
     const double bot = (1 - ax) * fetch(x0, y0 + 1, c) + ax * fetch(x0 + 1, y0 + 1, c);
     out[c] = static_cast<float>((1 - ay) * top + ay * bot);
+  }
+}
+
+// Keys' cubic convolution weights at offsets -1, 0, 1, 2 from the left tap, a = -0.5
+// (Catmull-Rom): interpolating, reproduces linear functions, sharper than bilinear.
+void cubic_weights(double t, double* w) {
+  constexpr double a = -0.5;
+  auto near = [](double x) { return ((a + 2) * x - (a + 3)) * x * x + 1; };        // |x| <= 1
+  auto far = [](double x) { return ((a * x - 5 * a) * x + 8 * a) * x - 4 * a; };  // 1 < |x| < 2
+  w[0] = far(1 + t), w[1] = near(t), w[2] = near(1 - t), w[3] = far(2 - t);
+}
+
+template <typename Pix>
+void bicubic_erp(const cv::Mat& erp, double u, double v, float* out) {
+  const int C = erp.channels();
+  const double x = u - 0.5, y = v - 0.5;
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  double wx[4], wy[4];
+  cubic_weights(x - fx, wx);
+  cubic_weights(y - fy, wy);
+  if (x0 >= 1 && x0 + 2 < erp.cols && y0 >= 1 && y0 + 2 < erp.rows) {  // no wrap, no pole: plain rows
+    double acc[4] = {0, 0, 0, 0};
+    for (int j = 0; j < 4; ++j) {
+      const Pix* row = erp.ptr<Pix>(y0 - 1 + j) + (x0 - 1) * C;
+      for (int c = 0; c < C; ++c)
+        acc[c] += wy[j] * (wx[0] * row[c] + wx[1] * row[C + c] + wx[2] * row[2 * C + c] + wx[3] * row[3 * C + c]);
+    }
+    for (int c = 0; c < C; ++c) out[c] = static_cast<float>(acc[c]);
+    return;
+  }
+  for (int c = 0; c < C; ++c) {
+    double sum = 0;
+    for (int j = 0; j < 4; ++j) {
+      double row = 0;
+      for (int i = 0; i < 4; ++i) row += wx[i] * erp_tap<Pix>(erp, x0 - 1 + i, y0 - 1 + j, c);
+      sum += wy[j] * row;
+    }
+    out[c] = static_cast<float>(sum);
   }
 }
 
@@ -108,6 +152,16 @@ void sample_erp_bilinear(const cv::Mat& erp, double u, double v, float* out) {
     bilinear_erp<float>(erp, u, v, out);
   } else {
     throw std::invalid_argument("sample_erp_bilinear: need a CV_8U or CV_32F image");
+  }
+}
+
+void sample_erp_bicubic(const cv::Mat& erp, double u, double v, float* out) {
+  if (erp.depth() == CV_8U) {
+    bicubic_erp<uchar>(erp, u, v, out);
+  } else if (erp.depth() == CV_32F) {
+    bicubic_erp<float>(erp, u, v, out);
+  } else {
+    throw std::invalid_argument("sample_erp_bicubic: need a CV_8U or CV_32F image");
   }
 }
 

@@ -46,7 +46,7 @@ std::array<int, 4> erp_window_of_view(const Equirectangular& erp, const Pinhole&
   };
   for (int x = 0; x <= view.width(); ++x) take(x, 0), take(x, view.height());
   for (int y = 0; y <= view.height(); ++y) take(0, y), take(view.width(), y);
-  const double margin = 2.0;
+  const double margin = 3.0;  // the bicubic colour taps reach 2 pixels out
   int x0 = static_cast<int>(std::floor(u0 - margin)), x1 = static_cast<int>(std::ceil(u1 + margin));
   int y0 = static_cast<int>(std::floor(v0 - margin)), y1 = static_cast<int>(std::ceil(v1 + margin));
   if (y0 <= 0 || y1 >= erp.height() || x0 <= 0 || x1 >= erp.width()) x0 = 0, x1 = erp.width();
@@ -78,7 +78,14 @@ RenderOutput erp_render_to_pinhole(const RenderOutput& erp, const Pinhole& view)
       Eigen::Vector2d p;
       if (!src.project(view.unproject({i + 0.5, j + 0.5}), &p)) continue;
       const std::size_t k = static_cast<std::size_t>(j) * out.width + i;
-      if (!rgb.empty()) sample_erp_bilinear(rgb, p.x(), p.y(), &out.rgb[3 * k]);
+      if (!rgb.empty()) {
+        // Colour bicubic (sharper than bilinear: +0.2-0.3 dB and +0.01 SSIM on the logs' views,
+        // README), clamped against the kernel's overshoot; the rest stays bilinear (no alpha
+        // outside [0, 1], no depth sum ringing at an edge).
+        float* c = &out.rgb[3 * k];
+        sample_erp_bicubic(rgb, p.x(), p.y(), c);
+        for (int ch = 0; ch < 3; ++ch) c[ch] = std::clamp(c[ch], 0.0f, 1.0f);
+      }
       if (!alpha.empty()) sample_erp_bilinear(alpha, p.x(), p.y(), &out.alpha[k]);
       if (!depth.empty()) sample_erp_bilinear(depth, p.x(), p.y(), &out.depth[k]);
       if (!depth_sq.empty()) sample_erp_bilinear(depth_sq, p.x(), p.y(), &out.depth_sq[k]);

@@ -202,3 +202,48 @@ TEST(FoundationResample, UnsupportedImagesAreRejected) {
 
 }  // namespace
 }  // namespace odgs
+
+namespace odgs {
+
+// Bicubic ERP sampling: pixel centres exactly, a linear ramp reproduced between them (Keys'
+// kernel reproduces linear functions), the same taps as bilinear over the seam and the poles
+// (a constant image stays constant everywhere, a column ramp wraps), sharper than bilinear on
+// a step, and the same value through the fast interior path and the wrapped one.
+TEST(FoundationResample, BicubicCentresRampsSeamAndPoles) {
+  cv::Mat img(16, 32, CV_32FC1);
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 32; ++i) img.at<float>(j, i) = 10.0f * j + 0.5f * i;
+  float v;
+  sample_erp_bicubic(img, 7.5, 5.5, &v);
+  EXPECT_FLOAT_EQ(v, 53.5f);
+  sample_erp_bicubic(img, 7.9, 5.25, &v);  // interior: the ramp 10 (v - 0.5) + 0.5 (u - 0.5)
+  EXPECT_NEAR(v, 10 * 4.75 + 0.5 * 7.4, 1e-4);
+  // A constant image is constant everywhere, over the seam and past the poles.
+  const cv::Mat flat(16, 32, CV_32FC3, cv::Scalar(0.25, 0.5, 0.75));
+  float c[3];
+  for (double u : {0.1, 31.9, 16.0})
+    for (double vv : {0.05, 8.0, 15.95}) {
+      sample_erp_bicubic(flat, u, vv, c);
+      EXPECT_NEAR(c[0], 0.25, 1e-6) << u << "," << vv;
+      EXPECT_NEAR(c[2], 0.75, 1e-6) << u << "," << vv;
+    }
+  // Over the seam: a picture shifted by half a lap samples the same as the shifted point.
+  cv::Mat shifted(16, 32, CV_32FC1);
+  for (int j = 0; j < 16; ++j)
+    for (int i = 0; i < 32; ++i) shifted.at<float>(j, i) = img.at<float>(j, (i + 16) % 32);
+  float a, b;
+  sample_erp_bicubic(img, 0.3, 6.7, &a);         // the wrapped path (taps in columns 30..1)
+  sample_erp_bicubic(shifted, 16.3, 6.7, &b);    // the interior path, the same taps
+  EXPECT_NEAR(a, b, 1e-5);
+  // A vertical step: bicubic rises steeper than bilinear between the two columns.
+  cv::Mat step(16, 32, CV_32FC1, cv::Scalar(0));
+  step.colRange(16, 32).setTo(1.0);
+  float lin, cub;
+  sample_erp_bilinear(step, 15.75, 8.0, &lin);  // a quarter of the way from column 15 to 16
+  sample_erp_bicubic(step, 15.75, 8.0, &cub);
+  EXPECT_NEAR(lin, 0.25, 1e-6);
+  EXPECT_NEAR(cub, 0.203125, 1e-6);  // Catmull-Rom: 0.2266 - 0.0234 (the lobe beyond the step)
+  EXPECT_THROW(sample_erp_bicubic(cv::Mat(4, 8, CV_16UC1), 1, 1, &v), std::invalid_argument);
+}
+
+}  // namespace odgs

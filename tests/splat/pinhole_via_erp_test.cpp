@@ -4,6 +4,7 @@
 // bounds, the ERP's size and what the resampling does to each buffer.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "odgs/capture/camera_model.h"
@@ -47,18 +48,24 @@ TEST(PinholeViaErp, RendersTheSameSceneAsThePinholeProjection) {
     EXPECT_GT(psnr(a.data(), b.data(), 64, 64), 30.0) << "the two projections of the same shell";
   }
   // What it is: the ERP render at 2 x 32 px per radian (height ceil(2 pi 32 / 2) = 202) at the
-  // view's pose, resampled bilinearly.
+  // view's pose, resampled (colour bicubic, clamped to [0, 1]).
   const odgs::Equirectangular erp(404, 202);
   RenderOptions ro = via->options().render;
   ro.dilation = matched_dilation(*via->views().front().camera, erp, ro.dilation);
   RenderOutput out;
   auto rasterizer = make_cpu_rasterizer();
   rasterizer->forward(via->model(), erp, turned, ro, &out);
-  const cv::Mat expected =
-      odgs::erp_to_camera(rgb_to_mat32(out.rgb.data(), 404, 202), view, Eigen::Matrix3d::Identity());
+  const cv::Mat erp_rgb = rgb_to_mat32(out.rgb.data(), 404, 202);
   const std::vector<float> got = via->render_rgb(view, turned);
   for (int y = 0; y < 64; ++y)
-    for (int x = 0; x < 64 * 3; ++x) ASSERT_EQ(got[y * 64 * 3 + x], expected.ptr<float>(y)[x]) << "pixel " << x / 3 << ", " << y;
+    for (int x = 0; x < 64; ++x) {
+      Eigen::Vector2d p;
+      ASSERT_TRUE(erp.project(view.unproject({x + 0.5, y + 0.5}), &p));
+      float c[3];
+      odgs::sample_erp_bicubic(erp_rgb, p.x(), p.y(), c);
+      for (int ch = 0; ch < 3; ++ch)
+        ASSERT_EQ(got[(y * 64 + x) * 3 + ch], std::clamp(c[ch], 0.0f, 1.0f)) << "pixel " << x << ", " << y;
+    }
   // ERP views are rendered directly whatever the option.
   const odgs::Equirectangular frame(64, 32);
   EXPECT_EQ(direct->render_rgb(frame, turned), via->render_rgb(frame, turned));

@@ -11,6 +11,9 @@ namespace odgs {
 // Bilinear sample of an ERP image (any channel count of CV_8U or CV_32F) at the
 // continuous pixel (u, v); writes image.channels() floats.
 void sample_erp_bilinear(const cv::Mat& erp, double u, double v, float* out);
+// The same with Keys' cubic convolution (a = -0.5, Catmull-Rom) over 4 x 4 taps, the same seam
+// wrap and pole reflection; values may overshoot the taps' range.
+void sample_erp_bicubic(const cv::Mat& erp, double u, double v, float* out);
 
 // Renders the view of `target` whose axes are R_src_target in the source ERP camera
 // frame (target direction d_t maps to source direction R_src_target * d_t).

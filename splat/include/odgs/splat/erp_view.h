@@ -25,13 +25,13 @@ Equirectangular via_erp_camera(const Pinhole& view, double scale);
 
 // The pixels of `erp` (same centre and axes as `view`) that the view's bilinear resampling
 // reads, {x0, y0, x1, y1} for RenderOptions::window: the ERP pixel box of the view's border
-// rays (longitude and latitude of a pinhole view take their extremes on its border) plus two
-// pixels; the whole width when it comes within two pixels of a pole row or the seam (where the
+// rays (longitude and latitude of a pinhole view take their extremes on its border) plus three
+// pixels; the whole width when it comes within three pixels of a pole row or the seam (where the
 // sampler reflects or wraps). A 90-degree view sees about an eighth of the sphere.
 std::array<int, 4> erp_window_of_view(const Equirectangular& erp, const Pinhole& view);
 
-// An ERP render resampled into a pinhole view with the same centre and axes: rgb, alpha and
-// the blend-weighted depth sums (depth, depth_sq) bilinear (they are sums over the same
+// An ERP render resampled into a pinhole view with the same centre and axes: rgb bicubic
+// (clamped to [0, 1]), alpha and the blend-weighted depth sums (depth, depth_sq) bilinear (sums over the same
 // Gaussians' weights, so depth / alpha stays their weighted mean), median depth from the
 // nearest ERP pixel (a first-surface depth must not be blended across an edge). Range
 // depths are unchanged by the resampling (same ray). Per-Gaussian buffers stay empty; stats
