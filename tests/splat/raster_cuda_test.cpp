@@ -375,6 +375,34 @@ TEST(RasterCudaDevice, MatchesTheCpuBackendOnRealisticScenes) {
   for (const CameraAt& v : views(512, 256)) compare(*cpu, *gpu, model, v, Tolerances{1e-4, 1e-3, false});
 }
 
+// On the GPU, a window (RenderOptions::window, what a view through an ERP render uses): its
+// tiles render exactly as in the GPU's whole image (the forward has no atomics), the rest is
+// the background with alpha 0, and the whole image still matches the CPU backend's.
+TEST(RasterCudaDevice, AWindowRendersItsTilesAsTheWholeImage) {
+  if (skip_without_cuda()) GTEST_SKIP() << "CUDA backend not usable here: " << cuda_unavailable_reason();
+  const GaussianModel model = hard_room(100000, 23);
+  auto gpu = make_rasterizer("cuda");
+  const Equirectangular erp(1024, 512);
+  RenderOptions o = all_outputs();
+  RenderOutput whole, part;
+  gpu->forward(model, erp, testing::random_pose(7), o, &whole);
+  o.window = {300, 100, 700, 420};  // off the tile grid: tiles 18..43 x 6..26
+  gpu->forward(model, erp, testing::random_pose(7), o, &part);
+  ASSERT_EQ(part.rgb.size(), whole.rgb.size());
+  std::size_t inside = 0;
+  for (int y = 0; y < 512; ++y)
+    for (int x = 0; x < 1024; ++x) {
+      const std::size_t k = static_cast<std::size_t>(y) * 1024 + x;
+      const bool in = x >= 288 && x < 704 && y >= 96 && y < 432;
+      inside += in;
+      ASSERT_EQ(part.alpha[k], in ? whole.alpha[k] : 0.0f) << x << "," << y;
+      ASSERT_EQ(part.rgb[3 * k], in ? whole.rgb[3 * k] : o.background[0]) << x << "," << y;
+      ASSERT_EQ(part.median_depth[k], in ? whole.median_depth[k] : 0.0f) << x << "," << y;
+    }
+  EXPECT_EQ(inside, 416u * 336u);
+  EXPECT_LT(part.stats.pairs_evaluated, whole.stats.pairs_evaluated);
+}
+
 // On the GPU, the fixed-order backward: the same gradients bit for bit on every run (the
 // atomics' order varies), and as close to the CPU's as the atomics.
 TEST(RasterCudaDevice, FixedOrderBackwardIsTheSameEveryRun) {
