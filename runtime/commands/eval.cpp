@@ -102,7 +102,13 @@ int run_eval_persp(odgs::runtime::Args& a) {
   const int threads = static_cast<int>(a.get_int("threads", 0, 0, 4096));
   const bool pinhole = a.flag("pinhole");
   const double via_erp = a.get_double("via-erp", 0.0);
+  odgs::runtime::MapPoses poses;
+  poses.tum = a.get("poses", "");
+  poses.max_dt = a.get_double("max-dt", poses.max_dt);
+  poses.scale = a.get_double("scale", poses.scale);
   a.finish();
+  if (map_path.empty() && !poses.tum.empty()) throw odgs::InputError("--poses needs --map (where the map's frames are)");
+  poses.check();
   if (map_path.empty() && (erp_width > 0 || pinhole)) throw odgs::InputError(erp_width > 0 ? "--erp-width needs --map" : "--pinhole needs --map");
   if (via_erp != 0.0 && !pinhole) throw odgs::InputError("--via-erp needs --pinhole (the views as odgs render makes them)");
   if (pinhole && erp_width > 0) throw odgs::InputError("--erp-width is for the ERP resampling; --pinhole renders each view itself");
@@ -122,7 +128,7 @@ int run_eval_persp(odgs::runtime::Args& a) {
     }
     const std::unique_ptr<odgs::splat::Rasterizer> rasterizer = odgs::splat::make_rasterizer(backend);
     const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
-    c = odgs::runtime::map_view_renders(log_dir, hold_out_every, model, *rasterizer, vo);
+    c = odgs::runtime::map_view_renders(log_dir, hold_out_every, model, *rasterizer, vo, poses);
     if (via_erp > 0)
       std::printf("perspective views of %s as odgs render --via-erp %g makes them from %s (through an ERP render):\n",
                   log_dir.c_str(), via_erp, map_path.c_str());
@@ -133,7 +139,7 @@ int run_eval_persp(odgs::runtime::Args& a) {
     const std::unique_ptr<odgs::splat::Rasterizer> rasterizer = odgs::splat::make_rasterizer(backend);
     const odgs::splat::GaussianModel model = odgs::splat::load_gaussian_ply(map_path);
     int width = 0;
-    c = odgs::runtime::map_erp_resampling(log_dir, hold_out_every, model, *rasterizer, erp_width, threads, &width);
+    c = odgs::runtime::map_erp_resampling(log_dir, hold_out_every, model, *rasterizer, erp_width, threads, &width, poses);
     std::printf("perspective views of %s resampled from ERP renders (%d x %d) of %s at their frames' poses:\n",
                 log_dir.c_str(), width, width / 2, map_path.c_str());
   }
@@ -157,6 +163,8 @@ int run_eval_persp(odgs::runtime::Args& a) {
                       "PSNR / SSIM";
     j["render"] = pinhole ? odgs::runtime::Json(via_erp > 0 ? "via_erp" : "pinhole") : odgs::runtime::Json(nullptr);
     j["via_erp"] = via_erp;
+    j["poses"] = map_path.empty() ? odgs::runtime::Json(nullptr) : odgs::runtime::Json(poses.tum.empty() ? "gt" : poses.tum);
+    j["scale"] = poses.scale;
     j["map"] = map_path.empty() ? odgs::runtime::Json(nullptr) : odgs::runtime::Json(map_path);
     j["mean_psnr"] = number_or_null(c.mean_psnr);
     j["mean_ssim"] = number_or_null(c.mean_ssim);
@@ -233,7 +241,8 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  green 0; dark red >= +error-max, too far; black: no hit in the log, grey: the map left the\n"
     "  ray empty).\n"
     "odgs eval persp --log DIR [--hold-out-every 8] [--json out.json]\n"
-    "                [--map M.ply [--erp-width W | --pinhole [--via-erp S]] [--backend B] [--threads N]]\n"
+    "                [--map M.ply [--erp-width W | --pinhole [--via-erp S]] [--poses T.tum [--scale S] [--max-dt 0.005]]\n"
+    "                 [--backend B] [--threads N]]\n"
     "  Resamples every persp/ view from the ERP frame it was taken with (bilinear, in float, the\n"
     "  view's rotation relative to the frame) and scores it against the view's image: the\n"
     "  perspective PSNR / SSIM of a map that reproduces each ERP frame exactly and adds nothing\n"
@@ -243,5 +252,7 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  size, low-pass filter matched to it) at the frames' gt.txt poses instead of the frames: the\n"
     "  map's perspective score through its own ERP projection. With --map and --pinhole: each view\n"
     "  rendered at its own pose and camera as odgs render / the service make it (8-bit; the Gaussians'\n"
-    "  pinhole projection, or with --via-erp S through an ERP render of S x its pixels per radian).",
+    "  pinhole projection, or with --via-erp S through an ERP render of S x its pixels per radian).\n"
+    "  --poses: the map's frames at a TUM trajectory's poses (a node's trajectory.tum, nearest stamp\n"
+    "  within --max-dt) instead of gt.txt's, views offset from their frame by metres / --scale.",
     run_eval});

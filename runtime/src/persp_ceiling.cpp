@@ -11,6 +11,7 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/resample.h"
+#include "odgs/capture/trajectory_io.h"
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/metrics.h"
 
@@ -92,7 +93,38 @@ Log360 read_posed_log(const std::string& log_dir) {
   return read_log(log_dir, ro);
 }
 
+// The log's frames that have views, and their views, moved onto the trajectory (MapPoses).
+void place_on_trajectory(Log360* log, const MapPoses& mp) {
+  if (mp.tum.empty()) return;
+  mp.check();
+  const std::vector<StampedPose> traj = read_tum(mp.tum);
+  std::map<std::int64_t, LogFrame*> frame_of_id;
+  for (LogFrame& f : log->frames) frame_of_id[f.frame_id] = &f;
+  std::map<std::int64_t, Pose> gt_of_id;  // before any frame moves
+  for (const LogFrame& f : log->frames) gt_of_id[f.frame_id] = *f.T_wc;
+  std::map<std::int64_t, Pose> on_map;
+  for (PerspectiveView& pv : log->views) {
+    const auto it = frame_of_id.find(pv.frame_id);
+    if (it == frame_of_id.end()) continue;  // score_views names the view
+    const LogFrame& f = *it->second;
+    const StampedPose* p = nearest_pose(traj, f.timestamp, mp.max_dt);
+    if (!p)
+      throw InputError(mp.tum, 0, "no pose within " + std::to_string(mp.max_dt) + " s of frame " + f.name +
+                                      " (t = " + std::to_string(f.timestamp) + "), which view " + pv.name + " needs");
+    Pose rel = gt_of_id[pv.frame_id].inverse() * pv.T_wc;  // the view in its frame's camera, metres
+    rel.t /= mp.scale;
+    pv.T_wc = p->T_wc * rel;
+    on_map[pv.frame_id] = p->T_wc;
+  }
+  for (const auto& [id, T] : on_map) frame_of_id[id]->T_wc = T;
+}
+
 }  // namespace
+
+void MapPoses::check() const {
+  if (!(max_dt > 0) || !std::isfinite(max_dt)) throw InputError("--max-dt must be a finite number > 0");
+  if (!(scale > 0) || !std::isfinite(scale)) throw InputError("--scale must be a finite number > 0 (metres per map unit)");
+}
 
 PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every) {
   const Log360 log = read_posed_log(log_dir);
@@ -105,9 +137,11 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
 }
 
 PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
-                                splat::Rasterizer& rasterizer, int erp_width, int threads, int* width_used) {
+                                splat::Rasterizer& rasterizer, int erp_width, int threads, int* width_used,
+                                const MapPoses& poses) {
   if (erp_width < 0 || erp_width % 2 != 0) throw InputError("--erp-width must be an even number (0: the frames' width)");
-  const Log360 log = read_posed_log(log_dir);
+  Log360 log = read_posed_log(log_dir);
+  place_on_trajectory(&log, poses);
   const int width = erp_width > 0 ? erp_width : log.width;
   if (width_used) *width_used = width;
   const Equirectangular trained(log.width, log.height), render_camera(width, width / 2);
@@ -122,10 +156,12 @@ PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, 
 }
 
 PerspCeiling map_view_renders(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
-                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options) {
+                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options,
+                              const MapPoses& poses) {
   ViewRenderOptions o = options;
   o.depth = false;
-  const Log360 log = read_posed_log(log_dir);
+  Log360 log = read_posed_log(log_dir);
+  place_on_trajectory(&log, poses);
   return score_views(log, log_dir, hold_out_every, [&](const PerspectiveView& pv, std::size_t, const LogFrame&) {
     return splat::bgr8_to_rgb(render_view(rasterizer, model, pv.camera, pv.T_wc, o).bgr);
   });

@@ -36,6 +36,17 @@ struct PerspCeiling {
 // frame of the log, and naming the image when one cannot be read.
 PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_every);
 
+// Where a map's frames are (map_erp_resampling, map_view_renders): the log's gt.txt, or a TUM
+// trajectory in the map's frame (a mapping node's trajectory.tum; the pose nearest each view's
+// frame's timestamp within max_dt), with the view's offset from its frame (metres) divided
+// by `scale` (metres per map unit, as `odgs eval depth --scale`; 0 offset in a 360VO log).
+struct MapPoses {
+  std::string tum;      // "" = gt.txt
+  double max_dt = 0.005;
+  double scale = 1.0;
+  void check() const;   // throws InputError naming the flag
+};
+
 // The same views resampled from a map's ERP renders instead of the frames: the map rendered
 // in its own projection (the one it was trained with) as an ERP image erp_width x erp_width / 2
 // (0: the log's frame size) at each view's frame pose (gt.txt), low-pass filter matched to the
@@ -44,12 +55,13 @@ PerspCeiling erp_resampling_ceiling(const std::string& log_dir, int hold_out_eve
 // `threads`: the CPU rasterizer's (0 = all cores); `width_used` (optional) gets the ERP width.
 PerspCeiling map_erp_resampling(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
                                 splat::Rasterizer& rasterizer, int erp_width, int threads = 0,
-                                int* width_used = nullptr);
+                                int* width_used = nullptr, const MapPoses& poses = {});
 
 // The views as `odgs render` and the render service make them (render_view at each view's
 // own pose and camera, 8-bit colour as they return it): the pinhole projection of the
 // Gaussians, or with options.via_erp > 0 the view through an ERP render (view_render.h).
 PerspCeiling map_view_renders(const std::string& log_dir, int hold_out_every, const splat::GaussianModel& model,
-                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options);
+                              splat::Rasterizer& rasterizer, const ViewRenderOptions& options,
+                              const MapPoses& poses = {});
 
 }  // namespace odgs::runtime

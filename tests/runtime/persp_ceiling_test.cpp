@@ -18,10 +18,12 @@
 #include "odgs/capture/error.h"
 #include "odgs/capture/log_io.h"
 #include "odgs/capture/resample.h"
+#include "odgs/capture/trajectory_io.h"
 #include "odgs/splat/dataset.h"
 #include "odgs/splat/init.h"
 #include "odgs/synth/synth.h"
 #include "persp_ceiling.h"
+#include "view_render.h"
 
 namespace odgs::runtime {
 namespace {
@@ -130,6 +132,86 @@ TEST(PerspCeiling, ViewsResampledFromAMapsErpRendersScoreThatMap) {
   map_erp_resampling(log_dir, 8, map, *rasterizer, 0, 1, &width);
   EXPECT_EQ(width, 128) << "0: the frames' width";
   EXPECT_THROW(map_erp_resampling(log_dir, 8, map, *rasterizer, 255), InputError);
+  fs::remove_all(log_dir);
+}
+
+// A map in a frame of its own (a node's: rotated, moved) scored at its trajectory gives what
+// the same map in the world gives at gt.txt: the views follow their frames onto the map.
+TEST(PerspCeiling, AMapInItsOwnFrameIsScoredAtItsTrajectory) {
+  const std::string log_dir = make_log("traj", 128, 32);
+  LogReadOptions ro;
+  ro.require_poses = true;
+  const Log360 log = read_log(log_dir, ro);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> pos(-4.0f, 4.0f), unit(0.0f, 1.0f);
+  splat::PointCloud cloud;
+  for (int i = 0; i < 3000; ++i) {
+    cloud.xyz.emplace_back(pos(rng), pos(rng), pos(rng));
+    cloud.rgb.emplace_back(unit(rng), unit(rng), unit(rng));
+  }
+  splat::InitOptions io;
+  io.initial_opacity = 0.9f;
+  io.max_sh_degree = 0;
+  const splat::GaussianModel world = splat::init_from_points(cloud, io);
+  // x_map = R x_world + t, and the Gaussians' orientations turned by R.
+  const Eigen::Quaterniond qR(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1.0, -0.3).normalized()));
+  const Eigen::Vector3d t(1.5, -0.4, 2.0);
+  const Pose S(qR, t);
+  splat::GaussianModel mapped = world;
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    const Eigen::Vector3d x(world.mean[3 * i], world.mean[3 * i + 1], world.mean[3 * i + 2]);
+    const Eigen::Vector3d y = S * x;
+    for (int k = 0; k < 3; ++k) mapped.mean[3 * i + k] = static_cast<float>(y[k]);
+    const Eigen::Quaterniond q(world.quat[4 * i], world.quat[4 * i + 1], world.quat[4 * i + 2], world.quat[4 * i + 3]);
+    const Eigen::Quaterniond r = qR * q;
+    mapped.quat[4 * i] = static_cast<float>(r.w()), mapped.quat[4 * i + 1] = static_cast<float>(r.x());
+    mapped.quat[4 * i + 2] = static_cast<float>(r.y()), mapped.quat[4 * i + 3] = static_cast<float>(r.z());
+  }
+  auto rasterizer = splat::make_cpu_rasterizer();
+  ViewRenderOptions vo;
+  vo.threads = 1;
+  vo.via_erp = 3.0f;  // the views' images: the world map through a 3x ERP (finite scores for 0 and 2)
+  for (const PerspectiveView& pv : log.views)
+    ASSERT_TRUE(cv::imwrite(pv.image_path, render_view(*rasterizer, world, pv.camera, pv.T_wc, vo).bgr));
+  std::vector<StampedPose> traj;
+  for (const LogFrame& f : log.frames) traj.push_back({f.timestamp, S * *f.T_wc});
+  const std::string tum = (fs::path(log_dir) / "map_frame.tum").string();
+  write_tum(tum, traj);
+  MapPoses on_map;
+  on_map.tum = tum;
+  for (float via : {0.0f, 2.0f}) {
+    vo.via_erp = via;
+    const PerspCeiling at_gt = map_view_renders(log_dir, 8, world, *rasterizer, vo);
+    const PerspCeiling at_traj = map_view_renders(log_dir, 8, mapped, *rasterizer, vo, on_map);
+    const PerspCeiling wrong = map_view_renders(log_dir, 8, mapped, *rasterizer, vo);  // gt poses, map frame
+    ASSERT_EQ(at_traj.views.size(), at_gt.views.size());
+    for (std::size_t k = 0; k < at_gt.views.size(); ++k)
+      EXPECT_NEAR(at_traj.views[k].psnr, at_gt.views[k].psnr, 0.3) << at_gt.views[k].name << " via " << via;
+    // Through the ERP the map reproduces the views; directly it does not: a random cloud around
+    // the cameras is all near-camera Gaussians, which the two projections draw differently.
+    if (via > 0) {
+      EXPECT_GT(at_gt.mean_psnr, 30.0);
+      EXPECT_LT(wrong.mean_psnr, at_gt.mean_psnr - 10.0);
+    }
+    std::printf("[ persp    ] via %.0f: %.2f dB at gt.txt, %.2f dB in the map's frame at its trajectory, %.2f at gt.txt\n",
+                via, at_gt.mean_psnr, at_traj.mean_psnr, wrong.mean_psnr);
+  }
+  // The ERP resampling takes the same poses.
+  const PerspCeiling erp_gt = map_erp_resampling(log_dir, 8, world, *rasterizer, 256, 1);
+  const PerspCeiling erp_traj = map_erp_resampling(log_dir, 8, mapped, *rasterizer, 256, 1, nullptr, on_map);
+  EXPECT_GT(erp_gt.mean_psnr, 25.0);
+  EXPECT_NEAR(erp_traj.mean_psnr, erp_gt.mean_psnr, 0.3);
+  // A trajectory without a view's frame is refused, naming the file and the frame.
+  write_tum(tum, {traj.front()});
+  try {
+    map_view_renders(log_dir, 8, mapped, *rasterizer, vo, on_map);
+    ADD_FAILURE() << "a trajectory without the views' frames was accepted";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("map_frame.tum"));
+    EXPECT_THAT(e.what(), HasSubstr("no pose within"));
+  }
+  on_map.scale = 0.0;
+  EXPECT_THROW(on_map.check(), InputError);
   fs::remove_all(log_dir);
 }
 
