@@ -29,7 +29,8 @@ header b{color:#fff} main{display:flex;gap:10px;padding:10px;flex-wrap:wrap}
   <img id="view" width="640" height="400" alt="render" draggable="false">
   <div><label>camera <select id="model"><option value="pinhole">pinhole 90°</option><option value="erp">ERP 360°</option></select></label>
    <label>mode <select id="mode"><option value="fly">fly</option><option value="orbit">orbit</option></select></label>
-   <label>output <select id="output"><option value="rgb">rgb</option><option value="depth16">depth</option><option value="alpha">alpha</option></select></label></div>
+   <label>output <select id="output"><option value="rgb">rgb</option><option value="depth16">depth</option><option value="alpha">alpha</option></select></label>
+   <label title="pinhole views: each Gaussian's pinhole projection, or through an ERP render of 2x the view's pixels per radian (compact maps look better so; ~3x the time)">projection <select id="via"><option value="">service default</option><option value="0">direct</option><option value="2">via ERP</option></select></label></div>
   <div>drag: look (fly) or orbit · W A S D: move · Q E: down / up · wheel: forward / zoom</div>
   <div id="msg"></div>
  </div>
@@ -38,7 +39,7 @@ header b{color:#fff} main{display:flex;gap:10px;padding:10px;flex-wrap:wrap}
 "use strict";
 const V = {yaw: 0, pitch: 0, pos: [0, 0, 0], target: [0, 0, 0], dist: 3, up: [0, 0, 1], revision: 0,
            renderedRevision: 0, renders: 0, errors: 0, map: null, path: null, inFlight: false, dirty: false,
-           lastPose: null, placed: false};
+           lastPose: null, lastViaErp: "", placed: false};
 window.odgsViewer = V;
 const $ = id => document.getElementById(id);
 const add = (a, b, s = 1) => a.map((v, i) => v + s * b[i]);
@@ -79,7 +80,9 @@ function request() {
   const p = pose(), W = $('view').width, H = $('view').height;
   const camera = $('model').value === 'erp' ? {model: 'erp', width: 2 * Math.round(Math.min(W, 2 * H) / 2)}
     : {model: 'pinhole', fx: W / 2, fy: W / 2, cx: W / 2, cy: H / 2, width: W, height: H};
-  return {T_wc: p, camera, output: $('output').value};
+  const req = {T_wc: p, camera, output: $('output').value};
+  if (camera.model === 'pinhole' && $('via').value !== '') req.via_erp = Number($('via').value);
+  return req;
 }
 function render() {
   if (!V.map) return;
@@ -93,6 +96,7 @@ function render() {
       const url = URL.createObjectURL(await res.blob()), img = $('view'), old = img.src;
       img.src = url; if (old.startsWith('blob:')) URL.revokeObjectURL(old);
       img.dataset.revision = rev; V.renderedRevision = rev; V.renders++; V.lastPose = body.T_wc;
+      V.lastViaErp = res.headers.get('X-Odgs-Via-Erp') || '';
       $('msg').textContent = ''; $('view').title = `revision ${rev}, ${Number(ms).toFixed(1)} ms`;
     })
     .catch(e => { V.errors++; $('msg').textContent = 'render: ' + e.message; })
@@ -201,7 +205,7 @@ $('mode').addEventListener('change', () => {
   render();
 });
 V.mode = 'fly';
-['model', 'output'].forEach(id => $(id).addEventListener('change', render));
+['model', 'output', 'via'].forEach(id => $(id).addEventListener('change', render));
 $('up').addEventListener('change', () => { if (V.map) { V.up = autoUp(); place(); render(); } });
 poll();
 </script></body></html>

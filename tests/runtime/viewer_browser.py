@@ -205,6 +205,14 @@ def main():
         if max(abs(a - b) for a, b in zip(moved["t"], after["t"])) < 1e-6:
             fail(f"W did not move the camera: {after['t']} -> {moved['t']}")
 
+        # projection "via ERP": the next pinhole render goes through the ERP (the answer says so).
+        renders = browser.evaluate("odgsViewer.renders")
+        browser.evaluate("(s => { s.value = '2'; s.dispatchEvent(new Event('change')); })(document.getElementById('via'))")
+        browser.wait_for(f"odgsViewer.renders > {renders} && !odgsViewer.inFlight && odgsViewer.lastViaErp !== ''",
+                         "a render through the ERP after choosing 'via ERP'")
+        if abs(float(browser.evaluate("odgsViewer.lastViaErp")) - 2.0) > 1e-6:
+            fail("the via-ERP render answered X-Odgs-Via-Erp " + browser.evaluate("odgsViewer.lastViaErp"))
+
         shot = os.environ.get("ODGS_VIEWER_SCREENSHOT")  # a PNG of the page, to look at
         if shot:
             import base64
@@ -217,7 +225,7 @@ def main():
         if browser.evaluate("odgsViewer.errors") != 0:
             fail("a render failed: " + browser.evaluate("document.getElementById('msg').textContent"))
         print(f"viewer browser test passed ({browser.evaluate('odgsViewer.renders')} renders, revision 2 shown, "
-              f"drag and W changed the pose)")
+              f"drag and W changed the pose, 'via ERP' rendered through the ERP)")
         return 0
     finally:
         if browser:
