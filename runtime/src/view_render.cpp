@@ -65,7 +65,8 @@ ViewImages render_view(splat::Rasterizer& rasterizer, const splat::GaussianModel
   splat::RenderOutput r;
   const bool via_erp = o.via_erp > 0.0f && camera.type() == CameraType::kPinhole;
   // The low-pass filter of the pixels the map was fitted to, at least 0.3 px^2 of the camera
-  // rendered (the view's, or the ERP's it goes through); unknown: 0.3 px^2 of the view.
+  // rendered (the view's; through an ERP render_pinhole_via_erp matches it to the ERP's);
+  // unknown: 0.3 px^2 of the view.
   const double fitted = model.fitted_pixels_per_radian > 0 ? model.fitted_pixels_per_radian
                                                            : splat::pixels_per_radian(camera);
   auto render = [&](const splat::GaussianModel& m) {
@@ -73,9 +74,7 @@ ViewImages render_view(splat::Rasterizer& rasterizer, const splat::GaussianModel
       ro.dilation = splat::matched_dilation(fitted, camera, ro.dilation);
       return rasterizer.forward(m, camera, T_wc, ro, &r);
     }
-    const Pinhole& view = static_cast<const Pinhole&>(camera);
-    ro.dilation = splat::matched_dilation(fitted, splat::via_erp_camera(view, o.via_erp), ro.dilation);
-    splat::render_pinhole_via_erp(rasterizer, m, view, T_wc, o.via_erp, ro, &r);
+    splat::render_pinhole_via_erp(rasterizer, m, static_cast<const Pinhole&>(camera), T_wc, o.via_erp, ro, &r);
   };
   if (o.sh_degree >= 0 && o.sh_degree != model.active_sh_degree) {
     splat::GaussianModel m = model;  // a copy: the caller's model may be shared

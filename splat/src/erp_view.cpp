@@ -104,6 +104,8 @@ void render_pinhole_via_erp(Rasterizer& rasterizer, const GaussianModel& model, 
                             double scale, const RenderOptions& options, RenderOutput* out) {
   const Equirectangular erp = via_erp_camera(view, scale);
   RenderOptions windowed = options;
+  const double fitted = model.fitted_pixels_per_radian > 0 ? model.fitted_pixels_per_radian : pixels_per_radian(view);
+  windowed.dilation = matched_dilation(fitted, erp, options.dilation);
   windowed.window = erp_window_of_view(erp, view);
   RenderOutput erp_out;
   rasterizer.forward(model, erp, T_wc, windowed, &erp_out);

@@ -568,10 +568,9 @@ std::vector<float> Trainer::render_rgb(const CameraModel& camera, const Pose& T_
 }
 
 std::vector<float> Trainer::render_pinhole_via_erp(const Pinhole& camera, const Pose& T_wc, const RenderOptions& options) {
-  const Equirectangular erp = via_erp_camera(camera, options_.pinhole_via_erp);
   RenderOptions ro = options;
   ro.ref_erp_width = 0;
-  ro.dilation = matched_dilation(*views_.front().camera, erp, options_.render.dilation);
+  ro.dilation = options_.render.dilation;  // matched to the ERP against the model's fitted pixels (add_view)
   RenderOutput out;
   splat::render_pinhole_via_erp(*raster_, model_, camera, T_wc, options_.pinhole_via_erp, ro, &out);
   return std::move(out.rgb);

@@ -86,6 +86,21 @@ TEST(PerspCeiling, MorePixelsPerDegreeThanTheFramesCostTheResampling) {
   fs::remove_all(fine_dir);
 }
 
+// 3000 opaque random-coloured Gaussians in a box of +-4 m around the log's cameras.
+splat::GaussianModel random_map(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> pos(-4.0f, 4.0f), unit(0.0f, 1.0f);
+  splat::PointCloud cloud;
+  for (int i = 0; i < 3000; ++i) {
+    cloud.xyz.emplace_back(pos(rng), pos(rng), pos(rng));
+    cloud.rgb.emplace_back(unit(rng), unit(rng), unit(rng));
+  }
+  splat::InitOptions io;
+  io.initial_opacity = 0.9f;
+  io.max_sh_degree = 0;
+  return splat::init_from_points(cloud, io);
+}
+
 // `odgs eval persp --map`: views written as a map's ERP renders (at 2x the frames' width, at
 // their frames' poses) resampled into them score near-exactly against that map and poorly
 // against another; the width defaults to the frames' and must be even.
@@ -94,19 +109,6 @@ TEST(PerspCeiling, ViewsResampledFromAMapsErpRendersScoreThatMap) {
   LogReadOptions ro;
   ro.require_poses = true;
   const Log360 log = read_log(log_dir, ro);
-  auto random_map = [&](unsigned seed) {
-    std::mt19937 rng(seed);
-    std::uniform_real_distribution<float> pos(-4.0f, 4.0f), unit(0.0f, 1.0f);
-    splat::PointCloud cloud;
-    for (int i = 0; i < 3000; ++i) {
-      cloud.xyz.emplace_back(pos(rng), pos(rng), pos(rng));
-      cloud.rgb.emplace_back(unit(rng), unit(rng), unit(rng));
-    }
-    splat::InitOptions io;
-    io.initial_opacity = 0.9f;
-    io.max_sh_degree = 0;
-    return splat::init_from_points(cloud, io);
-  };
   const splat::GaussianModel map = random_map(1), other = random_map(2);
   auto rasterizer = splat::make_cpu_rasterizer();
   const Equirectangular frames(log.width, log.height), render(256, 128);
@@ -142,17 +144,7 @@ TEST(PerspCeiling, AMapInItsOwnFrameIsScoredAtItsTrajectory) {
   LogReadOptions ro;
   ro.require_poses = true;
   const Log360 log = read_log(log_dir, ro);
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<float> pos(-4.0f, 4.0f), unit(0.0f, 1.0f);
-  splat::PointCloud cloud;
-  for (int i = 0; i < 3000; ++i) {
-    cloud.xyz.emplace_back(pos(rng), pos(rng), pos(rng));
-    cloud.rgb.emplace_back(unit(rng), unit(rng), unit(rng));
-  }
-  splat::InitOptions io;
-  io.initial_opacity = 0.9f;
-  io.max_sh_degree = 0;
-  const splat::GaussianModel world = splat::init_from_points(cloud, io);
+  const splat::GaussianModel world = random_map(5);
   // x_map = R x_world + t, and the Gaussians' orientations turned by R.
   const Eigen::Quaterniond qR(Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1.0, -0.3).normalized()));
   const Eigen::Vector3d t(1.5, -0.4, 2.0);

@@ -112,9 +112,11 @@ TEST(RasterWindow, AViewThroughItsErpWindowIsTheViewThroughTheWholeErp) {
                               Pinhole(12, 12, 40, 30, 80, 60)}) {  // 90 deg; off-centre; 146 deg across
     const Equirectangular erp = via_erp_camera(view, 2.0);
     const std::array<int, 4> w = erp_window_of_view(erp, view);
-    RenderOptions opt;
+    RenderOptions opt;  // the filter in the view's pixels (the model does not say what it was fitted at)
+    RenderOptions whole = opt;
+    whole.dilation = matched_dilation(pixels_per_radian(view), erp, opt.dilation);
     RenderOutput whole_erp;
-    rast->forward(model, erp, base, opt, &whole_erp);
+    rast->forward(model, erp, base, whole, &whole_erp);
     const RenderOutput expected = erp_render_to_pinhole(whole_erp, view);
     RenderOutput got;
     render_pinhole_via_erp(*rast, model, view, base, 2.0, opt, &got);

@@ -38,8 +38,10 @@ std::array<int, 4> erp_window_of_view(const Equirectangular& erp, const Pinhole&
 // are the ERP render's.
 RenderOutput erp_render_to_pinhole(const RenderOutput& erp, const Pinhole& view);
 
-// forward() of `model` through via_erp_camera(view, scale) at T_wc with `options` (the
-// caller chooses the ERP's dilation), only in erp_window_of_view, resampled into `view`.
+// forward() of `model` through via_erp_camera(view, scale) at T_wc with `options`, only in
+// erp_window_of_view, resampled into `view`. options.dilation is the filter in the pixels the
+// model was fitted at (GaussianModel::fitted_pixels_per_radian; unknown: the view's), matched
+// to the ERP's finer pixels here (matched_dilation).
 void render_pinhole_via_erp(Rasterizer& rasterizer, const GaussianModel& model, const Pinhole& view, const Pose& T_wc,
                             double scale, const RenderOptions& options, RenderOutput* out);
 
