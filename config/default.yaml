@@ -257,6 +257,10 @@ mapper:
   pose_lr_rotation: 2.0e-4      # Adam rate of the pose correction, radians
   pose_lr_translation: 2.0e-4   # Adam rate of the pose correction, times the scene extent
   pose_warmup_iterations: 100   # pose corrections start after this many mapper iterations
+  optimise_exposure: false      # per-view exposure (a gain per channel, refitted to the map at each iteration on the view; the map's
+                                # colours are the views' mean exposure), for cameras with auto exposure / white balance; held-out frames
+                                # get theirs fitted against the map (README "Per-view exposure"). Off: the logs here have a
+                                # fixed exposure
   max_views: 400                # memory bound: beyond this many views the oldest non-keyframe view is dropped (0 = none)
   max_gaussians: 150000         # Gaussian budget of the node's map (0 = train.densify.max_gaussians)
   seed: 0                       # replay order and splits; same input and seed => same map

@@ -46,9 +46,24 @@ int run_ring(odgs::runtime::Args& a, const std::string& out) {
   return 0;
 }
 
+// --reexpose LOG: an existing log as a camera with auto exposure would have filmed it.
+int run_reexpose(odgs::runtime::Args& a, const std::string& in, const std::string& out) {
+  const double amplitude = a.get_double("exposure", 0.25);
+  const int period = int_option(a, "exposure-period", 40);
+  const bool quiet = a.flag("quiet");
+  a.finish();
+  odgs::synth::reexpose_log(in, out, amplitude, period, [&](int done, int total) {
+    if (!quiet && (done % 50 == 0 || done == total)) std::fprintf(stderr, "synth: image %d/%d\n", done, total);
+  });
+  std::printf("synth: wrote %s re-exposed (gain exp(%g sin(2 pi k / %d + 0.6 c)) per channel c, exposure.txt) to %s\n",
+              in.c_str(), amplitude, period, out.c_str());
+  return 0;
+}
+
 int run_synth(odgs::runtime::Args& a) {
   odgs::synth::SynthOptions o;
   const std::string out = a.require("out");
+  if (a.has("reexpose")) return run_reexpose(a, a.require("reexpose"), out);
   if (a.get("scene", "") == "spheres") return run_ring(a, out);
   o.width = int_option(a, "width", o.width);
   o.num_frames = int_option(a, "frames", o.num_frames);
@@ -101,5 +116,10 @@ ODGS_COMMAND(odgs::runtime::Command{
     "  --points N            points3d.ply: N training-frame pixels back-projected with +-1 cm noise,\n"
     "                        standing in for an SfM cloud (default 10000, 0 = none)\n"
     "  --quiet               no per-frame progress\n"
+    "  --reexpose LOG        instead: copy the 360VO log LOG to --out with every frame's image and its\n"
+    "                        perspective views multiplied per channel c by exp(A sin(2 pi k / P + 0.6 c))\n"
+    "                        (frame id k; a camera's auto exposure and white balance), exposure.txt the gains\n"
+    "  --exposure A          ... amplitude (default 0.25: gains 0.78-1.28)\n"
+    "  --exposure-period P   ... period in frames (default 40)\n"
     "Writes images/NNNNNN.png, depth/NNNNNN.png (16-bit mm ray range), gt.txt (T_wc), persp/, points3d.ply, synth.json.",
     run_synth});

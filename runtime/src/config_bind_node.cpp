@@ -33,6 +33,7 @@ void mapper_fields(V& v, O& o) {
   v("pose_lr_rotation", o.pose_lr_rotation);
   v("pose_lr_translation", o.pose_lr_translation);
   v("pose_warmup_iterations", o.pose_warmup_iterations);
+  v("optimise_exposure", o.optimise_exposure);
   v("max_views", o.max_views);
   v("max_gaussians", o.max_gaussians);
   v("seed", o.seed);

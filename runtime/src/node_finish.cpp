@@ -69,6 +69,7 @@ struct FinalPoses {
   std::vector<splat::View> test;       // held-out frames at their refined poses
   std::vector<const Frame*> test_frames;
   std::vector<Pose> test_frontend;     // the same at the front end's poses
+  std::map<std::int64_t, splat::Exposure> exposure;  // mapper.optimise_exposure: trained and held-out frames'
 };
 
 // Training views at the front end's pose times the photometric correction, held-out frames
@@ -86,19 +87,29 @@ FinalPoses final_poses(MappingNode::Impl& n, const StopToken& stop, bool* interr
       if (f.ground_truth) p.frontend[f.index] = *f.ground_truth;
   }
   p.final_pose = p.frontend;
-  for (std::size_t i = 0; i < n.mapper->num_views(); ++i) p.final_pose[n.mapper->view_state(i).frame_index] = n.mapper->view_pose(i);
+  const bool exposure = n.mapper->options().optimise_exposure;
+  for (std::size_t i = 0; i < n.mapper->num_views(); ++i) {
+    const splat::MapperViewState& s = n.mapper->view_state(i);
+    p.final_pose[s.frame_index] = n.mapper->view_pose(i);
+    if (exposure) p.exposure[s.frame_index] = s.exposure;
+  }
   for (const auto& [frame, index] : n.held_out) {
     const auto it = p.frontend.find(index);
     if (it == p.frontend.end()) continue;  // never posed: counted in the report
     splat::PoseRefineResult pr;
     if (stop.stop_requested()) *interrupted = true;
-    const Pose refined = (n.tracker && !n.mapper->model().empty() && !*interrupted)
-                             ? n.mapper->refine_pose(*frame.camera, splat::bgr8_to_rgb(frame.image), it->second,
-                                                     n.opt.pose_refine, &pr)
-                             : it->second;
+    const std::vector<float> rgb = splat::bgr8_to_rgb(frame.image);
+    splat::Exposure e;  // a held-out frame's exposure is unknown: fitted against the map like its pose
+    Pose refined = it->second;
+    if (n.tracker && !n.mapper->model().empty() && !*interrupted)
+      refined = n.mapper->refine_pose(*frame.camera, rgb, it->second, n.opt.pose_refine, &pr, &e);
+    else if (exposure && !*interrupted)
+      e = n.mapper->fit_exposure_at(*frame.camera, rgb, refined);
     rep->held_out_refined += pr.accepted;
     p.final_pose[index] = refined;
+    if (exposure) p.exposure[index] = e;
     p.test.push_back(splat::view_from_frame(frame, refined));
+    p.test.back().exposure = e;
     p.test_frames.push_back(&frame);
     p.test_frontend.push_back(it->second);
   }
@@ -180,6 +191,7 @@ void evaluate_perspective(MappingNode::Impl& n, FinalPoses& p, double align_scal
       v.name = pv.name;
       v.camera = std::make_shared<Pinhole>(pv.camera);
       v.T_wc = p.final_pose[index_of_name[lf->name]] * rel;
+      if (const auto e = p.exposure.find(index_of_name[lf->name]); e != p.exposure.end()) v.exposure = e->second;
       v.rgb = splat::bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
       persp.push_back(std::move(v));
     }

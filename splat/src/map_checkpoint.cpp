@@ -433,6 +433,33 @@ void decode_view_states(std::string_view data, std::vector<CheckpointView>* view
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last view's state");
 }
 
+std::string encode_exposures(const std::vector<CheckpointView>& views) {
+  ByteWriter w;
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(views.size()));
+  for (const auto& v : views) {
+    const CheckpointExposure& x = *v.exposure;
+    for (const float g : x.exposure.log_gain) w.pod<float>(g);
+    for (const float g : x.fit.log_gain) w.pod<float>(g);
+    w.pod<std::uint8_t>(x.initialised ? 1 : 0);
+  }
+  return std::move(w.str());
+}
+
+void decode_exposures(std::string_view data, std::vector<CheckpointView>* views) {
+  ByteReader r(data, "EXPO section");
+  if (r.pod<std::uint32_t>("view count") != views->size()) throw FormatError("EXPO section: view count differs from the header's");
+  for (auto& v : *views) {
+    CheckpointExposure x;
+    for (float& g : x.exposure.log_gain) g = r.pod<float>("exposure log-gain");
+    for (float& g : x.fit.log_gain) g = r.pod<float>("exposure fit log-gain");
+    const auto initialised = r.pod<std::uint8_t>("exposure initialised");
+    x.initialised = initialised == 1;
+    if (initialised > 1 || !x.exposure.is_finite() || !x.fit.is_finite()) throw FormatError("view " + v.name + ": invalid exposure state");
+    v.exposure = x;
+  }
+  if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last view's exposure");
+}
+
 void write_model(ByteWriter& w, const GaussianModel& m) {
   std::uint64_t bytes = 8 + 4 + 4;
   for (int p = 0; p < kNumParams; ++p) bytes += m.buffer(static_cast<Param>(p)).size() * sizeof(float);
@@ -537,6 +564,13 @@ std::string check_checkpoint(const MapCheckpoint& c) {
   const bool any_state = std::any_of(c.views.begin(), c.views.end(), [](const CheckpointView& v) { return v.state.has_value(); });
   const bool all_state = std::all_of(c.views.begin(), c.views.end(), [](const CheckpointView& v) { return v.state.has_value(); });
   if (any_state && !all_state) return "some views have an optimisation state and some do not";
+  const auto has_exposure = [](const CheckpointView& v) { return v.exposure.has_value(); };
+  const bool any_exposure = std::any_of(c.views.begin(), c.views.end(), has_exposure);
+  if (any_exposure && !std::all_of(c.views.begin(), c.views.end(), has_exposure))
+    return "some views have an exposure and some do not";
+  for (const CheckpointView& v : c.views)
+    if (v.exposure && (!v.exposure->exposure.is_finite() || !v.exposure->fit.is_finite()))
+      return "view " + v.name + ": non-finite exposure";
   if (c.training) {
     const TrainingState& t = *c.training;
     const std::size_t n = c.model.size();
@@ -563,7 +597,9 @@ std::string encode_checkpoint(const MapCheckpoint& c) {
   w.pod<std::uint64_t>(0);  // total size, patched below
   w.pod<std::uint64_t>(0);  // preamble hash, patched below
   const bool view_states = !c.views.empty() && c.views.front().state.has_value();
-  w.pod<std::uint32_t>(static_cast<std::uint32_t>(4 + c.views.size() + (c.training ? 1 : 0) + (view_states ? 1 : 0)));
+  const bool exposures = !c.views.empty() && c.views.front().exposure.has_value();
+  w.pod<std::uint32_t>(static_cast<std::uint32_t>(4 + c.views.size() + (c.training ? 1 : 0) + (view_states ? 1 : 0) +
+                                                  (exposures ? 1 : 0)));
   w.section("HEAD", encode_header(c));
   w.section("META", c.metadata_json);
   write_model(w, c.model);
@@ -571,6 +607,7 @@ std::string encode_checkpoint(const MapCheckpoint& c) {
   w.section("DPTS", encode_depth_points(c.views));
   if (c.training) w.section("TRST", encode_training(*c.training, c.model.size()));
   if (view_states) w.section("VSTA", encode_view_states(c.views));
+  if (exposures) w.section("EXPO", encode_exposures(c.views));
   std::string& out = w.str();
   write_pod<std::uint64_t>(&out, kSizeOffset, out.size() + kChecksumSize);
   write_pod<std::uint64_t>(&out, kPreambleHashOffset, fnv1a64(out.data(), kPreambleHashOffset));
@@ -605,7 +642,7 @@ void check_envelope(const std::string& path, const std::string& d) {
 }
 
 struct Sections {
-  std::vector<std::string_view> head, meta, gaus, images, depth_points, training, view_states;
+  std::vector<std::string_view> head, meta, gaus, images, depth_points, training, view_states, exposures;
 };
 
 Sections split_sections(std::string_view body) {
@@ -623,13 +660,15 @@ Sections split_sections(std::string_view body) {
     else if (tag == "DPTS") s.depth_points.push_back(data);
     else if (tag == "TRST") s.training.push_back(data);
     else if (tag == "VSTA") s.view_states.push_back(data);
+    else if (tag == "EXPO") s.exposures.push_back(data);
     // other tags: sections a later version-1 writer added; skipped on purpose
   }
   if (r.left() != 0) throw FormatError(std::to_string(r.left()) + " bytes after the last section");
   if (s.head.size() != 1 || s.meta.size() != 1 || s.gaus.size() != 1)
     throw FormatError("needs exactly one HEAD, META and GAUS section");
   if (s.depth_points.size() > 1) throw FormatError("more than one DPTS section");
-  if (s.training.size() > 1 || s.view_states.size() > 1) throw FormatError("more than one TRST or VSTA section");
+  if (s.training.size() > 1 || s.view_states.size() > 1 || s.exposures.size() > 1)
+    throw FormatError("more than one TRST, VSTA or EXPO section");
   return s;
 }
 
@@ -648,6 +687,7 @@ MapCheckpoint decode_body(std::string_view body) {
   if (!s.depth_points.empty()) decode_depth_points(s.depth_points[0], &c.views);
   if (!s.training.empty()) c.training = decode_training(s.training[0], c.model.size());
   if (!s.view_states.empty()) decode_view_states(s.view_states[0], &c.views);
+  if (!s.exposures.empty()) decode_exposures(s.exposures[0], &c.views);
   if (std::string e = check_checkpoint(c); !e.empty()) throw FormatError(e);
   return c;
 }

@@ -67,11 +67,12 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
     if (valid_floor_plane(f)) floor_w_ = f;
   }
   if (frame.keyframe && !trainer_.model().empty()) move_gaussians_above_floor();
+  MapperViewState s;
+  if (options_.optimise_exposure && !state_.empty()) s.exposure = state_.back().exposure;  // until fitted
   if (frame.keyframe || trainer_.model().empty()) {
-    ins = insert(frame);
+    ins = insert(frame, &s);
     total_ += ins;
   }
-  MapperViewState s;
   s.frame_index = frame.frame_index;
   s.timestamp = frame.timestamp;
   s.T_frontend = frame.T_wc;
@@ -83,6 +84,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   for (const Eigen::Vector3d& X : frame.points_w)
     if (X.allFinite()) depth_points.push_back((T_cw * X).cast<float>());
   append_view(frame.name, frame.camera, std::move(frame.rgb), std::move(depth_points), s);
+  if (s.exposure_initialised) update_exposure_gauge();
   if (options_.max_views > 0 && state_.size() > options_.max_views) {
     // The oldest non-keyframe view (never view 0: the gauge, nor the one just added).
     for (std::size_t i = 1; i + 1 < state_.size(); ++i)
@@ -91,6 +93,7 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
         update_scene_depth();
         state_.erase(state_.begin() + static_cast<std::ptrdiff_t>(i));
         ++views_removed_;
+        if (options_.optimise_exposure) update_exposure_gauge();
         break;
       }
   }
@@ -116,6 +119,7 @@ void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<con
   v.T_wc = s.T_frontend * s.T_correction;
   v.rgb = std::move(rgb);
   v.frame = static_cast<int>(s.frame_index);
+  v.exposure = s.exposure;
   trainer_.add_view(std::move(v));
   state_.push_back(s);
   update_scene_depth();
@@ -170,8 +174,15 @@ int IncrementalMapper::pick_view() {
 void IncrementalMapper::fit(int vi, float mean_lr, bool accumulate) {
   FitPlan plan{mean_lr, accumulate};
   if (options_.mean_lr_per_range) plan.mean_lr_reference = mean_lr_length();
+  plan.fit_exposure = options_.optimise_exposure;
+  plan.exposure_min_alpha = options_.confident_alpha;
+  if (plan.fit_exposure) plan.exposure_reference = mean_exposure_fit();
   const StepResult r = trainer_.fit_view(vi, plan);
   MapperViewState& s = state_[vi];
+  if (r.exposure_fitted) {
+    s.exposure_fit = r.exposure_fit, s.exposure_initialised = true;
+    update_exposure_gauge();
+  }
   s.last_loss = r.loss;
   s.last_fitted = iterations_;
   ++s.iterations;
@@ -189,6 +200,30 @@ void IncrementalMapper::update_pose(int vi, const std::array<double, 6>& dL_dxi)
   s.adam_m = adam.m, s.adam_v = adam.v, s.adam_t = adam.t;
   s.T_correction = retract_pose(s.T_correction, xi);
   trainer_.set_view_pose(vi, s.T_frontend * s.T_correction);
+}
+
+Exposure IncrementalMapper::mean_exposure_fit() const {
+  double sum[3] = {};
+  int n = 0;
+  for (const MapperViewState& s : state_)
+    if (s.exposure_initialised) {
+      for (int c = 0; c < 3; ++c) sum[c] += s.exposure_fit.log_gain[c];
+      ++n;
+    }
+  Exposure mean;
+  if (n > 0)
+    for (int c = 0; c < 3; ++c) mean.log_gain[c] = static_cast<float>(sum[c] / n);
+  return mean;
+}
+
+void IncrementalMapper::update_exposure_gauge() {
+  const Exposure mean = mean_exposure_fit();
+  for (std::size_t i = 0; i < state_.size(); ++i) {
+    MapperViewState& s = state_[i];
+    if (!s.exposure_initialised) continue;
+    s.exposure = s.exposure_fit.relative_to(mean);
+    trainer_.set_view_exposure(static_cast<int>(i), s.exposure);
+  }
 }
 
 void IncrementalMapper::raise_sh_degree_on_schedule() {
@@ -245,11 +280,29 @@ void IncrementalMapper::refine(int iterations, int done_before, int total) {
 }
 
 Pose IncrementalMapper::refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
-                                    const PoseRefineOptions& options, PoseRefineResult* result) {
+                                    const PoseRefineOptions& options, PoseRefineResult* result, Exposure* exposure) {
   PoseRefineOptions o = options;
   o.length_scale = trainer_.extent();
-  return splat::refine_pose(trainer_.rasterizer(), trainer_.model(), trainer_.options().render, camera, rgb, T_init, o,
-                            result);
+  if (!options_.optimise_exposure || !exposure)
+    return splat::refine_pose(trainer_.rasterizer(), trainer_.model(), trainer_.options().render, camera, rgb, T_init,
+                              o, result);
+  const Exposure before = fit_exposure_at(camera, rgb, T_init);
+  std::vector<float> unexposed(rgb.size());
+  remove_exposure(before, rgb.data(), rgb.size() / 3, unexposed.data());
+  const Pose refined = splat::refine_pose(trainer_.rasterizer(), trainer_.model(), trainer_.options().render, camera,
+                                          unexposed, T_init, o, result);
+  *exposure = fit_exposure_at(camera, rgb, refined);
+  return refined;
+}
+
+Exposure IncrementalMapper::fit_exposure_at(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_wc) {
+  if (trainer_.model().empty()) return {};
+  RenderOutput out;
+  trainer_.rasterizer().forward(trainer_.model(), camera, T_wc, trainer_.options().render, &out);
+  const std::size_t pixels = static_cast<std::size_t>(camera.width()) * camera.height();
+  if (rgb.size() != pixels * 3) throw std::invalid_argument("IncrementalMapper::fit_exposure_at: image size differs from the camera");
+  const auto e = fit_exposure(out.rgb.data(), out.alpha.data(), rgb.data(), pixels, options_.confident_alpha, pixels / 20);
+  return e ? e->relative_to(mean_exposure_fit()) : Exposure{};
 }
 
 void IncrementalMapper::restore(const MapCheckpoint& c) {
@@ -264,6 +317,10 @@ void IncrementalMapper::restore(const MapCheckpoint& c) {
     if (cv.state) {
       s.adam_m = cv.state->pose_adam_m, s.adam_v = cv.state->pose_adam_v, s.adam_t = cv.state->pose_adam_t;
       s.last_loss = cv.state->last_loss, s.last_fitted = cv.state->last_fitted, s.iterations = cv.state->iterations;
+    }
+    if (cv.exposure) {
+      s.exposure = cv.exposure->exposure, s.exposure_fit = cv.exposure->fit;
+      s.exposure_initialised = cv.exposure->initialised;
     }
     append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr),
                 cv.depth_points, s);
@@ -296,6 +353,8 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
     cv.image_bgr = rgb_to_bgr8(views[i].rgb.data(), views[i].width(), views[i].height());
     cv.depth_points = views[i].depth_points;
     cv.state = CheckpointViewState{s.adam_m, s.adam_v, s.adam_t, s.last_loss, s.last_fitted, s.iterations};
+    if (options_.optimise_exposure)
+      cv.exposure = CheckpointExposure{s.exposure, s.exposure_fit, s.exposure_initialised};
     c.views.push_back(std::move(cv));
   }
   c.mapper_iterations = iterations_;

@@ -198,7 +198,7 @@ double pixel_angle(const CameraModel& cam) {
 
 }  // namespace
 
-InsertStats IncrementalMapper::insert(const MapperFrame& f) {
+InsertStats IncrementalMapper::insert(const MapperFrame& f, MapperViewState* s) {
   InsertStats st;
   const CameraModel& cam = *f.camera;
   const int W = cam.width(), H = cam.height();
@@ -208,6 +208,26 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
     RenderOptions ro = trainer_.options().render;
     ro.render_depth = true;
     trainer_.rasterizer().forward(trainer_.model(), cam, f.T_wc, ro, &out);
+  }
+  // With per-view exposures, what the map does not explain and the colours it is given are
+  // judged in the map's radiometry: the keyframe's image with its exposure removed.
+  const std::size_t pixels = static_cast<std::size_t>(W) * H;
+  Exposure e;
+  std::vector<float> unexposed;
+  const float* image = f.rgb.data();
+  if (options_.optimise_exposure) {
+    if (!empty)
+      if (const auto fitted = fit_exposure(out.rgb.data(), out.alpha.data(), f.rgb.data(), pixels,
+                                           options_.confident_alpha, pixels / 20)) {
+        s->exposure_fit = *fitted, s->exposure_initialised = true;
+        s->exposure = fitted->relative_to(mean_exposure_fit());  // the gauge before this view joins it
+      }
+    e = s->exposure;
+    if (!e.identity()) {
+      unexposed.resize(pixels * 3);
+      remove_exposure(e, f.rgb.data(), pixels, unexposed.data());
+      image = unexposed.data();
+    }
   }
   const std::size_t budget = trainer_.options().densify.max_gaussians;
   std::size_t room = options_.max_insert_per_keyframe;
@@ -231,7 +251,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       const int i = std::min(W - 1, static_cast<int>((c + 0.5) * W / cols));
       ++st.candidates;
       const std::size_t p = static_cast<std::size_t>(j) * W + i;
-      const float* target = &f.rgb[p * 3];
+      const float* target = &image[p * 3];
       const float alpha = empty ? 0.0f : out.alpha[p];
       float err = 1.0f;
       if (!empty) err = (std::abs(out.rgb[p * 3] - target[0]) + std::abs(out.rgb[p * 3 + 1] - target[1]) +
@@ -257,14 +277,15 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f) {
       count(d, &st);
     }
   }
-  seed_from_new_points(f, empty ? nullptr : &out, spacing, room, &add, &st);
+  seed_from_new_points(f, image, e, empty ? nullptr : &out, spacing, room, &add, &st);
   if (!add.empty()) trainer_.add_gaussians(add);
   return st;
 }
 
 // New triangulated points where the map is still transparent.
-void IncrementalMapper::seed_from_new_points(const MapperFrame& f, const RenderOutput* map_render, double spacing,
-                                             std::size_t room, GaussianModel* add, InsertStats* st) const {
+void IncrementalMapper::seed_from_new_points(const MapperFrame& f, const float* image, const Exposure& exposure,
+                                             const RenderOutput* map_render, double spacing, std::size_t room,
+                                             GaussianModel* add, InsertStats* st) const {
   const CameraModel& cam = *f.camera;
   const Eigen::Matrix3d R_wc = f.T_wc.rotation();
   for (std::size_t k = 0; k < f.points_w.size() && k < f.points_new.size(); ++k) {
@@ -279,7 +300,10 @@ void IncrementalMapper::seed_from_new_points(const MapperFrame& f, const RenderO
       ++st->budget_limited;
       continue;
     }
-    const float* c = f.points_rgb.size() > k ? f.points_rgb[k].data() : &f.rgb[p * 3];
+    // The point's colour (from the keyframe's image, like `image`) in the map's radiometry.
+    float c[3];
+    if (f.points_rgb.size() > k) remove_exposure(exposure, f.points_rgb[k].data(), 1, c);
+    else std::copy(&image[p * 3], &image[p * 3] + 3, c);
     append_gaussian(add, f.points_w[k], options_.insert_size_factor * spacing * r * 0.5, c, options_.insert_opacity);
     ++st->from_new_points;
   }

@@ -302,12 +302,25 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   timings_.render += seconds_since(t0);
 
   t0 = Clock::now();
-  dL_drgb_.resize(static_cast<std::size_t>(W) * H * 3);
+  const std::size_t pixels = static_cast<std::size_t>(W) * H;
+  if (plan.fit_exposure) {
+    const auto e = fit_exposure(render_.rgb.data(), render_.alpha.data(), view.rgb.data(), pixels,
+                                plan.exposure_min_alpha, pixels / 20);
+    if (e) views_[vi].exposure = e->relative_to(plan.exposure_reference), r.exposure_fitted = true, r.exposure_fit = *e;
+  }
+  const bool exposed = !view.exposure.identity();
+  if (exposed) {
+    exposed_rgb_.resize(pixels * 3);
+    apply_exposure(view.exposure, render_.rgb.data(), pixels, exposed_rgb_.data());
+  }
+  const float* predicted = exposed ? exposed_rgb_.data() : render_.rgb.data();
+  dL_drgb_.resize(pixels * 3);
   const std::vector<float>* w = view_weights_[vi];
-  const LossValue lv = photometric_loss(render_.rgb.data(), view.rgb.data(), W, H, w ? w->data() : nullptr,
-                                        options_.loss, dL_drgb_.data());
+  const LossValue lv = photometric_loss(predicted, view.rgb.data(), W, H, w ? w->data() : nullptr, options_.loss,
+                                        dL_drgb_.data());
   r.loss = lv.loss;
-  r.psnr = psnr(render_.rgb.data(), view.rgb.data(), W, H);
+  r.psnr = psnr(predicted, view.rgb.data(), W, H);
+  if (exposed) exposure_backward(view.exposure, pixels, dL_drgb_.data());
   ImageGradients ig;
   ig.dL_drgb = dL_drgb_.data();
   if (depth_term || distortion_term) add_range_terms(view, depth_term, distortion_term, layer_depth, &r, &ig);
@@ -332,7 +345,7 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   if (plan.accumulate_stats) {
     const std::vector<std::uint8_t>* radius_counts = nullptr;
     if (options_.densify.screen_error_ratio > 0.0f && options_.densify.max_screen_radius > 0.0f) {
-      error_table_.build(render_.rgb.data(), view.rgb.data(), W, H);
+      error_table_.build(predicted, view.rgb.data(), W, H);
       radius_counts_ = screen_radius_counts(render_, error_table_, model_, *view.camera, view.T_wc,
                                             options_.densify.screen_error_ratio, screen_radius_for_budget());
       radius_counts = &radius_counts_;
@@ -363,6 +376,14 @@ void Trainer::set_view_pose(int vi, const Pose& T_wc) {
   if (!T_wc.is_finite()) throw std::invalid_argument("Trainer::set_view_pose: non-finite pose for view " + views_[vi].name);
   up_sum_ += views_[vi].T_wc.rotation().col(1) - T_wc.rotation().col(1);
   views_[vi].T_wc = T_wc;
+}
+
+void Trainer::set_view_exposure(int vi, const Exposure& exposure) {
+  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size())
+    throw std::out_of_range("Trainer::set_view_exposure: bad view index");
+  if (!exposure.is_finite())
+    throw std::invalid_argument("Trainer::set_view_exposure: non-finite exposure for view " + views_[vi].name);
+  views_[vi].exposure = exposure;
 }
 
 void Trainer::set_view_depth_points(int vi, std::vector<Eigen::Vector3f> points_c) {
@@ -599,7 +620,8 @@ EvalResult Trainer::evaluate(const std::vector<View>& views, CameraMode mode, in
   plain.ssim_lambda = options_.loss.ssim_lambda;
   const ResidentModelScope resident(*raster_, model_);  // the model does not change while it is evaluated
   for (const View& v : views) {
-    const std::vector<float> rgb = render_view(v, mode, face_size);
+    std::vector<float> rgb = render_view(v, mode, face_size);
+    if (!v.exposure.identity()) apply_exposure(v.exposure, rgb.data(), rgb.size() / 3, rgb.data());
     ViewMetrics m;
     m.name = v.name;
     m.psnr = psnr(rgb.data(), v.rgb.data(), v.width(), v.height());

@@ -147,6 +147,38 @@ TEST(MappingNode, DeterministicEndToEndOnAGeneratedLog) {
   EXPECT_EQ(c.model.size(), r["map"]["gaussians"].get<std::size_t>());
 }
 
+// A camera with auto exposure (the roam log re-exposed: gains 0.74-1.35, a colour cast
+// wandering with them): per-view exposures give one map in one radiometry, and the held-out
+// frames and their perspective views are scored at the exposure fitted against the map.
+TEST(MappingNode, PerViewExposureMapsACameraWithAutoExposure) {
+  const std::string plain = log_dir("roam", "roam", 40);
+  const fs::path log = out_dir("reexposed_log");
+  synth::reexpose_log(plain, log.string(), 0.3, 16);
+  const fs::path on = out_dir("exposure_on"), off = out_dir("exposure_off");
+  splat::MapperOptions m;
+  m.optimise_exposure = true;
+  ASSERT_EQ(run_node(log.string(), node_options(on), m).exit_code, 0);
+  ASSERT_EQ(run_node(log.string(), node_options(off)).exit_code, 0);
+  const Json a = read_json(on / "report.json"), b = read_json(off / "report.json");
+  EXPECT_TRUE(a["exposure"]["optimised"].get<bool>());
+  EXPECT_FALSE(b["exposure"]["optimised"].get<bool>());
+  // The views' gains relative to their mean span what the camera did (0.74-1.35), and the
+  // map's colours are their mean exposure (the fits against it average to 1).
+  EXPECT_LT(a["exposure"]["gain_range"][0].get<double>(), 0.85);
+  EXPECT_GT(a["exposure"]["gain_range"][1].get<double>(), 1.15);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(a["exposure"]["mean_fit_gain"][c].get<double>(), 1.0, 0.05) << c;
+  const double held_on = a["held_out"]["psnr"].get<double>(), held_off = b["held_out"]["psnr"].get<double>();
+  const double persp_on = a["perspective"]["psnr"].get<double>(), persp_off = b["perspective"]["psnr"].get<double>();
+  // Measured 17.19 / 15.70 dB held-out, 15.18 / 14.33 dB perspective (on / off).
+  EXPECT_GT(held_on, held_off + 1.0);
+  EXPECT_GT(persp_on, persp_off + 0.5);
+  // The checkpoint holds the exposures.
+  const splat::MapCheckpoint c = splat::load_checkpoint((on / "checkpoint.odgs").string());
+  ASSERT_FALSE(c.views.empty());
+  EXPECT_TRUE(c.views.back().exposure.has_value());
+  EXPECT_FALSE(splat::load_checkpoint((off / "checkpoint.odgs").string()).views.back().exposure.has_value());
+}
+
 // A source faster than mapping: frames of a closed circle, replayed in a loop as fast as
 // they can be read, in real-time mode (tracking never waits for mapping).
 class LoopingSource final : public FrameSource {

@@ -14,53 +14,16 @@
 #include "odgs/splat/mapper.h"
 #include "odgs/splat/metrics.h"
 #include "odgs/synth/synth.h"
+#include "mapper_room.h"
 
 namespace odgs::splat {
 namespace {
 
 constexpr int kW = 128;
 
-struct Scene {
-  std::unique_ptr<synth::Scene> scene;
-  std::vector<Pose> poses;
-  std::vector<Eigen::Vector3d> points;
-  std::vector<Eigen::Vector3f> colours;
-};
+const testing::MapperRoom& room() { return testing::mapper_room(kW, 12); }
 
-const Scene& room() {
-  static const Scene s = [] {
-    synth::SynthOptions o;
-    o.width = kW;
-    o.num_frames = 12;
-    o.trajectory = "roam";
-    Scene r;
-    r.scene = synth::make_scene(o);
-    r.poses = synth::make_trajectory(o, *r.scene);
-    r.scene->sample_surface(1500, 3, &r.points, &r.colours);
-    return r;
-  }();
-  return s;
-}
-
-MapperFrame frame_at(int k, bool keyframe) {
-  const Scene& s = room();
-  cv::Mat bgr;
-  synth::render_erp(*s.scene, s.poses[k], kW, 1, 2, &bgr, nullptr);
-  MapperFrame f;
-  f.name = std::to_string(k) + ".png";
-  f.frame_index = k;
-  f.timestamp = 0.1 * k;
-  f.camera = std::make_shared<Equirectangular>(kW, kW / 2);
-  f.rgb = bgr8_to_rgb(bgr);
-  f.T_wc = s.poses[k];
-  f.keyframe = keyframe;
-  if (keyframe) {
-    f.points_w = s.points;
-    f.points_rgb = s.colours;
-    f.points_new.assign(s.points.size(), 0);
-  }
-  return f;
-}
+MapperFrame frame_at(int k, bool keyframe) { return testing::mapper_room_frame(room(), kW, k, keyframe); }
 
 TrainerOptions trainer_options() {
   TrainerOptions o;

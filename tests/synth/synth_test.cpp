@@ -219,6 +219,43 @@ TEST(SynthLog, CustomPosesAndNoDepth) {
   EXPECT_LT(rotation_angle(log.frames[2].T_wc->q, poses[2].q), 1e-8);
 }
 
+TEST(SynthLog, ReexposedLogMultipliesEachFramesImagesByItsGains) {
+  TempDir in, out_parent;
+  write_synth_log(in.str(), tiny(0));
+  const std::string out = out_parent.str("reexposed");
+  reexpose_log(in.str(), out, 0.3, 4);
+  const Log360 a = read_log(in.str()), b = read_log(out);
+  ASSERT_EQ(a.frames.size(), b.frames.size());
+  ASSERT_EQ(a.views.size(), b.views.size());
+  EXPECT_TRUE(fs::exists(fs::path(out) / "gt.txt"));
+  EXPECT_TRUE(fs::exists(fs::path(out) / "depth"));
+  // Frame k and its perspective views: channel c times exp(0.3 sin(2 pi k / 4 + 0.6 c)), rounded, clipped.
+  std::ifstream table(fs::path(out) / "exposure.txt");
+  std::string header;
+  std::getline(table, header);
+  for (std::size_t i = 0; i < a.frames.size(); ++i) {
+    std::int64_t id = -1;
+    float g[3];
+    table >> id >> g[0] >> g[1] >> g[2];
+    ASSERT_EQ(id, a.frames[i].frame_id);
+    const std::array<float, 3> expect = exposure_gain(id, 0.3, 4);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(g[c], expect[c], 1e-4);
+    const cv::Mat x = read_image_checked(a.frames[i].image_path, 64, 32), y = read_image_checked(b.frames[i].image_path, 64, 32);
+    for (int p = 0; p < 64 * 32; p += 13)
+      for (int c = 0; c < 3; ++c)  // BGR
+        EXPECT_EQ(y.at<cv::Vec3b>(p / 64, p % 64)[c],
+                  cv::saturate_cast<uchar>(std::lround(x.at<cv::Vec3b>(p / 64, p % 64)[c] * expect[2 - c])));
+  }
+  const cv::Mat v0 = read_image_checked(a.views[0].image_path, 16, 16), w0 = read_image_checked(b.views[0].image_path, 16, 16);
+  const std::array<float, 3> g0 = exposure_gain(a.views[0].frame_id, 0.3, 4);
+  EXPECT_EQ(w0.at<cv::Vec3b>(8, 8)[0], cv::saturate_cast<uchar>(std::lround(v0.at<cv::Vec3b>(8, 8)[0] * g0[2])));
+  // Amplitude 0 is the identity; bad arguments and a non-empty output are refused.
+  EXPECT_EQ(exposure_gain(7, 0.0, 4), (std::array<float, 3>{1, 1, 1}));
+  EXPECT_THROW(reexpose_log(in.str(), out, 0.3, 4), InputError);
+  EXPECT_THROW(reexpose_log(in.str(), out_parent.str("x"), -1, 4), InputError);
+  EXPECT_THROW(reexpose_log(in.str(), out_parent.str("y"), 0.3, 1), InputError);
+}
+
 // Range of a ray from inside the room to the enclosure planes (ignoring boxes).
 double room_range(const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
   const Eigen::Vector3d lo(0, 0, 0), hi(8, 6, 3);

@@ -12,6 +12,7 @@
 #include "odgs/capture/camera_model.h"
 #include "odgs/capture/frame.h"
 #include "odgs/capture/pose.h"
+#include "odgs/splat/exposure.h"
 
 namespace odgs::splat {
 
@@ -45,6 +46,9 @@ struct View {
   // Sparse range samples in this view's camera frame (the front end's points a keyframe
   // observes; empty for most views): the depth term of the loss (LossOptions::depth_weight).
   std::vector<Eigen::Vector3f> depth_points;
+  // The view's camera response (exposure.h): its image = exposure(render of the map). The
+  // trainer fits and evaluates through it; identity unless a mapper estimates it.
+  Exposure exposure;
   int width() const { return camera->width(); }
   int height() const { return camera->height(); }
   bool is_erp() const { return camera->type() == CameraType::kEquirectangular; }

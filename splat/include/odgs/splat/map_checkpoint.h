@@ -27,6 +27,10 @@
 //                        trainer's and the mapper's std::mt19937_64 state as operator<< writes it
 //                "VSTA"  optional: u32 view count, then per view f64 pose Adam m[6] v[6],
 //                        i32 t, f64 last_loss, i64 last_fitted, i32 iterations
+//                "EXPO"  optional (absent: every view's exposure is the identity): u32 view
+//                        count, then per view f32 log_gain[3] (the exposure used), f32
+//                        log_gain[3] (its fit against the map), u8 fitted
+//                        (MapperOptions::optimise_exposure)
 //   last 8 bytes  u64   FNV-1a 64 of every byte before it
 // Readers skip sections with unknown tags, so a version-1 writer may add sections later.
 #include <opencv2/core.hpp>
@@ -38,6 +42,7 @@
 
 #include "odgs/capture/pose.h"
 #include "odgs/splat/densify.h"
+#include "odgs/splat/exposure.h"
 #include "odgs/splat/gaussian_model.h"
 
 namespace odgs::splat {
@@ -49,6 +54,13 @@ struct CheckpointViewState {
   double last_loss = 1.0;
   long long last_fitted = -1;
   int iterations = 0;
+};
+
+// A view's exposure (MapperOptions::optimise_exposure).
+struct CheckpointExposure {
+  Exposure exposure;         // the view's exposure (its fit relative to the views' mean fit)
+  Exposure fit;              // its latest fit against the map
+  bool initialised = false;  // fitted against the map yet
 };
 
 // The optimiser's state, so that a resumed run continues where the checkpoint was taken
@@ -73,6 +85,7 @@ struct CheckpointView {
   cv::Mat image_bgr;               // CV_8UC3 width x height, or empty; stored as PNG (lossless)
   std::vector<Eigen::Vector3f> depth_points;  // camera-frame range samples (View::depth_points)
   std::optional<CheckpointViewState> state;   // absent in older files
+  std::optional<CheckpointExposure> exposure; // absent: the identity (all views have one or none)
 };
 
 struct MapCheckpoint {

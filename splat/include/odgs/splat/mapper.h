@@ -96,6 +96,18 @@ struct MapperOptions {
   float pose_lr_rotation = 2e-4f;     // Adam rate, radians
   float pose_lr_translation = 2e-4f;  // Adam rate, times the extent
   int pose_warmup_iterations = 100;   // mapper iterations before pose corrections start
+  // Per-view exposure (exposure.h): every view gets its own gain per channel, for cameras
+  // whose auto exposure / white balance changes from frame to frame. Alternating with the
+  // Gaussians' step: at every iteration on a view its gains are refitted to the map's render
+  // there (fit_exposure where alpha >= confident_alpha: closed form; a gradient step lets the
+  // map's own error leak into them, SSIM rewarding the contrast a blurred map lacks), then
+  // the map steps through them. Gauge: a view's gain is its fit over the geometric mean of
+  // every view's latest fit, so the map's colours are the views' mean exposure. A gauge that
+  // only fixes one view leaves a common scale of the map and the other views' gains free
+  // (each refit follows the map), and on oa-roam-A the map drifted 20 % brighter than its
+  // frames at a fixed exposure. A keyframe's gains are fitted at insertion, so insertion
+  // compares and colours in the map's radiometry.
+  bool optimise_exposure = false;
   // Memory bound of a long run: beyond this many views the oldest non-keyframe view goes
   // (keyframes stay; 0 = unbounded).
   std::size_t max_views = 400;
@@ -151,6 +163,12 @@ struct MapperViewState {
   int iterations = 0;
   std::array<double, 6> adam_m{}, adam_v{};
   int adam_t = 0;
+  // MapperOptions::optimise_exposure: the view's exposure (its fit relative to the views'
+  // mean fit; before its first fit the view before it's), its latest fit against the map, and
+  // whether it has one.
+  Exposure exposure;
+  Exposure exposure_fit;
+  bool exposure_initialised = false;
 };
 
 class IncrementalMapper {
@@ -167,9 +185,18 @@ class IncrementalMapper {
   void optimise(int iterations);
   // Final refinement: `iterations` steps with the position rate decayed to train.lr.mean_final.
   void refine(int iterations, int done_before, int total);
-  // Refines a pose (not a training view: held-out or dropped frames) against the map.
+  // Refines a pose (not a training view: held-out or dropped frames) against the map. With
+  // MapperOptions::optimise_exposure and `exposure` given, the frame's exposure is fitted at
+  // T_init and removed from the image for the refinement, then fitted again at the refined
+  // pose into *exposure.
   Pose refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
-                   const PoseRefineOptions& options, PoseRefineResult* result = nullptr);
+                   const PoseRefineOptions& options, PoseRefineResult* result = nullptr, Exposure* exposure = nullptr);
+  // The exposure of an image against the map rendered at T_wc (fit_exposure over the pixels
+  // where the map reaches confident_alpha), relative to the views' mean fit as the training
+  // views' are; the identity when it cannot be told.
+  Exposure fit_exposure_at(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_wc);
+  // The geometric mean of the views' latest exposure fits (the gauge; identity before any).
+  Exposure mean_exposure_fit() const;
   // Restores a checkpointed state: model, views with their poses and optimisation state,
   // iteration count, and (when the file has it: MapCheckpoint::training) Adam's moments, the
   // densification statistics and the rngs, so a resumed run continues as the original would.
@@ -206,9 +233,12 @@ class IncrementalMapper {
   const MapperOptions& options() const { return options_; }
 
  private:
-  InsertStats insert(const MapperFrame& frame);
-  void seed_from_new_points(const MapperFrame& f, const RenderOutput* map_render, double spacing, std::size_t room,
-                            GaussianModel* add, InsertStats* st) const;
+  // `s`: the keyframe's state; with MapperOptions::optimise_exposure its exposure is fitted
+  // against the map's render there (when it can be told), else its prior is used.
+  InsertStats insert(const MapperFrame& frame, MapperViewState* s);
+  void seed_from_new_points(const MapperFrame& f, const float* image, const Exposure& exposure,
+                            const RenderOutput* map_render, double spacing, std::size_t room, GaussianModel* add,
+                            InsertStats* st) const;
   // A training view and its state; the view's pose is s.T_frontend * s.T_correction.
   void append_view(const std::string& name, std::shared_ptr<const CameraModel> camera, std::vector<float> rgb,
                    std::vector<Eigen::Vector3f> depth_points, const MapperViewState& s);
@@ -216,6 +246,9 @@ class IncrementalMapper {
   int pick_view();
   void fit(int view, float mean_lr, bool accumulate);
   void update_pose(int view, const std::array<double, 6>& dL_dxi);
+  // After view i's fit changed (or a view came or went): every fitted view's exposure is its
+  // fit relative to the new mean.
+  void update_exposure_gauge();
   void housekeeping();
   float mapping_mean_lr() const;
   void update_scene_depth() { scene_depth_ = scene_depth(trainer_.views()); }

@@ -121,6 +121,10 @@ struct StepResult {
   double distortion_loss = 0.0, distortion_rel_var = 0.0;
   std::size_t depth_samples = 0;
   std::size_t depth_hidden = 0;  // samples skipped behind the rendered surface (loss.depth_hidden_margin)
+  // FitPlan::fit_exposure: whether the fit succeeded this step (the view's exposure is then
+  // exposure_fit relative to FitPlan::exposure_reference), and the fit itself.
+  bool exposure_fitted = false;
+  Exposure exposure_fit;
 };
 
 // What one fit_view() call does besides render / loss / backward / Adam.
@@ -132,6 +136,12 @@ struct FitPlan {
   // 5x slower on screen and in relative range than one at 1 (360-degree logs see walls far
   // beyond the camera spread). Nearer ones keep the rate as it is. 0 = one rate for all.
   float mean_lr_reference = 0.0f;
+  // Before the loss, set the view's exposure to the fit of its image against this render
+  // where alpha >= exposure_min_alpha (fit_exposure; kept when it fails) relative to
+  // exposure_reference (the caller's gauge: a mapper's views' mean fit).
+  bool fit_exposure = false;
+  float exposure_min_alpha = 0.95f;
+  Exposure exposure_reference;
 };
 
 struct ViewMetrics {
@@ -219,6 +229,8 @@ class Trainer {
   void remove_view(int view_index);
   // Moves a training view (pose updates of the front end, photometric refinement).
   void set_view_pose(int view_index, const Pose& T_wc);
+  // Sets a training view's exposure (View::exposure; throws std::invalid_argument when not finite).
+  void set_view_exposure(int view_index, const Exposure& exposure);
   // Replaces a training view's range samples (View::depth_points, camera frame).
   void set_view_depth_points(int view_index, std::vector<Eigen::Vector3f> points_c);
   // Gives every training view the points of a world-frame cloud it sees as range samples
@@ -310,6 +322,7 @@ class Trainer {
   PixelErrorTable error_table_;               // the screen-size rule's error gate (densify.screen_error_ratio)
   std::vector<std::uint8_t> radius_counts_;
   RenderOutput render_;
+  std::vector<float> exposed_rgb_;  // the render through the view's exposure (scratch)
   std::vector<float> dL_drgb_, dL_ddepth_, dL_dalpha_, dL_ddepth_sq_;
   std::vector<float> mean_lr_scale_;  // per-Gaussian position-rate factor (scratch)
   std::vector<int> order_;

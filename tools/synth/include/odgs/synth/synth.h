@@ -4,6 +4,7 @@
 // 360VO-style log. Used by the tests (tiny sizes) and as the bundled default data set.
 #include <opencv2/core.hpp>
 #include <cstdint>
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -97,6 +98,19 @@ using Progress = std::function<void(int done, int total)>;
 // (and poses) => byte-identical files.
 void write_synth_log(const std::string& dir, const SynthOptions& options, const std::vector<Pose>& poses = {},
                      const Progress& progress = {});
+
+// A camera's auto exposure and white balance, for logs that need them: frame k's gain per
+// channel, exp(amplitude x sin(2 pi k / period + phase_c)), phases 0, 0.6, 1.2 rad (the
+// overall gain and a colour cast both wander; amplitude 0 = gain 1).
+std::array<float, 3> exposure_gain(std::int64_t frame, double amplitude, int period);
+
+// Copies the 360VO log `in` to `out` (new or empty) with every frame's image and its
+// perspective views multiplied by exposure_gain(frame id, amplitude, period) (8-bit,
+// rounded and clipped like a sensor) and writes out/exposure.txt ("frame_id gain_r gain_g
+// gain_b" per frame). Everything else is copied as it is. Throws InputError naming the
+// file for a bad log, a non-empty `out`, amplitude outside [0, 2] or period < 2.
+void reexpose_log(const std::string& in, const std::string& out, double amplitude, int period,
+                  const Progress& progress = {});
 
 // The peer-comparison scene: five checker-textured spheres on a checkerboard ground plane
 // (z = 0, z up) under a sky gradient, re-creating the scene OpenSplat's CPU figures were
