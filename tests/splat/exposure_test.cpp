@@ -274,6 +274,41 @@ TEST(IncrementalMapperExposure, RecoversEachViewsGainAndFitsTheMapInOneRadiometr
   EXPECT_TRUE(untouched.identity());
 }
 
+// Mean colour of the Gaussians from index `from` on (their SH DC).
+Eigen::Vector3d mean_colour(const GaussianModel& m, std::size_t from) {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (std::size_t i = from; i < m.size(); ++i)
+    for (int c = 0; c < 3; ++c) sum[c] += sh_dc_to_rgb(m.sh[i * kShFloats + c]);
+  return sum / static_cast<double>(std::max<std::size_t>(1, m.size() - from));
+}
+
+TEST(IncrementalMapperExposure, InsertionComparesAndColoursInTheMapsRadiometry) {
+  // The same keyframe inserted into the same map, filmed at gain 1 and at gain 0.6: its
+  // exposure is fitted against the map first, so the same samples are unexplained and the new
+  // Gaussians get the same colours (not 0.6 of them).
+  InsertStats ins[2];
+  Eigen::Vector3d colour[2];
+  for (int run = 0; run < 2; ++run) {
+    IncrementalMapper m(mapper_options(true), trainer_options(), make_rasterizer("cpu"));
+    m.add_frame(exposed_frame(0, true, true));
+    m.optimise(100);
+    const std::size_t before = m.model().size();
+    MapperFrame k = exposed_frame(4, true, true);
+    if (run == 1) {
+      const Exposure dark = exposure_of(0.6f, 0.6f, 0.6f);
+      apply_exposure(dark, k.rgb.data(), k.rgb.size() / 3, k.rgb.data());
+      for (Eigen::Vector3f& c : k.points_rgb) apply_exposure(dark, c.data(), 1, c.data());
+    }
+    ins[run] = m.add_frame(k);
+    colour[run] = mean_colour(m.model(), before);
+    if (run == 1)  // measured 0.57: a map fitted to frame 0 only, seen from frame 4
+      EXPECT_NEAR(m.view_state(1).exposure_fit.gain()[0] / m.view_state(0).exposure_fit.gain()[0], 0.6, 0.06);
+  }
+  ASSERT_GT(ins[0].added(), 20u);
+  EXPECT_NEAR(static_cast<double>(ins[1].unexplained), static_cast<double>(ins[0].unexplained), 0.1 * ins[0].unexplained);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(colour[1][c] / colour[0][c], 1.0, 0.05) << c;
+}
+
 TEST(IncrementalMapperExposure, ExposuresSurviveTheCheckpointFile) {
   auto m = std::make_unique<IncrementalMapper>(mapper_options(true), trainer_options(), make_rasterizer("cpu"));
   for (int k = 0; k < 4; ++k) {
