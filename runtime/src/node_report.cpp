@@ -271,6 +271,9 @@ void write_report(const NodeReport& rep, const std::filesystem::path& out, bool 
          << fmt(100 * d.all.p90) << " % (" << fmt(100 * d.below_30.median) << " %), " << fmt(100 * d.all.median_signed)
          << " % |\n";
     }
+  if (j["exposure"]["optimised"].get<bool>() && !j["exposure"]["gain_range"].is_null())
+    md << "| per-view exposure: gains (relative to the views' mean) | " << fmt(j["exposure"]["gain_range"][0].get<double>(), 3)
+       << " - " << fmt(j["exposure"]["gain_range"][1].get<double>(), 3) << " |\n";
   md << "| scale | " << j["scale"]["note"].get<std::string>() << " |\n";
   md << "| online wall time / FPS | " << fmt(j["stages"]["online_wall_s"].get<double>(), 1) << " s / "
      << fmt(j["stages"]["online_fps"].get<double>(), 1) << " |\n";

@@ -164,6 +164,13 @@ void checkpoint_seeds() {
   c.views[0].state = splat::CheckpointViewState{};
   const fs::path pt = root / "checkpoint" / "with_training_state.odgs";
   splat::save_checkpoint(pt.string(), c);
+  // With per-view exposures (EXPO, mapper.optimise_exposure).
+  splat::CheckpointExposure x;
+  x.exposure.log_gain = {0.1f, -0.2f, 0.05f};
+  x.fit.log_gain = {0.15f, -0.1f, 0.0f};
+  x.initialised = true;
+  c.views[0].exposure = x;
+  splat::save_checkpoint((root / "checkpoint" / "with_exposure.odgs").string(), c);
 }
 
 // The render service's request bodies: both spellings, every output, and the refusals.

@@ -172,6 +172,8 @@ TEST(MappingNode, PerViewExposureMapsACameraWithAutoExposure) {
   // Measured 17.19 / 15.70 dB held-out, 15.18 / 14.33 dB perspective (on / off).
   EXPECT_GT(held_on, held_off + 1.0);
   EXPECT_GT(persp_on, persp_off + 0.5);
+  EXPECT_NE(file_bytes(on / "report.md").find("per-view exposure"), std::string::npos);
+  EXPECT_EQ(file_bytes(off / "report.md").find("per-view exposure"), std::string::npos);
   // The checkpoint holds the exposures.
   const splat::MapCheckpoint c = splat::load_checkpoint((on / "checkpoint.odgs").string());
   ASSERT_FALSE(c.views.empty());
