@@ -6,10 +6,10 @@
 // time, sensor gain and white balance are multiplicative, and stay so through a power-law
 // tone curve ((k x)^g = k^g x^g); an affine offset per view (NeRF-W, Photo-SLAM) is left out
 // on purpose: with a map still being fitted, gain and offset trade against each other to
-// fake the contrast the map lacks (measured: every view of a fixed-exposure room drifted to
-// gain 1.07 / offset -0.03 in tests/splat/exposure_test.cpp's room). The gain is
-// parameterised by its logarithm: positive, and Adam's step is relative. Identity = the
-// map's own colours.
+// fake the contrast the map lacks (measured with a first version that had one, on the room of
+// tests/splat/exposure_test.cpp filmed at one exposure: every view drifted to gain 1.07,
+// offset -0.03). The gain is held as its logarithm: positive, and a mapper's gauge is a mean
+// of logs (the geometric mean gain). Identity = the map's own colours.
 #include <array>
 #include <cstddef>
 #include <optional>
@@ -36,10 +36,10 @@ void exposure_backward(const Exposure& e, std::size_t pixels, float* dL_drgb);
 // The gain that maps `render` onto `target`, per channel, as the ratio of their means over
 // the pixels where the map is opaque (alpha >= min_alpha: elsewhere the render shows the
 // background, not the scene) and the target is not clipped (no channel at 254 / 255 or
-// more). A ratio of means is not biased by zero-mean error of a map
-// still being fitted; a least-squares slope would be attenuated toward 0 by it (regression
-// dilution). std::nullopt when fewer than min_pixels qualify or a channel of the render is
-// black there: the caller keeps its prior.
+// more). A ratio of means is not biased by zero-mean error of a map still being fitted; a
+// least-squares slope would be attenuated toward 0 by it (regression dilution).
+// std::nullopt when fewer than min_pixels qualify or a channel of the render is black there:
+// the caller keeps its prior.
 std::optional<Exposure> fit_exposure(const float* render, const float* alpha, const float* target, std::size_t pixels,
                                      float min_alpha, std::size_t min_pixels);
 

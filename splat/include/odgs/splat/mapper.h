@@ -246,7 +246,7 @@ class IncrementalMapper {
   int pick_view();
   void fit(int view, float mean_lr, bool accumulate);
   void update_pose(int view, const std::array<double, 6>& dL_dxi);
-  // After view i's fit changed (or a view came or went): every fitted view's exposure is its
+  // After a view's fit changed (or a view came or went): every fitted view's exposure is its
   // fit relative to the new mean.
   void update_exposure_gauge();
   void housekeeping();
