@@ -330,6 +330,16 @@ TEST(IncrementalMapperExposure, ExposuresSurviveTheCheckpointFile) {
     EXPECT_EQ(a.exposure_initialised, b.exposure_initialised);
     EXPECT_EQ(resumed.trainer().views()[i].exposure.log_gain, a.exposure.log_gain);  // the trainer renders through it
   }
+  // ... so a resumed run continues exactly as the uninterrupted one, exposures included.
+  m->add_frame(exposed_frame(4, true));
+  m->optimise(20);
+  resumed.add_frame(exposed_frame(4, true));
+  resumed.optimise(20);
+  ASSERT_EQ(resumed.model().size(), m->model().size());
+  EXPECT_EQ(resumed.model().mean, m->model().mean);
+  EXPECT_EQ(resumed.model().sh, m->model().sh);
+  for (std::size_t i = 0; i < m->num_views(); ++i)
+    EXPECT_EQ(resumed.view_state(i).exposure.log_gain, m->view_state(i).exposure.log_gain) << i;
   // A checkpoint of a mapper without exposures has no EXPO section; a non-finite one is refused.
   MapCheckpoint c = m->checkpoint();
   c.views[1].exposure->exposure.log_gain[0] = std::nanf("");
