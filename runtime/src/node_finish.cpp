@@ -98,13 +98,13 @@ FinalPoses final_poses(MappingNode::Impl& n, const StopToken& stop, bool* interr
     if (it == p.frontend.end()) continue;  // never posed: counted in the report
     splat::PoseRefineResult pr;
     if (stop.stop_requested()) *interrupted = true;
-    const std::vector<float> rgb = splat::bgr8_to_rgb(frame.image);
     splat::Exposure e;  // a held-out frame's exposure is unknown: fitted against the map like its pose
     Pose refined = it->second;
     if (n.tracker && !n.mapper->model().empty() && !*interrupted)
-      refined = n.mapper->refine_pose(*frame.camera, rgb, it->second, n.opt.pose_refine, &pr, &e);
+      refined = n.mapper->refine_pose(*frame.camera, splat::bgr8_to_rgb(frame.image), it->second, n.opt.pose_refine,
+                                      &pr, &e);
     else if (exposure && !*interrupted)
-      e = n.mapper->fit_exposure_at(*frame.camera, rgb, refined);
+      e = n.mapper->fit_exposure_at(*frame.camera, splat::bgr8_to_rgb(frame.image), refined);
     rep->held_out_refined += pr.accepted;
     p.final_pose[index] = refined;
     if (exposure) p.exposure[index] = e;

@@ -301,7 +301,8 @@ Exposure IncrementalMapper::fit_exposure_at(const CameraModel& camera, const std
   trainer_.rasterizer().forward(trainer_.model(), camera, T_wc, trainer_.options().render, &out);
   const std::size_t pixels = static_cast<std::size_t>(camera.width()) * camera.height();
   if (rgb.size() != pixels * 3) throw std::invalid_argument("IncrementalMapper::fit_exposure_at: image size differs from the camera");
-  const auto e = fit_exposure(out.rgb.data(), out.alpha.data(), rgb.data(), pixels, options_.confident_alpha, pixels / 20);
+  const auto e = fit_exposure(out.rgb.data(), out.alpha.data(), rgb.data(), pixels, options_.confident_alpha,
+                              exposure_min_pixels(pixels));
   return e ? e->relative_to(mean_exposure_fit()) : Exposure{};
 }
 

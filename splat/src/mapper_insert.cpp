@@ -218,7 +218,7 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f, MapperViewState* s) 
   if (options_.optimise_exposure) {
     if (!empty)
       if (const auto fitted = fit_exposure(out.rgb.data(), out.alpha.data(), f.rgb.data(), pixels,
-                                           options_.confident_alpha, pixels / 20)) {
+                                           options_.confident_alpha, exposure_min_pixels(pixels))) {
         s->exposure_fit = *fitted, s->exposure_initialised = true;
         s->exposure = fitted->relative_to(mean_exposure_fit());  // the gauge before this view joins it
       }

@@ -305,7 +305,7 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   const std::size_t pixels = static_cast<std::size_t>(W) * H;
   if (plan.fit_exposure) {
     const auto e = fit_exposure(render_.rgb.data(), render_.alpha.data(), view.rgb.data(), pixels,
-                                plan.exposure_min_alpha, pixels / 20);
+                                plan.exposure_min_alpha, exposure_min_pixels(pixels));
     if (e) views_[vi].exposure = e->relative_to(plan.exposure_reference), r.exposure_fitted = true, r.exposure_fit = *e;
   }
   const bool exposed = !view.exposure.identity();

@@ -254,6 +254,11 @@ TEST(SynthLog, ReexposedLogMultipliesEachFramesImagesByItsGains) {
   EXPECT_THROW(reexpose_log(in.str(), out, 0.3, 4), InputError);
   EXPECT_THROW(reexpose_log(in.str(), out_parent.str("x"), -1, 4), InputError);
   EXPECT_THROW(reexpose_log(in.str(), out_parent.str("y"), 0.3, 1), InputError);
+  // A corrupt image: refused, and nothing half-written is left.
+  std::ofstream(a.frames[3].image_path, std::ios::binary | std::ios::trunc) << "not a png";
+  EXPECT_THROW(reexpose_log(in.str(), out_parent.str("z"), 0.3, 4), InputError);
+  EXPECT_FALSE(fs::exists(out_parent.str("z")));
+  EXPECT_FALSE(fs::exists(out_parent.str("z.partial")));
 }
 
 // Range of a ray from inside the room to the enclosure planes (ignoring boxes).

@@ -23,10 +23,10 @@ std::array<float, 3> exposure_gain(std::int64_t frame, double amplitude, int per
 
 namespace {
 
-// Reads `src` (8-bit colour), multiplies channel c (RGB) by gain[c] and writes it to `dst`.
-void reexpose_image(const std::string& src, const std::string& dst, const std::array<float, 3>& gain) {
-  cv::Mat img = cv::imread(src, cv::IMREAD_COLOR);
-  if (img.empty()) throw InputError(src, 0, "cannot read the image");
+// `src` (8-bit colour, checked against the log's size) with channel c (RGB) times gain[c], to `dst`.
+void reexpose_image(const std::string& src, int width, int height, const std::string& dst,
+                    const std::array<float, 3>& gain) {
+  cv::Mat img = read_image_checked(src, width, height);
   for (int y = 0; y < img.rows; ++y) {
     cv::Vec3b* row = img.ptr<cv::Vec3b>(y);
     for (int x = 0; x < img.cols; ++x)
@@ -40,6 +40,43 @@ std::string relative_to(const std::string& path, const std::string& root) {
   return fs::relative(fs::weakly_canonical(path), fs::weakly_canonical(root)).string();
 }
 
+// Writes the re-exposed log into `tmp`: the images re-exposed, every other file copied once.
+void write_reexposed(const Log360& log, const std::string& in, const fs::path& tmp, double amplitude, int period,
+                     const Progress& progress) {
+  struct Image {
+    std::string src;
+    int width, height;
+    std::array<float, 3> gain;
+  };
+  std::map<std::string, Image> images;  // by path relative to the log
+  std::map<std::int64_t, std::array<float, 3>> gains;
+  std::ofstream table(tmp / "exposure.txt");
+  table << "# frame_id gain_r gain_g gain_b  (odgs synth --reexpose, amplitude " << amplitude << ", period " << period
+        << " frames)\n";
+  for (const LogFrame& f : log.frames) {
+    const auto g = gains[f.frame_id] = exposure_gain(f.frame_id, amplitude, period);
+    table << f.frame_id << ' ' << g[0] << ' ' << g[1] << ' ' << g[2] << '\n';
+    images[relative_to(f.image_path, in)] = {f.image_path, log.width, log.height, g};
+  }
+  table.close();
+  if (!table) throw InputError((tmp / "exposure.txt").string(), 0, "cannot write");
+  for (const PerspectiveView& v : log.views) {
+    const auto it = gains.find(v.frame_id);
+    if (it == gains.end()) throw InputError(v.image_path, 0, "perspective view of an unknown frame " + std::to_string(v.frame_id));
+    images[relative_to(v.image_path, in)] = {v.image_path, v.camera.width(), v.camera.height(), it->second};
+  }
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(in)) {
+    const std::string rel = relative_to(e.path().string(), in);
+    if (e.is_directory()) fs::create_directories(tmp / rel);
+    else if (!images.count(rel)) fs::copy_file(e.path(), tmp / rel);
+  }
+  int done = 0;
+  for (const auto& [rel, img] : images) {
+    reexpose_image(img.src, img.width, img.height, (tmp / rel).string(), img.gain);
+    if (progress) progress(++done, static_cast<int>(images.size()));
+  }
+}
+
 }  // namespace
 
 void reexpose_log(const std::string& in, const std::string& out, double amplitude, int period,
@@ -48,27 +85,18 @@ void reexpose_log(const std::string& in, const std::string& out, double amplitud
   if (period < 2) throw InputError("--exposure-period must be >= 2, got " + std::to_string(period));
   const Log360 log = read_log(in);
   if (fs::exists(out) && !fs::is_empty(out)) throw InputError(out, 0, "output directory is not empty");
-  fs::create_directories(out);
-  fs::copy(in, out, fs::copy_options::recursive | fs::copy_options::overwrite_existing);
-  std::map<std::int64_t, std::array<float, 3>> gains;
-  std::ofstream table(fs::path(out) / "exposure.txt");
-  table << "# frame_id gain_r gain_g gain_b  (odgs synth --reexpose, amplitude " << amplitude << ", period " << period
-        << " frames)\n";
-  int done = 0;
-  const int total = static_cast<int>(log.frames.size() + log.views.size());
-  for (const LogFrame& f : log.frames) {
-    const auto g = gains[f.frame_id] = exposure_gain(f.frame_id, amplitude, period);
-    table << f.frame_id << ' ' << g[0] << ' ' << g[1] << ' ' << g[2] << '\n';
-    reexpose_image(f.image_path, (fs::path(out) / relative_to(f.image_path, in)).string(), g);
-    if (progress) progress(++done, total);
+  // Written beside `out` and renamed when complete: a bad image leaves no half-written log.
+  const fs::path tmp = fs::path(out).string() + ".partial";
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  try {
+    write_reexposed(log, in, tmp, amplitude, period, progress);
+  } catch (...) {
+    fs::remove_all(tmp);
+    throw;
   }
-  for (const PerspectiveView& v : log.views) {
-    const auto it = gains.find(v.frame_id);
-    if (it == gains.end()) throw InputError(v.image_path, 0, "perspective view of an unknown frame " + std::to_string(v.frame_id));
-    reexpose_image(v.image_path, (fs::path(out) / relative_to(v.image_path, in)).string(), it->second);
-    if (progress) progress(++done, total);
-  }
-  if (!table) throw InputError((fs::path(out) / "exposure.txt").string(), 0, "cannot write");
+  fs::remove(out);  // absent or empty
+  fs::rename(tmp, out);
 }
 
 }  // namespace odgs::synth

@@ -42,5 +42,7 @@ void exposure_backward(const Exposure& e, std::size_t pixels, float* dL_drgb);
 // the caller keeps its prior.
 std::optional<Exposure> fit_exposure(const float* render, const float* alpha, const float* target, std::size_t pixels,
                                      float min_alpha, std::size_t min_pixels);
+// The opaque pixels a view's fit needs: 5 % of its pixels.
+inline std::size_t exposure_min_pixels(std::size_t pixels) { return pixels / 20; }
 
 }  // namespace odgs::splat
