@@ -210,11 +210,15 @@ int run_train(Args& a) {
 
   // Evaluation (not counted in train_seconds).
   const auto t_eval = std::chrono::steady_clock::now();
+  // Held-out frames' gains were never trained: fitted against the map (3 numbers per frame).
+  if (job.cfg.trainer.exposure.optimise) trainer.fit_evaluation_exposures(&ds.test, &ds.persp);
   const auto [test, persp] = evaluate(trainer, ds, job.out_dir, job.images);
   MetricsReportInfo info = metrics_report_info(ds, job.cfg.dataset.downscale);
   info.init = init.desc;
   info.floor = init.floor;
   info.range_samples = init.range_samples;
+  if (job.cfg.trainer.exposure.optimise)
+    for (const View& v : ds.test) info.held_out_exposures.emplace_back(v.name, v.exposure);
   info.train_seconds = run.seconds;
   info.map_path = map_path;
   info.images = job.images;

@@ -207,6 +207,13 @@ void floor_fields(V& v, C& c) {
   v("reach", c.trainer.floor_reach);
 }
 
+template <class V, class O>
+void exposure_fields(V& v, O& e) {
+  v("optimise", e.optimise);
+  v("min_alpha", e.min_alpha);
+  v("fit_step", e.fit_step);
+}
+
 template <class V, class C>
 void range_sample_fields(V& v, C& c) {
   v("surfel_scale", c.trainer.range_samples.surfel_scale);
@@ -241,6 +248,7 @@ void train_fields(V& v, C& c) {
   v.section("densify", [&](auto& s) { densify_fields(s, c.trainer); });
   v.section("floor", [&](auto& s) { floor_fields(s, c); });
   v.section("range_samples", [&](auto& s) { range_sample_fields(s, c); });
+  v.section("exposure", [&](auto& s) { exposure_fields(s, c.trainer.exposure); });
 }
 
 template <class V, class O>
@@ -338,6 +346,9 @@ void TrainConfig::check() const {
   if (!(random_padding >= 0) || !std::isfinite(random_padding))
     throw odgs::InputError("train.init.random_padding must be a finite number >= 0");
   check_backend_name(render_backend);
+  if (trainer.exposure.optimise && dataset.camera_mode == splat::CameraMode::kCubemap)
+    throw odgs::InputError("train.exposure.optimise needs train.camera_model erp (a cube face is not a frame: the six "
+                           "faces of one frame would get six exposures)");
   trainer.check();
   dataset.check();
   init.check();

@@ -91,7 +91,7 @@ FinalPoses final_poses(MappingNode::Impl& n, const StopToken& stop, bool* interr
   for (std::size_t i = 0; i < n.mapper->num_views(); ++i) {
     const splat::MapperViewState& s = n.mapper->view_state(i);
     p.final_pose[s.frame_index] = n.mapper->view_pose(i);
-    if (exposure) p.exposure[s.frame_index] = s.exposure;
+    if (exposure) p.exposure[s.frame_index] = n.mapper->trainer().views()[i].exposure;
   }
   for (const auto& [frame, index] : n.held_out) {
     const auto it = p.frontend.find(index);

@@ -188,30 +188,6 @@ Json floor_json(const MappingNode::Impl& n) {
   return floor;
 }
 
-// mapper.optimise_exposure: the range of the views' gains (all channels).
-Json exposure_json(const MappingNode::Impl& n) {
-  const splat::IncrementalMapper& m = *n.mapper;
-  Json e;
-  e["optimised"] = m.options().optimise_exposure;
-  if (!m.options().optimise_exposure) return e;
-  double g_min = 1e30, g_max = -1e30;
-  std::size_t fitted = 0;
-  for (std::size_t i = 0; i < m.num_views(); ++i) {
-    const splat::MapperViewState& s = m.view_state(i);
-    fitted += s.exposure_initialised;
-    for (const float g : s.exposure.gain()) g_min = std::min<double>(g_min, g), g_max = std::max<double>(g_max, g);
-  }
-  e["views"] = m.num_views();
-  e["fitted_against_the_map"] = fitted;
-  e["gain_range"] = m.num_views() ? Json::array({g_min, g_max}) : Json(nullptr);
-  const std::array<float, 3> mean_fit = m.mean_exposure_fit().gain();
-  e["mean_fit_gain"] = Json::array({mean_fit[0], mean_fit[1], mean_fit[2]});  // the frames' mean over the map's colours
-  e["gauge"] = "the views' geometric mean gain is 1: the map's colours are their mean exposure";
-  e["held_out"] = "each held-out frame's exposure fitted against the map at its final pose (ratio of means where alpha >= "
-                  "mapper.confident_alpha), also for its perspective views";
-  return e;
-}
-
 }  // namespace
 
 void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeReport* rep) {
@@ -226,7 +202,9 @@ void fill_report(const MappingNode::Impl& n, const FrameSource& source, NodeRepo
   j["map"] = map_json(n);
   j["scale"] = scale_json(n);
   j["floor"] = floor_json(n);
-  j["exposure"] = exposure_json(n);
+  j["exposure"] = exposure_json(n.mapper->trainer(), n.mapper->options().optimise_exposure,
+                                "each held-out frame's exposure fitted against the map at its final pose (ratio of means "
+                                "where alpha >= mapper.confident_alpha), also for its perspective views");
   if (rep->has_ate) {
     j["trajectory"] = ate_json(*rep->ate);
     j["trajectory_frontend"] = ate_json(*rep->ate_frontend);

@@ -113,6 +113,10 @@ Json metrics_json(const Trainer& trainer, const MetricsReportInfo& info, const E
                                          {"last_gain_per_doubling", number_or_null(gs.last_gain())}}
                                   : Json(nullptr);
   j["densify"] = densify_json(trainer);
+  j["exposure"] = exposure_json(trainer, trainer.options().exposure.optimise,
+                                "each held-out frame's exposure fitted against the map at its pose (ratio of means where "
+                                "alpha >= train.exposure.min_alpha); a perspective view takes its ERP frame's",
+                                &info.held_out_exposures);
   j["nonfinite_gaussians_removed"] = trainer.nonfinite_removed();
   j["size_bound_removed"] = trainer.size_bound_removed();
   j["num_train_views"] = trainer.views().size();
@@ -148,7 +152,55 @@ Json densify_json(const splat::Trainer& trainer) {
               {"screen_gate_refused", trainer.screen_gate_refused()}};
 }
 
+Json exposure_json(const splat::Trainer& trainer, bool optimised, const std::string& held_out,
+                   const std::vector<std::pair<std::string, splat::Exposure>>* held_out_gains) {
+  Json e;
+  e["optimised"] = optimised;
+  if (!optimised) return e;
+  double g_min = 1e30, g_max = -1e30;
+  std::size_t fitted = 0;
+  Json gains = Json::object();
+  for (const splat::View& v : trainer.views()) {
+    fitted += v.exposure_fit.has_value();
+    const std::array<float, 3> g = v.exposure.gain();
+    for (const float x : g) g_min = std::min<double>(g_min, x), g_max = std::max<double>(g_max, x);
+    gains[v.name] = Json::array({g[0], g[1], g[2]});
+  }
+  e["views"] = trainer.views().size();
+  e["fitted_against_the_map"] = fitted;
+  e["gain_range"] = trainer.views().empty() ? Json(nullptr) : Json::array({g_min, g_max});
+  const std::array<float, 3> mean_fit = trainer.mean_exposure_fit().gain();
+  e["mean_fit_gain"] = Json::array({mean_fit[0], mean_fit[1], mean_fit[2]});
+  e["gauge"] = "the views' geometric mean gain is 1: the map's colours are their mean exposure";
+  e["held_out"] = held_out;
+  e["view_gains"] = std::move(gains);
+  if (held_out_gains) {
+    Json held = Json::object();
+    for (const auto& [name, x] : *held_out_gains) {
+      const std::array<float, 3> g = x.gain();
+      held[name] = Json::array({g[0], g[1], g[2]});
+    }
+    e["held_out_gains"] = std::move(held);
+  }
+  return e;
+}
+
 namespace {
+
+std::string exposure_line(const Trainer& trainer) {
+  const auto& views = trainer.views();
+  if (!trainer.options().exposure.optimise || views.empty()) return "fixed (train.exposure.optimise off)";
+  float lo = 1e30f, hi = -1e30f;
+  std::size_t fitted = 0;
+  for (const splat::View& v : views) {
+    fitted += v.exposure_fit.has_value();
+    for (const float g : v.exposure.gain()) lo = std::min(lo, g), hi = std::max(hi, g);
+  }
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(3) << "per view: gains " << lo << " - " << hi << " (" << fitted << " of "
+    << views.size() << " views fitted; held-out frames fitted at their poses)";
+  return s.str();
+}
 
 std::string test_line(const EvalResult& test) {
   if (test.empty()) return "n/a";
@@ -185,6 +237,7 @@ std::string summary_text(const Trainer& trainer, const MetricsReportInfo& info, 
     << (persp.empty() ? std::string("n/a") : "PSNR " + metric_text(persp.psnr) + " dB, SSIM " + metric_text(persp.ssim))
     << " (" << info.num_persp_views << " views, no fine-tuning)\n"
     << "  depth           " << depth_line(info) << "\n"
+    << "  exposure        " << exposure_line(trainer) << "\n"
     << "  LPIPS           not computed (no network weights offline)\n"
     << "  outputs         " << info.map_path << ", metrics.json, train_log.csv" << (info.images ? ", test/" : "")
     << "\n";

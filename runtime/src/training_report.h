@@ -4,6 +4,8 @@
 // perspective evaluations. `odgs train` and the mapping node write the same files.
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "json.h"
 #include "odgs/splat/dataset.h"
@@ -36,6 +38,9 @@ struct MetricsReportInfo {
   // "range_samples": range samples attached to the training views (null when
   // train.loss.depth_weight is 0).
   std::size_t range_samples = 0;
+  // "exposure"."held_out_gains": the held-out frames' gains fitted for the evaluation
+  // (train.exposure.optimise; empty otherwise), by frame name.
+  std::vector<std::pair<std::string, splat::Exposure>> held_out_exposures;
 };
 
 // The data-set fields of the report (dataset, kind, camera model, size, view counts).
@@ -45,6 +50,14 @@ MetricsReportInfo metrics_report_info(const splat::Dataset& ds, int downscale);
 // report.json "densify"): clones, splits (screen-large ones), exchanges at the budget,
 // prunes, candidates left out, and the screen-size rule's error gate.
 Json densify_json(const splat::Trainer& trainer);
+
+// The views' exposures (metrics.json and the node's report.json "exposure"): whether they are
+// optimised, how many were fitted against the map, the range of their gains (all channels),
+// the mean fit (the frames' mean gain over the map's colours: the gauge makes it 1 as the
+// views are refitted), each view's gain, how held-out frames got theirs (`held_out`) and,
+// given, their gains by frame name.
+Json exposure_json(const splat::Trainer& trainer, bool optimised, const std::string& held_out,
+                   const std::vector<std::pair<std::string, splat::Exposure>>* held_out_gains = nullptr);
 
 // Writes OUT/metrics.json and OUT/summary.txt (atomically); returns the summary text.
 std::string write_metrics_report(const std::string& out_dir, const splat::Trainer& trainer,

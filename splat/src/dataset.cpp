@@ -226,7 +226,9 @@ Dataset load_log(const std::string& dir, const DatasetOptions& options) {
     v.camera = std::make_shared<Pinhole>(pv.camera);
     v.T_wc = pv.T_wc;
     v.rgb = bgr8_to_rgb(read_image_checked(pv.image_path, pv.camera.width(), pv.camera.height()));
-    v.frame = -1;
+    v.frame = -1;  // the ERP frame it was taken with (its exposure is the view's), if the log has it
+    for (std::size_t i = 0; i < log.frames.size() && v.frame < 0; ++i)
+      if (log.frames[i].frame_id == pv.frame_id) v.frame = static_cast<int>(i);
     ds.persp.push_back(std::move(v));
   }
   return ds;

@@ -41,8 +41,10 @@ void MapperOptions::check() const {
 }
 
 namespace {
-TrainerOptions with_budget(TrainerOptions o, std::size_t max_gaussians) {
-  if (max_gaussians > 0) o.densify.max_gaussians = max_gaussians;
+TrainerOptions mapping_trainer_options(TrainerOptions o, const MapperOptions& mapper) {
+  if (mapper.max_gaussians > 0) o.densify.max_gaussians = mapper.max_gaussians;
+  o.exposure.optimise = mapper.optimise_exposure;  // the mapper fits views itself (fit_view); one switch
+  o.exposure.min_alpha = mapper.confident_alpha;
   // The map grows with the keyframes (insertion where it does not explain them), not on the
   // offline trainer's schedule, whose window the mapper's open-ended iteration count does not
   // have: its budget holds from the start.
@@ -53,7 +55,7 @@ TrainerOptions with_budget(TrainerOptions o, std::size_t max_gaussians) {
 
 IncrementalMapper::IncrementalMapper(const MapperOptions& options, const TrainerOptions& trainer_options,
                                      std::unique_ptr<Rasterizer> rasterizer)
-    : options_(options), trainer_(with_budget(trainer_options, options.max_gaussians), std::move(rasterizer)),
+    : options_(options), trainer_(mapping_trainer_options(trainer_options, options), std::move(rasterizer)),
       rng_(options.seed) {
   options_.check();
 }
@@ -68,9 +70,10 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   }
   if (frame.keyframe && !trainer_.model().empty()) move_gaussians_above_floor();
   MapperViewState s;
-  if (options_.optimise_exposure && !state_.empty()) s.exposure = state_.back().exposure;  // until fitted
+  ViewExposure exposure;
+  if (options_.optimise_exposure && !state_.empty()) exposure.exposure = trainer_.views().back().exposure;  // until fitted
   if (frame.keyframe || trainer_.model().empty()) {
-    ins = insert(frame, &s);
+    ins = insert(frame, &exposure);
     total_ += ins;
   }
   s.frame_index = frame.frame_index;
@@ -83,8 +86,8 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
   const Pose T_cw = frame.T_wc.inverse();
   for (const Eigen::Vector3d& X : frame.points_w)
     if (X.allFinite()) depth_points.push_back((T_cw * X).cast<float>());
-  append_view(frame.name, frame.camera, std::move(frame.rgb), std::move(depth_points), s);
-  if (s.exposure_initialised) update_exposure_gauge();
+  append_view(frame.name, frame.camera, std::move(frame.rgb), std::move(depth_points), s, exposure);
+  if (exposure.fit) trainer_.update_exposure_gauge();
   if (options_.max_views > 0 && state_.size() > options_.max_views) {
     // The oldest non-keyframe view (never view 0: the gauge, nor the one just added).
     for (std::size_t i = 1; i + 1 < state_.size(); ++i)
@@ -93,7 +96,6 @@ InsertStats IncrementalMapper::add_frame(MapperFrame frame) {
         update_scene_depth();
         state_.erase(state_.begin() + static_cast<std::ptrdiff_t>(i));
         ++views_removed_;
-        if (options_.optimise_exposure) update_exposure_gauge();
         break;
       }
   }
@@ -111,7 +113,7 @@ InsertStats& InsertStats::operator+=(const InsertStats& o) {
 
 void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<const CameraModel> camera,
                                     std::vector<float> rgb, std::vector<Eigen::Vector3f> depth_points,
-                                    const MapperViewState& s) {
+                                    const MapperViewState& s, const ViewExposure& exposure) {
   View v;
   v.depth_points = std::move(depth_points);
   v.name = name;
@@ -119,7 +121,8 @@ void IncrementalMapper::append_view(const std::string& name, std::shared_ptr<con
   v.T_wc = s.T_frontend * s.T_correction;
   v.rgb = std::move(rgb);
   v.frame = static_cast<int>(s.frame_index);
-  v.exposure = s.exposure;
+  v.exposure = exposure.exposure;
+  v.exposure_fit = exposure.fit;
   trainer_.add_view(std::move(v));
   state_.push_back(s);
   update_scene_depth();
@@ -176,13 +179,9 @@ void IncrementalMapper::fit(int vi, float mean_lr, bool accumulate) {
   if (options_.mean_lr_per_range) plan.mean_lr_reference = mean_lr_length();
   plan.fit_exposure = options_.optimise_exposure;
   plan.exposure_min_alpha = options_.confident_alpha;
-  if (plan.fit_exposure) plan.exposure_reference = mean_exposure_fit();
+  plan.exposure_fit_step = trainer_.options().exposure.fit_step;  // train.exposure.fit_step
   const StepResult r = trainer_.fit_view(vi, plan);
   MapperViewState& s = state_[vi];
-  if (r.exposure_fitted) {
-    s.exposure_fit = r.exposure_fit, s.exposure_initialised = true;
-    update_exposure_gauge();
-  }
   s.last_loss = r.loss;
   s.last_fitted = iterations_;
   ++s.iterations;
@@ -200,30 +199,6 @@ void IncrementalMapper::update_pose(int vi, const std::array<double, 6>& dL_dxi)
   s.adam_m = adam.m, s.adam_v = adam.v, s.adam_t = adam.t;
   s.T_correction = retract_pose(s.T_correction, xi);
   trainer_.set_view_pose(vi, s.T_frontend * s.T_correction);
-}
-
-Exposure IncrementalMapper::mean_exposure_fit() const {
-  double sum[3] = {};
-  int n = 0;
-  for (const MapperViewState& s : state_)
-    if (s.exposure_initialised) {
-      for (int c = 0; c < 3; ++c) sum[c] += s.exposure_fit.log_gain[c];
-      ++n;
-    }
-  Exposure mean;
-  if (n > 0)
-    for (int c = 0; c < 3; ++c) mean.log_gain[c] = static_cast<float>(sum[c] / n);
-  return mean;
-}
-
-void IncrementalMapper::update_exposure_gauge() {
-  const Exposure mean = mean_exposure_fit();
-  for (std::size_t i = 0; i < state_.size(); ++i) {
-    MapperViewState& s = state_[i];
-    if (!s.exposure_initialised) continue;
-    s.exposure = s.exposure_fit.relative_to(mean);
-    trainer_.set_view_exposure(static_cast<int>(i), s.exposure);
-  }
 }
 
 void IncrementalMapper::raise_sh_degree_on_schedule() {
@@ -296,14 +271,7 @@ Pose IncrementalMapper::refine_pose(const CameraModel& camera, const std::vector
 }
 
 Exposure IncrementalMapper::fit_exposure_at(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_wc) {
-  if (trainer_.model().empty()) return {};
-  RenderOutput out;
-  trainer_.rasterizer().forward(trainer_.model(), camera, T_wc, trainer_.options().render, &out);
-  const std::size_t pixels = static_cast<std::size_t>(camera.width()) * camera.height();
-  if (rgb.size() != pixels * 3) throw std::invalid_argument("IncrementalMapper::fit_exposure_at: image size differs from the camera");
-  const auto e = fit_exposure(out.rgb.data(), out.alpha.data(), rgb.data(), pixels, options_.confident_alpha,
-                              exposure_min_pixels(pixels));
-  return e ? e->relative_to(mean_exposure_fit()) : Exposure{};
+  return trainer_.fit_exposure_at(camera, rgb, T_wc, options_.confident_alpha).value_or(Exposure{});
 }
 
 void IncrementalMapper::restore(const MapCheckpoint& c) {
@@ -319,12 +287,13 @@ void IncrementalMapper::restore(const MapCheckpoint& c) {
       s.adam_m = cv.state->pose_adam_m, s.adam_v = cv.state->pose_adam_v, s.adam_t = cv.state->pose_adam_t;
       s.last_loss = cv.state->last_loss, s.last_fitted = cv.state->last_fitted, s.iterations = cv.state->iterations;
     }
+    ViewExposure exposure;
     if (cv.exposure) {
-      s.exposure = cv.exposure->exposure, s.exposure_fit = cv.exposure->fit;
-      s.exposure_initialised = cv.exposure->initialised;
+      exposure.exposure = cv.exposure->exposure;
+      if (cv.exposure->initialised) exposure.fit = cv.exposure->fit;
     }
     append_view(cv.name, std::make_shared<Equirectangular>(cv.width, cv.height), bgr8_to_rgb(cv.image_bgr),
-                cv.depth_points, s);
+                cv.depth_points, s, exposure);
   }
   iterations_ = c.mapper_iterations;
   if (c.training) {
@@ -355,7 +324,8 @@ MapCheckpoint IncrementalMapper::checkpoint() const {
     cv.depth_points = views[i].depth_points;
     cv.state = CheckpointViewState{s.adam_m, s.adam_v, s.adam_t, s.last_loss, s.last_fitted, s.iterations};
     if (options_.optimise_exposure)
-      cv.exposure = CheckpointExposure{s.exposure, s.exposure_fit, s.exposure_initialised};
+      cv.exposure = CheckpointExposure{views[i].exposure, views[i].exposure_fit.value_or(Exposure{}),
+                                       views[i].exposure_fit.has_value()};
     c.views.push_back(std::move(cv));
   }
   c.mapper_iterations = iterations_;

@@ -198,7 +198,7 @@ double pixel_angle(const CameraModel& cam) {
 
 }  // namespace
 
-InsertStats IncrementalMapper::insert(const MapperFrame& f, MapperViewState* s) {
+InsertStats IncrementalMapper::insert(const MapperFrame& f, ViewExposure* exposure) {
   InsertStats st;
   const CameraModel& cam = *f.camera;
   const int W = cam.width(), H = cam.height();
@@ -219,10 +219,10 @@ InsertStats IncrementalMapper::insert(const MapperFrame& f, MapperViewState* s) 
     if (!empty)
       if (const auto fitted = fit_exposure(out.rgb.data(), out.alpha.data(), f.rgb.data(), pixels,
                                            options_.confident_alpha, exposure_min_pixels(pixels))) {
-        s->exposure_fit = *fitted, s->exposure_initialised = true;
-        s->exposure = fitted->relative_to(mean_exposure_fit());  // the gauge before this view joins it
+        exposure->fit = *fitted;
+        exposure->exposure = fitted->relative_to(trainer_.mean_exposure_fit());  // the gauge before this view joins it
       }
-    e = s->exposure;
+    e = exposure->exposure;
     if (!e.identity()) {
       unexposed.resize(pixels * 3);
       remove_exposure(e, f.rgb.data(), pixels, unexposed.data());

@@ -44,6 +44,8 @@ void TrainerOptions::check() const {
   adam.check();
   loss.check();
   range_samples.check();
+  if (!(exposure.min_alpha > 0 && exposure.min_alpha <= 1)) throw InputError("train.exposure.min_alpha must be in (0, 1]");
+  if (!(exposure.fit_step > 0 && exposure.fit_step <= 1)) throw InputError("train.exposure.fit_step must be in (0, 1]");
   densify.check();
   if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train.lr.mean_final must be >= 0");
   if (mean_lr_max_steps < 1) throw InputError("train.lr.mean_max_steps must be >= 1");
@@ -184,6 +186,9 @@ StepResult Trainer::step() {
   --iteration_;  // fit_view counts the iteration
   FitPlan plan{lr.mean, iteration_ + 1 < stop};
   if (options_.mean_lr_per_range) plan.mean_lr_reference = ext;
+  plan.fit_exposure = options_.exposure.optimise;
+  plan.exposure_min_alpha = options_.exposure.min_alpha;
+  plan.exposure_fit_step = options_.exposure.fit_step;
   StepResult r = fit_view(vi, plan);
   round_loss_sum_ += r.loss - r.depth_loss - r.opacity_loss - r.distortion_loss;  // photometric
   ++round_loss_n_;
@@ -302,25 +307,9 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   timings_.render += seconds_since(t0);
 
   t0 = Clock::now();
-  const std::size_t pixels = static_cast<std::size_t>(W) * H;
-  if (plan.fit_exposure) {
-    const auto e = fit_exposure(render_.rgb.data(), render_.alpha.data(), view.rgb.data(), pixels,
-                                plan.exposure_min_alpha, exposure_min_pixels(pixels));
-    if (e) views_[vi].exposure = e->relative_to(plan.exposure_reference), r.exposure_fitted = true, r.exposure_fit = *e;
-  }
-  const bool exposed = !view.exposure.identity();
-  if (exposed) {
-    exposed_rgb_.resize(pixels * 3);
-    apply_exposure(view.exposure, render_.rgb.data(), pixels, exposed_rgb_.data());
-  }
-  const float* predicted = exposed ? exposed_rgb_.data() : render_.rgb.data();
-  dL_drgb_.resize(pixels * 3);
-  const std::vector<float>* w = view_weights_[vi];
-  const LossValue lv = photometric_loss(predicted, view.rgb.data(), W, H, w ? w->data() : nullptr, options_.loss,
-                                        dL_drgb_.data());
-  r.loss = lv.loss;
-  r.psnr = psnr(predicted, view.rgb.data(), W, H);
-  if (exposed) exposure_backward(view.exposure, pixels, dL_drgb_.data());
+  if (plan.fit_exposure) refit_view_exposure(vi, plan.exposure_min_alpha, plan.exposure_fit_step, &r);
+  const float* predicted = nullptr;
+  const LossValue lv = photometric_terms(vi, &r, &predicted);
   ImageGradients ig;
   ig.dL_drgb = dL_drgb_.data();
   if (depth_term || distortion_term) add_range_terms(view, depth_term, distortion_term, layer_depth, &r, &ig);
@@ -342,33 +331,62 @@ StepResult Trainer::fit_view(int vi, const FitPlan& plan) {
   timings_.backward += seconds_since(t0);
 
   t0 = Clock::now();
-  if (plan.accumulate_stats) {
-    const std::vector<std::uint8_t>* radius_counts = nullptr;
-    if (options_.densify.screen_error_ratio > 0.0f && options_.densify.max_screen_radius > 0.0f) {
-      error_table_.build(predicted, view.rgb.data(), W, H);
-      radius_counts_ = screen_radius_counts(render_, error_table_, model_, *view.camera, view.T_wc,
-                                            options_.densify.screen_error_ratio, screen_radius_for_budget());
-      radius_counts = &radius_counts_;
-      for (std::size_t i = 0; i < radius_counts_.size(); ++i) screen_gate_refused_ += render_.visible[i] && !radius_counts_[i];
-    }
-    stats_.accumulate(render_, photometric_stats ? grads_photometric_ : grads_, view.is_erp(), static_cast<float>(lv.l1),
-                      options_.densify, radius_counts);
-  }
+  if (plan.accumulate_stats)
+    accumulate_densify_stats(view, predicted, photometric_stats ? grads_photometric_ : grads_, static_cast<float>(lv.l1));
   const bool per_range = plan.mean_lr_reference > 0.0f;
   if (per_range) range_lr_scale(view.T_wc.t, plan.mean_lr_reference, &mean_lr_scale_);
   adam_.step(&model_, grads_, lr, per_range ? &mean_lr_scale_ : nullptr);
   timings_.optimizer += seconds_since(t0);
+  if (r.exposure_fitted) update_exposure_gauge();
   r.view = vi;
   r.num_gaussians = model_.size();
   return r;
 }
 
+// The photometric loss of this step's render through the view's exposure: loss and PSNR into
+// *r, dL/d(render rgb) into dL_drgb_, *predicted = the image compared (exposed render).
+LossValue Trainer::photometric_terms(int vi, StepResult* r, const float** predicted) {
+  const View& view = views_[vi];
+  const int W = view.width(), H = view.height();
+  const std::size_t pixels = static_cast<std::size_t>(W) * H;
+  const bool exposed = !view.exposure.identity();
+  if (exposed) {
+    exposed_rgb_.resize(pixels * 3);
+    apply_exposure(view.exposure, render_.rgb.data(), pixels, exposed_rgb_.data());
+  }
+  *predicted = exposed ? exposed_rgb_.data() : render_.rgb.data();
+  dL_drgb_.resize(pixels * 3);
+  const std::vector<float>* w = view_weights_[vi];
+  const LossValue lv = photometric_loss(*predicted, view.rgb.data(), W, H, w ? w->data() : nullptr, options_.loss,
+                                        dL_drgb_.data());
+  r->loss = lv.loss;
+  r->psnr = psnr(*predicted, view.rgb.data(), W, H);
+  if (exposed) exposure_backward(view.exposure, pixels, dL_drgb_.data());
+  return lv;
+}
+
+// Densification statistics of this step, with the screen-size rule's error gate
+// (DensifyOptions::screen_error_ratio) over the compared image.
+void Trainer::accumulate_densify_stats(const View& view, const float* predicted, const GaussianGradients& grads, float l1) {
+  const std::vector<std::uint8_t>* radius_counts = nullptr;
+  if (options_.densify.screen_error_ratio > 0.0f && options_.densify.max_screen_radius > 0.0f) {
+    error_table_.build(predicted, view.rgb.data(), view.width(), view.height());
+    radius_counts_ = screen_radius_counts(render_, error_table_, model_, *view.camera, view.T_wc,
+                                          options_.densify.screen_error_ratio, screen_radius_for_budget());
+    radius_counts = &radius_counts_;
+    for (std::size_t i = 0; i < radius_counts_.size(); ++i) screen_gate_refused_ += render_.visible[i] && !radius_counts_[i];
+  }
+  stats_.accumulate(render_, grads, view.is_erp(), l1, options_.densify, radius_counts);
+}
+
 void Trainer::remove_view(int vi) {
   if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size()) throw std::out_of_range("Trainer::remove_view: bad view index");
   up_sum_ += views_[vi].T_wc.rotation().col(1);
+  const bool fitted = views_[vi].exposure_fit.has_value();
   views_.erase(views_.begin() + vi);
   view_weights_.erase(view_weights_.begin() + vi);
   order_.clear();  // indices moved: the next step reshuffles
+  if (fitted) update_exposure_gauge();
 }
 
 void Trainer::set_view_pose(int vi, const Pose& T_wc) {
@@ -376,14 +394,6 @@ void Trainer::set_view_pose(int vi, const Pose& T_wc) {
   if (!T_wc.is_finite()) throw std::invalid_argument("Trainer::set_view_pose: non-finite pose for view " + views_[vi].name);
   up_sum_ += views_[vi].T_wc.rotation().col(1) - T_wc.rotation().col(1);
   views_[vi].T_wc = T_wc;
-}
-
-void Trainer::set_view_exposure(int vi, const Exposure& exposure) {
-  if (vi < 0 || static_cast<std::size_t>(vi) >= views_.size())
-    throw std::out_of_range("Trainer::set_view_exposure: bad view index");
-  if (!exposure.is_finite())
-    throw std::invalid_argument("Trainer::set_view_exposure: non-finite exposure for view " + views_[vi].name);
-  views_[vi].exposure = exposure;
 }
 
 void Trainer::set_view_depth_points(int vi, std::vector<Eigen::Vector3f> points_c) {

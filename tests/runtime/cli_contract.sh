@@ -56,6 +56,10 @@ expect_input_error "must be an even number" synth --out "$tmp/s" --width 63
 expect_input_error "does not exist" track --log "$tmp/nope" --out "$tmp/t"
 expect_input_error "data set does not exist" train --log "$tmp/nope" --out "$tmp/tr"
 expect_input_error "typo_key" train --log "$tmp/log" --out "$tmp/tr2" --config "$tmp/typo.yaml"
+printf 'train:\n  camera_model: cubemap\n  exposure:\n    optimise: true\n' > "$tmp/cube_expo.yaml"
+expect_input_error "train.exposure.optimise needs train.camera_model erp" train --log "$tmp/log" --out "$tmp/tr3" --config "$tmp/cube_expo.yaml"
+printf 'train:\n  exposure:\n    min_alpha: 0\n' > "$tmp/alpha_expo.yaml"
+expect_input_error "train.exposure.min_alpha must be in (0, 1]" train --log "$tmp/log" --out "$tmp/tr4" --config "$tmp/alpha_expo.yaml"
 expect_input_error "poses must be track or gt" map --log "$tmp/log" --out "$tmp/m" --poses bogus
 expect_input_error "no checkpoint here" map --log "$tmp/log" --out "$tmp/m2" --resume "$tmp/nowhere"
 expect_input_error "--max-frames" map --log "$tmp/log" --out "$tmp/m3" --max-frames -4
@@ -63,6 +67,26 @@ expect_input_error "--max-frames" map --log "$tmp/log" --out "$tmp/m3" --max-fra
 "$odgs" bogus > /dev/null 2>&1
 rc=$?
 [ "$rc" -eq 2 ] || bad "unknown command exited $rc (want 2)"
+
+# --- odgs train with per-view exposure on a log filmed with a changing exposure --------
+printf 'train:\n  exposure:\n    optimise: true\n' > "$tmp/expo.yaml"
+if "$odgs" synth --reexpose "$tmp/log" --out "$tmp/log_x" --exposure 0.3 --exposure-period 4 > /dev/null 2>&1 &&
+   "$odgs" train --log "$tmp/log_x" --out "$tmp/train_x" --iterations 40 --config "$tmp/expo.yaml" --quiet \
+     > "$tmp/train_x.txt" 2>&1; then
+  m="$tmp/train_x/metrics.json"
+  grep -q '"optimised": true' "$m" || bad "metrics.json does not say the exposures were optimised"
+  fitted=$(grep -o '"fitted_against_the_map": [0-9]*' "$m" | grep -o '[0-9]*$')
+  views=$(grep -o '"num_train_views": [0-9]*' "$m" | grep -o '[0-9]*$')
+  [ -n "$fitted" ] && [ "$fitted" = "$views" ] || bad "odgs train fitted '$fitted' of '$views' training views' exposures"
+  grep -q "exposure        per view: gains" "$tmp/train_x/summary.txt" || bad "summary.txt has no exposure line"
+  # Held-out frames (0: gains 1, 1.18, 1.30 as filmed) are scored at gains fitted against the map.
+  python3 -c 'import json, sys
+h = json.load(open(sys.argv[1]))["exposure"]["held_out_gains"]
+assert h and all(abs(g - 1) > 0.02 for v in h.values() for g in v[1:]), h' "$m" ||
+    bad "metrics.json: the held-out frames' gains were not fitted"
+else
+  bad "odgs train with train.exposure.optimise failed: $(tail -5 "$tmp/train_x.txt")"
+fi
 
 # --- odgs map with the front end ------------------------------------------------------
 "$odgs" synth --out "$tmp/log256" --width 256 --frames 24 --persp-every 0 --points 0 --quiet || bad "synth 256 failed"

@@ -263,6 +263,8 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_THAT(text, HasSubstr("\n  \"floor\": null,\n"));  // no floor fit (train.floor.fit off)
   EXPECT_THAT(text, HasSubstr("\n  \"growth_stop\": null,\n"));  // train.densify.growth_stop_gain off
   EXPECT_THAT(text, HasSubstr("\n  \"range_samples\": null,\n"));  // train.loss.depth_weight 0
+  EXPECT_THAT(text, HasSubstr("\n  \"exposure\": {\"optimised\": false},\n"));  // train.exposure.optimise off
+  EXPECT_THAT(summary, HasSubstr("exposure        fixed (train.exposure.optimise off)\n"));
   EXPECT_THAT(text, HasSubstr("\"time_breakdown_s_per_it\": {\"render\": "));
   // A top-level key on its own line, 2 spaces in (json_text's layout).
   EXPECT_TRUE(std::regex_search(text, std::regex("\n  \"psnr\": [0-9.]+,\n")));
@@ -272,7 +274,7 @@ TEST(TrainingReport, WritesMetricsAndSummary) {
   EXPECT_EQ(keys, (std::vector<std::string>{"dataset", "kind", "camera_model", "resolution", "face_size", "init",
                                             "iterations", "train_seconds", "seconds_per_iteration", "eval_seconds",
                                             "num_gaussians", "bytes_per_gaussian", "map_file_bytes", "depth", "floor",
-                                            "range_samples", "growth_stop", "densify", "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
+                                            "range_samples", "growth_stop", "densify", "exposure", "nonfinite_gaussians_removed", "size_bound_removed", "num_train_views", "num_test_views", "psnr", "ssim",
                                             "ws_psnr", "persp_psnr", "persp_ssim", "loss", "persp_loss",
                                             "loss_definition", "downscale", "lpips", "time_breakdown_s_per_it",
                                             "test_views", "persp_views"}));

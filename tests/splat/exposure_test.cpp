@@ -14,7 +14,9 @@
 #include "odgs/splat/loss.h"
 #include "odgs/splat/map_checkpoint.h"
 #include "odgs/splat/mapper.h"
+#include "odgs/splat/init.h"
 #include "odgs/splat/metrics.h"
+#include "odgs/splat/ply.h"
 #include "odgs/synth/synth.h"
 #include "mapper_room.h"
 #include "shell_scene.h"
@@ -121,7 +123,7 @@ TEST(Exposure, FitRecoversTheGainsWhereTheMapIsOpaqueAndIgnoresRenderNoise) {
 
 // The trainer fits a view through its exposure: a frame that is the map's render at gains
 // (0.5, 0.8, 1.3) is explained exactly with them and not without; fit_exposure finds them
-// (relative to the caller's reference) before the loss.
+// before the loss, relative to the gauge (the views' mean fit).
 TEST(Exposure, TheTrainerFitsAViewThroughItsExposure) {
   TrainerOptions to;
   to.render.threads = 2;
@@ -146,15 +148,44 @@ TEST(Exposure, TheTrainerFitsAViewThroughItsExposure) {
     return Eigen::Vector3f(0.3f + 0.3f * d.x() * d.x(), 0.5f, 0.2f + 0.4f * d.y() * d.y());
   });
   fitted->add_view(v);
+  View other = v;
+  other.name = "other.png";
+  fitted->add_view(other);
+  fitted->set_view_exposure_fit(1, exposure_of(2.0f, 1.0f, 1.0f));  // the gauge before view 0's fit
+  EXPECT_TRUE(fitted->views()[1].exposure.identity());               // alone in the gauge
   FitPlan plan = frozen;
   plan.fit_exposure = true;
   plan.exposure_min_alpha = 0.5f;
-  plan.exposure_reference = exposure_of(2.0f, 1.0f, 1.0f);
   const StepResult r = fitted->fit_view(0, plan);
   ASSERT_TRUE(r.exposure_fitted);
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(r.exposure_fit.gain()[c], camera.gain()[c], 2e-3 * camera.gain()[c]) << c;
-  EXPECT_NEAR(fitted->views()[0].exposure.gain()[0], 0.25f, 1e-3f);
-  EXPECT_NEAR(fitted->views()[0].exposure.gain()[2], 1.3f, 3e-3f);
+  // The step's loss went through the fit relative to the gauge before it: (0.25, 0.8, 1.3).
+  auto quarter = testing::shell_trainer(to, 400, 0.9f, [](const Eigen::Vector3f& d) {
+    return Eigen::Vector3f(0.3f + 0.3f * d.x() * d.x(), 0.5f, 0.2f + 0.4f * d.y() * d.y());
+  });
+  quarter->add_view(v);
+  quarter->set_view_exposure(0, exposure_of(0.25f, 0.8f, 1.3f));
+  EXPECT_NEAR(r.loss, quarter->fit_view(0, frozen).loss, 1e-3 * r.loss);
+  // After the step both views are regauged: each its fit over the two fits' geometric mean.
+  ASSERT_TRUE(fitted->views()[0].exposure_fit.has_value());
+  EXPECT_NEAR(fitted->views()[0].exposure.gain()[0], std::sqrt(0.5f / 2.0f), 1e-3f);
+  EXPECT_NEAR(fitted->views()[0].exposure.gain()[2], std::sqrt(1.3f), 3e-3f);
+  EXPECT_NEAR(fitted->views()[1].exposure.gain()[0], std::sqrt(2.0f / 0.5f), 4e-3f);
+  EXPECT_NEAR(fitted->mean_exposure_fit().gain()[0], 1.0f, 1e-6f);
+  // A proximal step (ExposureOptions::fit_step 0.5): halfway in log gain from the view's
+  // previous fit (here the identity) to the new one.
+  auto half = testing::shell_trainer(to, 400, 0.9f, [](const Eigen::Vector3f& d) {
+    return Eigen::Vector3f(0.3f + 0.3f * d.x() * d.x(), 0.5f, 0.2f + 0.4f * d.y() * d.y());
+  });
+  half->add_view(v);
+  half->set_view_exposure_fit(0, Exposure{});
+  FitPlan half_plan = plan;
+  half_plan.exposure_fit_step = 0.5f;
+  const StepResult h = half->fit_view(0, half_plan);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(h.exposure_fit.log_gain[c], 0.5f * camera.log_gain[c], 2e-3f) << c;
+  // Removing a fitted view regauges the others: view 0 alone is its own mean.
+  fitted->remove_view(1);
+  EXPECT_TRUE(fitted->views()[0].exposure.identity());
   // The evaluation renders through the view's exposure too.
   std::vector<View> eval_views{exact->views()[0]};
   EXPECT_GT(exact->evaluate(eval_views, CameraMode::kErp, 0).psnr, 50.0);
@@ -220,25 +251,96 @@ Exposure expected_gain(const IncrementalMapper& m, int frame) {
   return camera_response(frame).relative_to(mean);
 }
 
+// --- `odgs train`'s Trainer: step() with TrainerOptions::exposure --------------------------
+
+// Frame k of the room as a training / held-out view.
+View room_view(int k) {
+  MapperFrame f = exposed_frame(k, false);
+  View v;
+  v.name = f.name;
+  v.camera = f.camera;
+  v.T_wc = f.T_wc;
+  v.rgb = std::move(f.rgb);
+  v.frame = k;
+  return v;
+}
+
+// Frames 0-6 of the room trained 400 steps by step() from points on its surfaces; frame 7 held out.
+std::unique_ptr<Trainer> train_room(bool exposure) {
+  TrainerOptions o = trainer_options();
+  o.exposure.optimise = exposure;
+  auto tr = std::make_unique<Trainer>(o, make_rasterizer("cpu"));
+  for (int k = 0; k < kFrames - 1; ++k) tr->add_view(room_view(k));
+  std::vector<Eigen::Vector3d> points;
+  PointCloud cloud;
+  room().scene->sample_surface(12000, 5, &points, &cloud.rgb);  // a dense cloud: the test is about colours
+  for (const Eigen::Vector3d& p : points) cloud.xyz.push_back(p.cast<float>());
+  InitOptions io;
+  io.initial_opacity = 0.5f;
+  tr->set_model(init_from_points(cloud, io));
+  tr->set_schedule_length(400);
+  for (int i = 0; i < 400; ++i) tr->step();
+  return tr;
+}
+
+TEST(Exposure, TrainerStepRecoversEveryViewsGainAndFitsHeldOutFrames) {
+  const auto with = train_room(true);
+  Exposure mean;  // the responses' geometric mean over the training views: the gauge's truth
+  for (int k = 0; k < kFrames - 1; ++k)
+    for (int c = 0; c < 3; ++c) mean.log_gain[c] += camera_response(k).log_gain[c] / (kFrames - 1);
+  double worst = 0;
+  for (const View& v : with->views()) {
+    ASSERT_TRUE(v.exposure_fit.has_value()) << v.name;
+    const std::array<float, 3> g = v.exposure.gain(), t = camera_response(v.frame).relative_to(mean).gain();
+    for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(g[c] / t[c] - 1.0));
+  }
+  EXPECT_LT(worst, 0.03) << "a view's gain against its camera response over their mean";
+  for (const float g : with->mean_exposure_fit().gain()) EXPECT_NEAR(g, 1.0, 0.03);
+  // The held-out frame, filmed 1.3x brighter than its response, gets its exposure fitted at
+  // its pose; a perspective view takes its frame's: the held-out one's, or a training view's.
+  View bright = room_view(kFrames - 1);
+  apply_exposure(exposure_of(1.3f, 1.3f, 1.3f), bright.rgb.data(), bright.rgb.size() / 3, bright.rgb.data());
+  for (float& x : bright.rgb) x = std::min(x, 1.0f);
+  std::vector<View> test{bright};
+  std::vector<View> persp(3);
+  for (View& p : persp) p.camera = std::make_shared<Pinhole>(40, 40, 32, 24, 64, 48);
+  persp[0].frame = kFrames - 1, persp[1].frame = 2, persp[2].frame = -1;
+  with->fit_evaluation_exposures(&test, &persp);
+  const std::array<float, 3> t = camera_response(kFrames - 1).relative_to(mean).gain();
+  // (measured 0.964-0.966: a view the 17-dB map of seven views has not seen)
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(test[0].exposure.gain()[c] / (1.3f * t[c]), 1.0, 0.05) << c;
+  EXPECT_EQ(persp[0].exposure.log_gain, test[0].exposure.log_gain);
+  EXPECT_EQ(persp[1].exposure.log_gain, with->views()[2].exposure.log_gain);
+  EXPECT_TRUE(persp[2].exposure.identity());
+  // One map cannot show the room at seven exposures; through the views' gains it can, and
+  // the held-out frame scores through its fitted gain.
+  const auto without = train_room(false);
+  const double p_with = with->evaluate(with->views(), CameraMode::kErp, 0).psnr;
+  const double p_without = without->evaluate(without->views(), CameraMode::kErp, 0).psnr;
+  EXPECT_GT(p_with, p_without + 0.8) << "with " << p_with << " dB, without " << p_without;
+  const double held_fitted = with->evaluate(test, CameraMode::kErp, 0).psnr;
+  const double held_identity = with->evaluate({bright}, CameraMode::kErp, 0).psnr;
+  EXPECT_GT(held_fitted, held_identity + 0.5) << "held out: fitted " << held_fitted << " dB, identity " << held_identity;
+}
+
 TEST(IncrementalMapperExposure, RecoversEachViewsGainAndFitsTheMapInOneRadiometry) {
   const auto with = map_room(true);
   const auto without = map_room(false);
   double worst = 0;
   for (std::size_t i = 0; i < with->num_views(); ++i) {
-    const MapperViewState& s = with->view_state(i);
-    EXPECT_TRUE(s.exposure_initialised) << i;
-    const std::array<float, 3> g = s.exposure.gain(), t = expected_gain(*with, static_cast<int>(s.frame_index)).gain();
+    const View& v = with->trainer().views()[i];
+    EXPECT_TRUE(v.exposure_fit.has_value()) << i;
+    const std::array<float, 3> g = v.exposure.gain(), t = expected_gain(*with, static_cast<int>(with->view_state(i).frame_index)).gain();
     for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(g[c] / t[c] - 1.0));
   }
   EXPECT_LT(worst, 0.03) << "a view's gain against its camera response over their mean";
   // Every view's gain is its latest fit over the current mean (not over the mean at its fit).
-  const Exposure mean = with->mean_exposure_fit();
-  for (std::size_t i = 0; i < with->num_views(); ++i)
-    for (int c = 0; c < 3; ++c)
-      EXPECT_FLOAT_EQ(with->view_state(i).exposure.log_gain[c], with->view_state(i).exposure_fit.relative_to(mean).log_gain[c]);
+  const Exposure mean = with->trainer().mean_exposure_fit();
+  for (const View& v : with->trainer().views())
+    for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(v.exposure.log_gain[c], v.exposure_fit->relative_to(mean).log_gain[c]);
   // The map's colours are the frames' mean exposure: the views' fits against the map average
   // to 1 (a gauge of one view let the map drift 20 % brighter than every frame on oa-roam-A).
-  for (const float g : with->mean_exposure_fit().gain()) EXPECT_NEAR(g, 1.0, 0.03);
+  for (const float g : with->trainer().mean_exposure_fit().gain()) EXPECT_NEAR(g, 1.0, 0.03);
   // Without per-view exposures one map cannot show the room at seven exposures; with them it
   // is as good as the map of the room filmed at one exposure.
   const auto fixed = map_room(true, true);
@@ -246,9 +348,9 @@ TEST(IncrementalMapperExposure, RecoversEachViewsGainAndFitsTheMapInOneRadiometr
   const double p_with = psnr_of(*with), p_without = psnr_of(*without), p_fixed = psnr_of(*fixed);
   EXPECT_GT(p_with, p_without + 0.8) << "with " << p_with << " dB, without " << p_without;
   EXPECT_GT(p_with, p_fixed - 0.3) << "with " << p_with << " dB, one exposure " << p_fixed;
-  for (std::size_t i = 0; i < fixed->num_views(); ++i)  // ... whose gains stay at 1
-    for (const float g : fixed->view_state(i).exposure.gain()) EXPECT_NEAR(g, 1.0, 0.02) << i;
-  for (const float g : fixed->mean_exposure_fit().gain()) EXPECT_NEAR(g, 1.0, 0.03);
+  for (const View& v : fixed->trainer().views())  // ... whose gains stay at 1
+    for (const float g : v.exposure.gain()) EXPECT_NEAR(g, 1.0, 0.02) << v.name;
+  for (const float g : fixed->trainer().mean_exposure_fit().gain()) EXPECT_NEAR(g, 1.0, 0.03);
   // The gauge: brightened by 1.25 (a common scale of the map that the views' gains could
   // absorb), the map is pulled back to the frames' mean exposure, because a view's gain is its
   // fit over the views' mean fit.
@@ -259,7 +361,7 @@ TEST(IncrementalMapperExposure, RecoversEachViewsGainAndFitsTheMapInOneRadiometr
     for (int k = 3; k < kShFloats; ++k) sh[k] *= 1.25f;
   }
   fixed->optimise(150);
-  for (const float g : fixed->mean_exposure_fit().gain()) EXPECT_GT(g, 0.95);
+  for (const float g : fixed->trainer().mean_exposure_fit().gain()) EXPECT_GT(g, 0.95);
   // A frame it has not seen (the last, at gain ~1.25): its exposure is fitted with its pose.
   const MapperFrame held_out = exposed_frame(kFrames - 1, false);
   Exposure fitted;
@@ -301,8 +403,9 @@ TEST(IncrementalMapperExposure, InsertionComparesAndColoursInTheMapsRadiometry) 
     }
     ins[run] = m.add_frame(k);
     colour[run] = mean_colour(m.model(), before);
-    if (run == 1)  // measured 0.57: a map fitted to frame 0 only, seen from frame 4
-      EXPECT_NEAR(m.view_state(1).exposure_fit.gain()[0] / m.view_state(0).exposure_fit.gain()[0], 0.6, 0.06);
+    if (run == 1) {  // measured 0.57: a map fitted to frame 0 only, seen from frame 4
+      EXPECT_NEAR(m.trainer().views()[1].exposure_fit->gain()[0] / m.trainer().views()[0].exposure_fit->gain()[0], 0.6, 0.06);
+    }
   }
   ASSERT_GT(ins[0].added(), 20u);
   EXPECT_NEAR(static_cast<double>(ins[1].unexplained), static_cast<double>(ins[0].unexplained), 0.1 * ins[0].unexplained);
@@ -324,11 +427,12 @@ TEST(IncrementalMapperExposure, ExposuresSurviveTheCheckpointFile) {
   resumed.restore(loaded);
   ASSERT_EQ(resumed.num_views(), m->num_views());
   for (std::size_t i = 0; i < m->num_views(); ++i) {
-    const MapperViewState &a = m->view_state(i), &b = resumed.view_state(i);
+    const View &a = m->trainer().views()[i], &b = resumed.trainer().views()[i];
     EXPECT_EQ(a.exposure.log_gain, b.exposure.log_gain) << i;
-    EXPECT_EQ(a.exposure_fit.log_gain, b.exposure_fit.log_gain);
-    EXPECT_EQ(a.exposure_initialised, b.exposure_initialised);
-    EXPECT_EQ(resumed.trainer().views()[i].exposure.log_gain, a.exposure.log_gain);  // the trainer renders through it
+    ASSERT_EQ(a.exposure_fit.has_value(), b.exposure_fit.has_value()) << i;
+    if (a.exposure_fit) {
+      EXPECT_EQ(a.exposure_fit->log_gain, b.exposure_fit->log_gain);
+    }
   }
   // ... so a resumed run continues exactly as the uninterrupted one, exposures included.
   m->add_frame(exposed_frame(4, true));
@@ -339,7 +443,7 @@ TEST(IncrementalMapperExposure, ExposuresSurviveTheCheckpointFile) {
   EXPECT_EQ(resumed.model().mean, m->model().mean);
   EXPECT_EQ(resumed.model().sh, m->model().sh);
   for (std::size_t i = 0; i < m->num_views(); ++i)
-    EXPECT_EQ(resumed.view_state(i).exposure.log_gain, m->view_state(i).exposure.log_gain) << i;
+    EXPECT_EQ(resumed.trainer().views()[i].exposure.log_gain, m->trainer().views()[i].exposure.log_gain) << i;
   // A checkpoint of a mapper without exposures has no EXPO section; a non-finite one is refused.
   MapCheckpoint c = m->checkpoint();
   c.views[1].exposure->exposure.log_gain[0] = std::nanf("");

@@ -40,7 +40,7 @@ std::string make_log(const std::string& name, int unposed = -1) {
     if (i != unposed) p = pose_at(i);
     w.add_frame(img, 0.1 * i, p);
   }
-  w.add_view("v0.png", cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)), 0, odgs::Pinhole(4, 4, 4, 4, 8, 8), pose_at(0));
+  w.add_view("v0.png", cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)), 3, odgs::Pinhole(4, 4, 4, 4, 8, 8), pose_at(3));
   w.finish();
   return d.string();
 }
@@ -59,6 +59,7 @@ TEST(TrainDataset, HoldOutEveryEighthFrame) {
   for (const auto& v : ds.train) EXPECT_FALSE(is_held_out(v.frame, 8));
   ASSERT_EQ(ds.persp.size(), 1u);
   EXPECT_EQ(ds.persp[0].camera->type(), odgs::CameraType::kPinhole);
+  EXPECT_EQ(ds.persp[0].frame, 3);  // its ERP frame (whose exposure it shares)
   // BGR 8-bit -> RGB float.
   EXPECT_NEAR(ds.train[0].rgb[0], 200 / 255.0f, 1e-6);
   EXPECT_NEAR(ds.train[0].rgb[2], 10 / 255.0f, 1e-6);

@@ -6,6 +6,7 @@
 // mode every training ERP frame becomes its six 90-degree cube faces (3DGS(P6) baseline).
 #include <opencv2/core.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,15 +41,19 @@ struct View {
   std::shared_ptr<const CameraModel> camera;
   Pose T_wc;
   std::vector<float> rgb;
-  int frame = -1;                             // index of the source frame in the data set
+  int frame = -1;                             // index of the source frame in the data set (persp/: of its ERP frame)
   int face = -1;                              // cube face (CubeFace) or -1
   Eigen::Matrix3d R_frame_cam = Eigen::Matrix3d::Identity();  // camera axes in the source frame's camera
   // Sparse range samples in this view's camera frame (the front end's points a keyframe
   // observes; empty for most views): the depth term of the loss (LossOptions::depth_weight).
   std::vector<Eigen::Vector3f> depth_points;
   // The view's camera response (exposure.h): its image = exposure(render of the map). The
-  // trainer fits and evaluates through it; identity unless a mapper estimates it.
+  // trainer fits and evaluates through it; identity unless exposures are optimised
+  // (TrainerOptions::exposure, MapperOptions::optimise_exposure).
   Exposure exposure;
+  // Its latest fit against the map (absolute: the image's gain over the render, before the
+  // gauge); absent until fitted. exposure = exposure_fit relative to the views' mean fit.
+  std::optional<Exposure> exposure_fit;
   int width() const { return camera->width(); }
   int height() const { return camera->height(); }
   bool is_erp() const { return camera->type() == CameraType::kEquirectangular; }

@@ -106,7 +106,8 @@ struct MapperOptions {
   // only fixes one view leaves a common scale of the map and the other views' gains free
   // (each refit follows the map), and on oa-roam-A the map drifted 20 % brighter than its
   // frames at a fixed exposure. A keyframe's gains are fitted at insertion, so insertion
-  // compares and colours in the map's radiometry.
+  // compares and colours in the map's radiometry. The fit and the gauge are the Trainer's
+  // (TrainerOptions::exposure, min_alpha = confident_alpha): the same code as `odgs train`'s.
   bool optimise_exposure = false;
   // Memory bound of a long run: beyond this many views the oldest non-keyframe view goes
   // (keyframes stay; 0 = unbounded).
@@ -163,12 +164,8 @@ struct MapperViewState {
   int iterations = 0;
   std::array<double, 6> adam_m{}, adam_v{};
   int adam_t = 0;
-  // MapperOptions::optimise_exposure: the view's exposure (its fit relative to the views'
-  // mean fit; before its first fit the view before it's), its latest fit against the map, and
-  // whether it has one.
-  Exposure exposure;
-  Exposure exposure_fit;
-  bool exposure_initialised = false;
+  // The view's exposure (MapperOptions::optimise_exposure) is the trainer's: View::exposure,
+  // View::exposure_fit, Trainer::mean_exposure_fit (the gauge).
 };
 
 class IncrementalMapper {
@@ -191,12 +188,9 @@ class IncrementalMapper {
   // pose into *exposure.
   Pose refine_pose(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_init,
                    const PoseRefineOptions& options, PoseRefineResult* result = nullptr, Exposure* exposure = nullptr);
-  // The exposure of an image against the map rendered at T_wc (fit_exposure over the pixels
-  // where the map reaches confident_alpha), relative to the views' mean fit as the training
-  // views' are; the identity when it cannot be told.
+  // The exposure of an image against the map rendered at T_wc (Trainer::fit_exposure_at over
+  // the pixels where the map reaches confident_alpha); the identity when it cannot be told.
   Exposure fit_exposure_at(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_wc);
-  // The geometric mean of the views' latest exposure fits (the gauge; identity before any).
-  Exposure mean_exposure_fit() const;
   // Restores a checkpointed state: model, views with their poses and optimisation state,
   // iteration count, and (when the file has it: MapCheckpoint::training) Adam's moments, the
   // densification statistics and the rngs, so a resumed run continues as the original would.
@@ -233,22 +227,25 @@ class IncrementalMapper {
   const MapperOptions& options() const { return options_; }
 
  private:
-  // `s`: the keyframe's state; with MapperOptions::optimise_exposure its exposure is fitted
-  // against the map's render there (when it can be told), else its prior is used.
-  InsertStats insert(const MapperFrame& frame, MapperViewState* s);
+  // A new view's exposure: its prior (the view before it's) or, once fitted, its fit
+  // relative to the gauge before it joins it.
+  struct ViewExposure {
+    Exposure exposure;
+    std::optional<Exposure> fit;
+  };
+  // With MapperOptions::optimise_exposure the keyframe's exposure is fitted against the
+  // map's render there (when it can be told: exposure->fit), else its prior is used.
+  InsertStats insert(const MapperFrame& frame, ViewExposure* exposure);
   void seed_from_new_points(const MapperFrame& f, const float* image, const Exposure& exposure,
                             const RenderOutput* map_render, double spacing, std::size_t room, GaussianModel* add,
                             InsertStats* st) const;
   // A training view and its state; the view's pose is s.T_frontend * s.T_correction.
   void append_view(const std::string& name, std::shared_ptr<const CameraModel> camera, std::vector<float> rgb,
-                   std::vector<Eigen::Vector3f> depth_points, const MapperViewState& s);
+                   std::vector<Eigen::Vector3f> depth_points, const MapperViewState& s, const ViewExposure& exposure);
   void raise_sh_degree_on_schedule();
   int pick_view();
   void fit(int view, float mean_lr, bool accumulate);
   void update_pose(int view, const std::array<double, 6>& dL_dxi);
-  // After a view's fit changed (or a view came or went): every fitted view's exposure is its
-  // fit relative to the new mean.
-  void update_exposure_gauge();
   void housekeeping();
   float mapping_mean_lr() const;
   void update_scene_depth() { scene_depth_ = scene_depth(trainer_.views()); }

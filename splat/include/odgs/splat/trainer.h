@@ -40,6 +40,23 @@ enum class EvalDilation {
 };
 EvalDilation parse_eval_dilation(const std::string& name);  // plain | centre | per_gaussian
 
+// Per-view exposure (exposure.h), for cameras whose auto exposure / white balance changes
+// from frame to frame: at every iteration on a view its gain per channel is refitted in
+// closed form to the map's render there (fit_exposure over the pixels with alpha >=
+// min_alpha), alternating with the Gaussians' step. Gauge: a view's exposure is its fit
+// relative to the geometric mean of every view's latest fit (Trainer::mean_exposure_fit), so
+// the map's colours are the views' mean exposure.
+// A refit moves the view's fit (log gains) this fraction of the way to the new one (the first
+// fit goes all the way): a proximal step. Stale fits of the other views make up the gauge, so
+// an exact refit lets the view being fitted absorb a change of the whole map's brightness (an
+// opacity reset's recovery) that the map should take; with Adam's momentum on the colours the
+// two then chase each other.
+struct ExposureOptions {
+  bool optimise = false;
+  float min_alpha = 0.95f;
+  float fit_step = 0.3f;
+};
+
 struct TrainerOptions {
   LearningRates lr;                  // initial rates; lr.mean is multiplied by the scene extent
   float mean_lr_final = 1.6e-6f;     // final position rate (times the extent), exponential decay
@@ -89,6 +106,7 @@ struct TrainerOptions {
   // Range samples from a point cloud (range_samples.h; `odgs train` attaches them with
   // loss.depth_weight > 0) and when they are checked against the map.
   RangeSampleOptions range_samples;
+  ExposureOptions exposure;  // step()'s per-view exposure (fit_view: FitPlan::fit_exposure)
   void check() const;  // throws InputError naming the field
 };
 
@@ -121,8 +139,8 @@ struct StepResult {
   double distortion_loss = 0.0, distortion_rel_var = 0.0;
   std::size_t depth_samples = 0;
   std::size_t depth_hidden = 0;  // samples skipped behind the rendered surface (loss.depth_hidden_margin)
-  // FitPlan::fit_exposure: whether the fit succeeded this step (the view's exposure is then
-  // exposure_fit relative to FitPlan::exposure_reference), and the fit itself.
+  // FitPlan::fit_exposure: whether the fit succeeded this step (the view's exposure_fit is
+  // then this fit, its exposure the fit relative to the gauge), and the fit itself.
   bool exposure_fitted = false;
   Exposure exposure_fit;
 };
@@ -136,12 +154,12 @@ struct FitPlan {
   // 5x slower on screen and in relative range than one at 1 (360-degree logs see walls far
   // beyond the camera spread). Nearer ones keep the rate as it is. 0 = one rate for all.
   float mean_lr_reference = 0.0f;
-  // Before the loss, set the view's exposure to the fit of its image against this render
-  // where alpha >= exposure_min_alpha (fit_exposure; kept when it fails) relative to
-  // exposure_reference (the caller's gauge: a mapper's views' mean fit).
+  // Before the loss, refit the view's exposure to its image against this render where alpha
+  // >= exposure_min_alpha (fit_exposure; kept when it fails), relative to the gauge as it was
+  // before this fit (mean_exposure_fit); after the step every view is regauged.
   bool fit_exposure = false;
   float exposure_min_alpha = 0.95f;
-  Exposure exposure_reference;
+  float exposure_fit_step = ExposureOptions{}.fit_step;
 };
 
 struct ViewMetrics {
@@ -231,6 +249,25 @@ class Trainer {
   void set_view_pose(int view_index, const Pose& T_wc);
   // Sets a training view's exposure (View::exposure; throws std::invalid_argument when not finite).
   void set_view_exposure(int view_index, const Exposure& exposure);
+  // Per-view exposure (ExposureOptions). The gauge: the geometric mean of the training views'
+  // latest fits (View::exposure_fit; identity before any).
+  Exposure mean_exposure_fit() const;
+  // Every fitted view's exposure = its fit relative to the gauge (after a fit changed or a
+  // fitted view came or went; fit_view and remove_view do it themselves).
+  void update_exposure_gauge();
+  // Records a view's fit (View::exposure_fit) and regauges. Throws like set_view_exposure.
+  void set_view_exposure_fit(int view_index, const Exposure& fit);
+  // The exposure of an image against the map rendered at T_wc (fit_exposure over alpha >=
+  // min_alpha, exposure_min_pixels), relative to the gauge as the training views' are;
+  // std::nullopt when it cannot be told (empty map, too few opaque pixels).
+  std::optional<Exposure> fit_exposure_at(const CameraModel& camera, const std::vector<float>& rgb, const Pose& T_wc,
+                                          float min_alpha);
+  // Exposures of evaluation views, whose gains the training never saw (ExposureOptions):
+  // each ERP view of `frames` (held-out frames) gets its fit against the map at its pose
+  // (identity when it cannot be told); each view of `persp` the exposure of the frame it was
+  // taken with (View::frame: a training view, fitted now if it never was, or one of `frames`;
+  // identity if neither).
+  void fit_evaluation_exposures(std::vector<View>* frames, std::vector<View>* persp);
   // Replaces a training view's range samples (View::depth_points, camera frame).
   void set_view_depth_points(int view_index, std::vector<Eigen::Vector3f> points_c);
   // Gives every training view the points of a world-frame cloud it sees as range samples
@@ -305,6 +342,10 @@ class Trainer {
   void range_lr_scale(const Eigen::Vector3d& centre, float reference, std::vector<float>* scale) const;
   void add_range_terms(const View& view, bool depth_term, bool distortion_term, bool layer_depth, StepResult* r,
                        ImageGradients* ig);
+  // Parts of fit_view (trainer.cpp, trainer_exposure.cpp).
+  void refit_view_exposure(int view_index, float min_alpha, float step, StepResult* r);
+  LossValue photometric_terms(int view_index, StepResult* r, const float** predicted);
+  void accumulate_densify_stats(const View& view, const float* predicted, const GaussianGradients& grads, float l1);
 
   TrainerOptions options_;
   std::unique_ptr<Rasterizer> raster_;

@@ -158,6 +158,16 @@ train:
     map_margin: 0.25            # visibility against the map: dropped when further than (1 + this) x the rendered median range
     min_range: 0.2              # nearer points are not samples (map units)
     map_check_iteration: 0      # check the samples against the map at this iteration (of reference_iterations, scaled); 0 = never
+  exposure:
+    optimise: false             # per-view exposure (a gain per channel, refitted to the map at every iteration on the view; the
+                                # map's colours are the views' mean exposure), for cameras with auto exposure / white balance;
+                                # held-out frames get theirs fitted against the map at their poses, perspective views their
+                                # frame's (README "Per-view exposure"). Off: the logs here have a fixed exposure. The node's
+                                # switch is mapper.optimise_exposure
+    min_alpha: 0.95             # a view's gains are fitted over the pixels where the map's alpha reaches this
+    fit_step: 0.3               # a refit moves the view's log gains this fraction of the way to the new fit (the node too):
+                                # an exact refit (1) let oa-ego-A's views and map chase each other after an opacity reset
+                                # (README "Per-view exposure")
 
 # --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
 # Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);
