@@ -43,6 +43,16 @@ struct FrameRecord {
   bool sent_to_mapper = false;
 };
 
+// What the front end (or --poses gt) says of one frame: its pose when posed, whether it made
+// keyframes, and their points (world frame, colour, first seen by that keyframe).
+struct FramePose {
+  std::optional<Pose> pose;
+  bool keyframe = false;
+  std::vector<Eigen::Vector3d> points_w;
+  std::vector<Eigen::Vector3f> points_rgb;
+  std::vector<std::uint8_t> points_new;
+};
+
 struct MetricScaleState {
   bool applied = false;
   double scale = 1.0;        // applied to the front end (new = scale x old)
@@ -65,6 +75,9 @@ struct MappingNode::Impl {
   void send(MapperMsg msg);
   bool number_and_check_consumed(MapperMsg& msg);
   void track_frame(Frame frame, std::int64_t index);
+  FramePose pose_from_ground_truth(const Frame& frame, std::int64_t index, bool held_out);
+  FramePose pose_from_front_end(const Frame& frame);
+  void dispatch_frame(Frame frame, std::int64_t index, bool held_out, const std::optional<Pose>& pose);
   void send_posed_pending();
   void send_pose_updates();
   void maybe_fix_scale(bool end_of_stream = false);

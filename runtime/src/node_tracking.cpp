@@ -151,79 +151,58 @@ void MappingNode::Impl::update_floor() {
   floor_ms += ms_since(t0);
 }
 
-void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
-  FrameRecord rec;
-  rec.index = index;
-  rec.timestamp = frame.timestamp;
-  rec.name = frame.name;
-  rec.ground_truth = frame.ground_truth;
-  rec.held_out = splat::is_held_out(static_cast<std::size_t>(index), opt.hold_out_every);
-  frames.push_back(rec);
-  index_of_timestamp[frame.timestamp] = index;
-  if (rec.held_out) {
-    if (held_out.size() < opt.max_held_out) held_out.emplace_back(frame, index);
-    else ++held_out_skipped;
-  }
-
-  std::optional<Pose> pose;
-  bool keyframe = false;
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<Eigen::Vector3f> pts_rgb;
-  std::vector<std::uint8_t> pts_new;
-  const auto t0 = std::chrono::steady_clock::now();
-  if (!tracker) {  // --poses gt
-    if (!frame.ground_truth) throw InputError(frame.name + ": --poses gt needs a ground-truth pose for every frame");
-    pose = frame.ground_truth;
-    keyframe = index % 4 == 0 || !gt_seeded;
-    if (!gt_seeded && !rec.held_out) {
-      gt_seeded = true;
-      for (std::size_t k = 0; k < gt_points.xyz.size(); ++k) {
-        pts.push_back(gt_points.xyz[k].cast<double>());
-        pts_rgb.push_back(gt_points.has_color() ? gt_points.rgb[k] : Eigen::Vector3f(0.5f, 0.5f, 0.5f));
-        pts_new.push_back(1);
-      }
-    } else {
-      for (const auto& p : gt_points.xyz) pts.push_back(p.cast<double>());
+// --poses gt: the frame's ground-truth pose; every 4th frame a keyframe, the first trained one
+// seeding the map with the log's points3d.ply.
+FramePose MappingNode::Impl::pose_from_ground_truth(const Frame& frame, std::int64_t index, bool held_out) {
+  if (!frame.ground_truth) throw InputError(frame.name + ": --poses gt needs a ground-truth pose for every frame");
+  FramePose p;
+  p.pose = frame.ground_truth;
+  p.keyframe = index % 4 == 0 || !gt_seeded;
+  if (!gt_seeded && !held_out) {
+    gt_seeded = true;
+    for (std::size_t k = 0; k < gt_points.xyz.size(); ++k) {
+      p.points_w.push_back(gt_points.xyz[k].cast<double>());
+      p.points_rgb.push_back(gt_points.has_color() ? gt_points.rgb[k] : Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+      p.points_new.push_back(1);
     }
-    if (keyframe) ++keyframes_seen;
-    track_state = 1;
   } else {
-    const slam::TrackResult r = tracker->track(frame);
-    track_state = static_cast<int>(r.status);
-    // While initialising the tracker returns a rotation-only guess: such frames wait in
-    // `pending` for their pose from the trajectory once initialisation succeeded.
-    if (r.status == slam::TrackStatus::kTracking || r.status == slam::TrackStatus::kRelocalised) pose = r.T_wc;
-    const int kfs = tracker->map().num_keyframes();
-    if (kfs > keyframes_seen) {
-      // Points of every keyframe created since the last frame (initialisation makes two).
-      keyframe = true;
-      for (int k = keyframes_seen; k < kfs; ++k) {
-        const slam::Keyframe& kf = tracker->map().keyframe(k);
-        for (const int id : kf.point_ids) {
-          if (id < 0) continue;
-          const slam::MapPoint& mp = tracker->map().point(id);
-          if (mp.bad) continue;
-          pts.push_back(mp.X_w);
-          pts_rgb.push_back(mp.rgb);
-          pts_new.push_back(mp.first_keyframe == k ? 1 : 0);
-        }
+    for (const auto& x : gt_points.xyz) p.points_w.push_back(x.cast<double>());
+  }
+  if (p.keyframe) ++keyframes_seen;
+  track_state = 1;
+  return p;
+}
+
+// The front end's pose of the frame and, when it made keyframes, their points.
+FramePose MappingNode::Impl::pose_from_front_end(const Frame& frame) {
+  FramePose p;
+  const slam::TrackResult r = tracker->track(frame);
+  track_state = static_cast<int>(r.status);
+  // While initialising the tracker returns a rotation-only guess: such frames wait in
+  // `pending` for their pose from the trajectory once initialisation succeeded.
+  if (r.status == slam::TrackStatus::kTracking || r.status == slam::TrackStatus::kRelocalised) p.pose = r.T_wc;
+  const int kfs = tracker->map().num_keyframes();
+  if (kfs > keyframes_seen) {
+    // Points of every keyframe created since the last frame (initialisation makes two).
+    p.keyframe = true;
+    for (int k = keyframes_seen; k < kfs; ++k)
+      for (const int id : tracker->map().keyframe(k).point_ids) {
+        if (id < 0) continue;
+        const slam::MapPoint& mp = tracker->map().point(id);
+        if (mp.bad) continue;
+        p.points_w.push_back(mp.X_w);
+        p.points_rgb.push_back(mp.rgb);
+        p.points_new.push_back(mp.first_keyframe == k ? 1 : 0);
       }
-      keyframes_seen = kfs;
-    }
+    keyframes_seen = kfs;
   }
-  track_ms.push_back(ms_since(t0));
-  if (keyframe) update_floor();
-  n_keyframes = keyframes_seen;
-  if (!tracker || tracker->initialised()) send_posed_pending();
-  // A keyframe whose own frame is not sent (held out, not posed yet) hands its points to
-  // the next frame that is.
-  if (keyframe) {
-    carry.keyframe = true;
-    carry.points_w.insert(carry.points_w.end(), pts.begin(), pts.end());
-    carry.points_rgb.insert(carry.points_rgb.end(), pts_rgb.begin(), pts_rgb.end());
-    carry.points_new.insert(carry.points_new.end(), pts_new.begin(), pts_new.end());
-  }
-  if (rec.held_out) {
+  return p;
+}
+
+// A posed training frame goes to the mapper with the points carried for it; one not posed yet
+// waits while the front end initialises; held-out frames are only counted.
+void MappingNode::Impl::dispatch_frame(Frame frame, std::int64_t index, bool held_out, const std::optional<Pose>& pose) {
+  if (held_out) {
     if (pose) ++n_posed;
   } else if (pose && pose->is_finite()) {
     MapperMsg m;
@@ -242,7 +221,38 @@ void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
   } else {
     ++unposed_dropped;
   }
-  if (keyframe && tracker) {
+}
+
+void MappingNode::Impl::track_frame(Frame frame, std::int64_t index) {
+  FrameRecord rec;
+  rec.index = index;
+  rec.timestamp = frame.timestamp;
+  rec.name = frame.name;
+  rec.ground_truth = frame.ground_truth;
+  rec.held_out = splat::is_held_out(static_cast<std::size_t>(index), opt.hold_out_every);
+  frames.push_back(rec);
+  index_of_timestamp[frame.timestamp] = index;
+  if (rec.held_out) {
+    if (held_out.size() < opt.max_held_out) held_out.emplace_back(frame, index);
+    else ++held_out_skipped;
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  FramePose p = tracker ? pose_from_front_end(frame) : pose_from_ground_truth(frame, index, rec.held_out);
+  track_ms.push_back(ms_since(t0));
+  if (p.keyframe) update_floor();
+  n_keyframes = keyframes_seen;
+  if (!tracker || tracker->initialised()) send_posed_pending();
+  // A keyframe whose own frame is not sent (held out, not posed yet) hands its points to
+  // the next frame that is.
+  if (p.keyframe) {
+    carry.keyframe = true;
+    carry.points_w.insert(carry.points_w.end(), p.points_w.begin(), p.points_w.end());
+    carry.points_rgb.insert(carry.points_rgb.end(), p.points_rgb.begin(), p.points_rgb.end());
+    carry.points_new.insert(carry.points_new.end(), p.points_new.begin(), p.points_new.end());
+  }
+  dispatch_frame(std::move(frame), index, rec.held_out, p.pose);
+  if (p.keyframe && tracker) {
     maybe_fix_scale();
     send_pose_updates();
   }

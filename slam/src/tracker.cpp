@@ -73,7 +73,9 @@ void TrackerOptions::check() const {
 
 Tracker::Tracker(const TrackerOptions& options) : options_(options) { options_.check(); }
 
-TrackResult Tracker::track(const Frame& frame) {
+// Rejects what the tracker cannot take (the error names the frame) and fixes the image size
+// at the first frame.
+void Tracker::check_frame(const Frame& frame) {
   const std::string where = frame.name.empty() ? "frame " + std::to_string(frame.sequence) : frame.name;
   if (!frame.camera || frame.camera->type() != CameraType::kEquirectangular)
     throw InputError(where, 0, "the tracker needs an equirectangular camera model");
@@ -94,6 +96,58 @@ TrackResult Tracker::track(const Frame& frame) {
   } else if (frame.image.cols != width_ || frame.image.rows != height_) {
     throw InputError(where, 0, "image size changed during the sequence");
   }
+}
+
+// Initialisation, tracking (motion model, then reference keyframe) or relocalisation.
+TrackStatus Tracker::locate(bool gap_before, double timestamp, FrameState* s) {
+  // The source dropped frames: the constant-velocity prediction is meaningless.
+  if (gap_before) prev_T_wc_.reset();
+  const bool enough = static_cast<int>(s->f.size()) >= options_.min_features;
+  if (!initialised_) {
+    if (enough && try_initialise(s->f, s, timestamp)) {
+      initialised_ = true;
+      return TrackStatus::kTracking;
+    }
+    return TrackStatus::kInitialising;
+  }
+  if (!enough) return TrackStatus::kLost;
+  if (lost_) return relocalise(s) ? TrackStatus::kRelocalised : TrackStatus::kLost;
+  return track_motion_model(s) || track_reference(s) ? TrackStatus::kTracking : TrackStatus::kLost;
+}
+
+// A posed frame: point statistics, a keyframe when needed, the motion model and its anchor.
+void Tracker::commit_pose(FrameState* s, TrackResult* r) {
+  if (r->status == TrackStatus::kRelocalised) {
+    r->gap_frames = static_cast<int>(r->frame_index - last_posed_index_ - 1);
+    prev_T_wc_.reset();  // no velocity across a gap
+  } else if (last_posed_index_ != r->frame_index - 1) {
+    prev_T_wc_.reset();
+  }
+  lost_ = false;
+  r->num_tracked = s->num_tracked;
+  // Statistics for culling: matched points were found.
+  for (int pid : s->point_of_kp)
+    if (pid >= 0) map_.point(pid).found++;
+  const auto t1 = std::chrono::steady_clock::now();
+  if (!s->keyframe && need_keyframe(*s)) {
+    create_keyframe(*s);
+    s->keyframe = true;
+  }
+  r->map_ms = ms_since(t1);
+  if (!s->keyframe) reference_kf_ = best_reference(*s);
+  prev_T_wc_ = last_T_wc_;
+  last_T_wc_ = s->T_wc;
+  last_point_ids_.clear();
+  for (int pid : s->point_of_kp)
+    if (pid >= 0) last_point_ids_.push_back(pid);
+  last_posed_index_ = static_cast<int>(r->frame_index);
+  r->T_wc = s->T_wc;
+  r->keyframe = s->keyframe;
+  anchors_.push_back({r->frame_index, reference_kf_, map_.keyframe(reference_kf_).T_wc.inverse() * s->T_wc});
+}
+
+TrackResult Tracker::track(const Frame& frame) {
+  check_frame(frame);
   last_timestamp_ = frame.timestamp;
   const auto& camera = static_cast<const Equirectangular&>(*frame.camera);
 
@@ -112,56 +166,12 @@ TrackResult Tracker::track(const Frame& frame) {
   s.match_dist.assign(s.f.size(), 1 << 20);
   s.grid = std::make_unique<KeypointGrid>(s.f, std::max(4, static_cast<int>(16 * px_scale_)));
   t0 = std::chrono::steady_clock::now();
-
-  // The source dropped frames: the constant-velocity prediction is meaningless.
-  if (frame.gap_before) prev_T_wc_.reset();
-  const bool enough = static_cast<int>(s.f.size()) >= options_.min_features;
-  if (!initialised_) {
-    r.status = TrackStatus::kInitialising;
-    if (enough && try_initialise(s.f, &s, frame.timestamp)) {
-      r.status = TrackStatus::kTracking;
-      initialised_ = true;
-    }
-  } else if (!enough) {
-    r.status = TrackStatus::kLost;
-  } else if (lost_) {
-    if (relocalise(&s)) r.status = TrackStatus::kRelocalised;
-    else r.status = TrackStatus::kLost;
-  } else {
-    if (track_motion_model(&s) || track_reference(&s)) r.status = TrackStatus::kTracking;
-    else r.status = TrackStatus::kLost;
-  }
+  r.status = locate(frame.gap_before, frame.timestamp, &s);
   r.track_ms = ms_since(t0);
   r.track_cpu_ms = thread_cpu_ms() - cpu0;
 
   if (r.status == TrackStatus::kTracking || r.status == TrackStatus::kRelocalised) {
-    if (r.status == TrackStatus::kRelocalised) {
-      r.gap_frames = static_cast<int>(r.frame_index - last_posed_index_ - 1);
-      prev_T_wc_.reset();  // no velocity across a gap
-    } else if (last_posed_index_ != r.frame_index - 1) {
-      prev_T_wc_.reset();
-    }
-    lost_ = false;
-    r.num_tracked = s.num_tracked;
-    // Statistics for culling: matched points were found.
-    for (int pid : s.point_of_kp)
-      if (pid >= 0) map_.point(pid).found++;
-    const auto t1 = std::chrono::steady_clock::now();
-    if (!s.keyframe && need_keyframe(s)) {
-      create_keyframe(s);
-      s.keyframe = true;
-    }
-    r.map_ms = ms_since(t1);
-    if (!s.keyframe) reference_kf_ = best_reference(s);
-    prev_T_wc_ = last_T_wc_;
-    last_T_wc_ = s.T_wc;
-    last_point_ids_.clear();
-    for (int pid : s.point_of_kp)
-      if (pid >= 0) last_point_ids_.push_back(pid);
-    last_posed_index_ = static_cast<int>(r.frame_index);
-    r.T_wc = s.T_wc;
-    r.keyframe = s.keyframe;
-    anchors_.push_back({r.frame_index, reference_kf_, map_.keyframe(reference_kf_).T_wc.inverse() * s.T_wc});
+    commit_pose(&s, &r);
   } else if (r.status == TrackStatus::kLost) {
     lost_ = true;
   } else if (s.has_pose) {

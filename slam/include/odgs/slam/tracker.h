@@ -105,6 +105,10 @@ class Tracker {
 
  private:
   struct FrameState;
+  // Parts of track().
+  void check_frame(const Frame& frame);
+  TrackStatus locate(bool gap_before, double timestamp, FrameState* s);
+  void commit_pose(FrameState* s, TrackResult* r);
   bool try_initialise(const FrameFeatures& f, FrameState* s, double timestamp);
   void build_initial_map(const FrameFeatures& ref, const FrameFeatures& f, const std::vector<DescriptorMatch>& matches,
                          const Pose& rel, const std::vector<std::pair<int, Eigen::Vector3d>>& good, double scale,
