@@ -39,9 +39,9 @@ double sphere_error_sq_px(const Pose& T_wc, const Eigen::Vector3d& X_w, const Ei
   return sphere_residual_px(T_wc, X_w, bearing, pixels_per_radian).squaredNorm();
 }
 
-BundleSummary solve_bundle(BundleProblem* problem, const BundleOptions& options) {
-  options.check();
-  BundleProblem& p = *problem;
+namespace {
+
+void check_problem(const BundleProblem& p) {
   const std::size_t nc = p.T_wc.size(), np = p.points.size();
   if (p.camera_fixed.size() != nc) throw InputError("BundleProblem", 0, "camera_fixed size differs from T_wc");
   if (!p.point_fixed.empty() && p.point_fixed.size() != np)
@@ -49,74 +49,110 @@ BundleSummary solve_bundle(BundleProblem* problem, const BundleOptions& options)
   for (const auto& o : p.observations)
     if (o.camera < 0 || o.camera >= static_cast<int>(nc) || o.point < 0 || o.point >= static_cast<int>(np))
       throw InputError("BundleProblem", 0, "observation index out of range");
+}
 
-  // Ceres works on T_cw: the residual is then a direct function of the parameters.
-  std::vector<std::array<double, 4>> q(nc);
-  std::vector<std::array<double, 3>> t(nc);
+// RMS of the tangent error (px) over the observations marked in `use` (all when null),
+// each clamped at 1e8 px^2 when `clamp`; *count = how many.
+double rms_px(const BundleProblem& p, const BundleOptions& options, const std::vector<bool>* use, bool clamp,
+              int* count) {
+  double sq = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < p.observations.size(); ++i) {
+    if (use && !(*use)[i]) continue;
+    const auto& o = p.observations[i];
+    const double e = sphere_error_sq_px(p.T_wc[o.camera], p.points[o.point], o.bearing, options.pixels_per_radian);
+    sq += clamp ? std::min(1e8, e) : e;
+    ++n;
+  }
+  if (count) *count = n;
+  return n ? std::sqrt(sq / n) : 0;
+}
+
+// Ceres works on T_cw: the residual is then a direct function of the parameters.
+struct CameraBlocks {
+  std::vector<std::array<double, 4>> q;
+  std::vector<std::array<double, 3>> t;
+};
+
+// One pass's problem over the inlier observations; the free cameras and points it has.
+void add_pass_residuals(BundleProblem& p, const BundleOptions& options, const std::vector<bool>& inlier,
+                        CameraBlocks& cams, ceres::Problem* cp, int* free_cams, int* free_points) {
+  const std::size_t nc = p.T_wc.size(), np = p.points.size();
+  std::vector<bool> cam_used(nc, false), point_used(np, false);
+  for (std::size_t i = 0; i < p.observations.size(); ++i) {
+    if (!inlier[i]) continue;
+    const auto& o = p.observations[i];
+    const bool fixed_point = !p.point_fixed.empty() && p.point_fixed[o.point];
+    if (fixed_point) {
+      cp->AddResidualBlock(SphereTangentPoseResidual::create(o.bearing, p.points[o.point], options.pixels_per_radian),
+                           new ceres::HuberLoss(options.huber_px), cams.q[o.camera].data(), cams.t[o.camera].data());
+    } else {
+      cp->AddResidualBlock(SphereTangentResidual::create(o.bearing, options.pixels_per_radian),
+                           new ceres::HuberLoss(options.huber_px), cams.q[o.camera].data(), cams.t[o.camera].data(),
+                           p.points[o.point].data());
+      point_used[o.point] = true;
+    }
+    cam_used[o.camera] = true;
+  }
+  *free_cams = 0, *free_points = 0;
+  for (std::size_t c = 0; c < nc; ++c) {
+    if (!cam_used[c]) continue;
+    cp->SetManifold(cams.q[c].data(), new ceres::EigenQuaternionManifold);
+    if (p.camera_fixed[c]) {
+      cp->SetParameterBlockConstant(cams.q[c].data());
+      cp->SetParameterBlockConstant(cams.t[c].data());
+    } else {
+      ++*free_cams;
+    }
+  }
+  for (std::size_t j = 0; j < np; ++j) *free_points += point_used[j];  // fixed points enter their functor as constants
+}
+
+ceres::Solver::Options solver_options(const BundleOptions& options, int free_cams, int free_points) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = free_points == 0                                 ? ceres::DENSE_QR
+                          : free_cams <= options.dense_schur_max_cameras ? ceres::DENSE_SCHUR
+                                                                          : ceres::SPARSE_SCHUR;
+  so.max_num_iterations = options.max_iterations;
+  so.max_solver_time_in_seconds = options.max_solver_time_s;
+  so.num_threads = options.num_threads;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  return so;
+}
+
+}  // namespace
+
+BundleSummary solve_bundle(BundleProblem* problem, const BundleOptions& options) {
+  options.check();
+  BundleProblem& p = *problem;
+  check_problem(p);
+  const std::size_t nc = p.T_wc.size();
+  CameraBlocks cams;
+  cams.q.resize(nc), cams.t.resize(nc);
   for (std::size_t c = 0; c < nc; ++c) {
     const Pose T_cw = p.T_wc[c].inverse();
-    Eigen::Map<Eigen::Vector4d>(q[c].data()) = T_cw.q.coeffs();
-    Eigen::Map<Eigen::Vector3d>(t[c].data()) = T_cw.t;
+    Eigen::Map<Eigen::Vector4d>(cams.q[c].data()) = T_cw.q.coeffs();
+    Eigen::Map<Eigen::Vector3d>(cams.t[c].data()) = T_cw.t;
   }
   BundleSummary summary;
   summary.inlier.assign(p.observations.size(), true);
-  double sq = 0;
-  for (const auto& o : p.observations)
-    sq += std::min(1e8, sphere_error_sq_px(p.T_wc[o.camera], p.points[o.point], o.bearing, options.pixels_per_radian));
-  summary.initial_rms_px = p.observations.empty() ? 0 : std::sqrt(sq / p.observations.size());
+  summary.initial_rms_px = rms_px(p, options, nullptr, true, nullptr);
 
   const int passes = options.two_pass ? 2 : 1;
   for (int pass = 0; pass < passes; ++pass) {
     ceres::Problem::Options po;
     ceres::Problem cp(po);
-    std::vector<bool> cam_used(nc, false), point_used(np, false);
-    for (std::size_t i = 0; i < p.observations.size(); ++i) {
-      if (!summary.inlier[i]) continue;
-      const auto& o = p.observations[i];
-      const bool fixed_point = !p.point_fixed.empty() && p.point_fixed[o.point];
-      if (fixed_point) {
-        cp.AddResidualBlock(SphereTangentPoseResidual::create(o.bearing, p.points[o.point], options.pixels_per_radian),
-                            new ceres::HuberLoss(options.huber_px), q[o.camera].data(), t[o.camera].data());
-      } else {
-        cp.AddResidualBlock(SphereTangentResidual::create(o.bearing, options.pixels_per_radian),
-                            new ceres::HuberLoss(options.huber_px), q[o.camera].data(), t[o.camera].data(),
-                            p.points[o.point].data());
-        point_used[o.point] = true;
-      }
-      cam_used[o.camera] = true;
-    }
     int free_cams = 0, free_points = 0;
-    for (std::size_t c = 0; c < nc; ++c) {
-      if (!cam_used[c]) continue;
-      cp.SetManifold(q[c].data(), new ceres::EigenQuaternionManifold);
-      if (p.camera_fixed[c]) {
-        cp.SetParameterBlockConstant(q[c].data());
-        cp.SetParameterBlockConstant(t[c].data());
-      } else {
-        ++free_cams;
-      }
-    }
-    for (std::size_t j = 0; j < np; ++j) {
-      if (!point_used[j]) continue;
-      ++free_points;  // fixed points enter their functor as constants
-    }
+    add_pass_residuals(p, options, summary.inlier, cams, &cp, &free_cams, &free_points);
     if (cp.NumResidualBlocks() == 0 || (free_cams == 0 && free_points == 0)) break;
-    ceres::Solver::Options so;
-    so.linear_solver_type = free_points == 0                                 ? ceres::DENSE_QR
-                            : free_cams <= options.dense_schur_max_cameras ? ceres::DENSE_SCHUR
-                                                                            : ceres::SPARSE_SCHUR;
-    so.max_num_iterations = options.max_iterations;
-    so.max_solver_time_in_seconds = options.max_solver_time_s;
-    so.num_threads = options.num_threads;
-    so.logging_type = ceres::SILENT;
-    so.minimizer_progress_to_stdout = false;
     ceres::Solver::Summary s;
-    ceres::Solve(so, &cp, &s);
+    ceres::Solve(solver_options(options, free_cams, free_points), &cp, &s);
     summary.iterations += static_cast<int>(s.iterations.size());
     summary.solved = s.IsSolutionUsable();
     for (std::size_t c = 0; c < nc; ++c) {
-      const Eigen::Quaterniond qc(Eigen::Map<const Eigen::Vector4d>(q[c].data()));
-      p.T_wc[c] = Pose(qc.normalized(), Eigen::Map<const Eigen::Vector3d>(t[c].data())).inverse();
+      const Eigen::Quaterniond qc(Eigen::Map<const Eigen::Vector4d>(cams.q[c].data()));
+      p.T_wc[c] = Pose(qc.normalized(), Eigen::Map<const Eigen::Vector3d>(cams.t[c].data())).inverse();
     }
     for (std::size_t i = 0; i < p.observations.size(); ++i) {
       const auto& o = p.observations[i];
@@ -124,15 +160,7 @@ BundleSummary solve_bundle(BundleProblem* problem, const BundleOptions& options)
                                              options.pixels_per_radian) <= options.outlier_chi2;
     }
   }
-  sq = 0;
-  summary.num_inliers = 0;
-  for (std::size_t i = 0; i < p.observations.size(); ++i) {
-    if (!summary.inlier[i]) continue;
-    const auto& o = p.observations[i];
-    sq += sphere_error_sq_px(p.T_wc[o.camera], p.points[o.point], o.bearing, options.pixels_per_radian);
-    ++summary.num_inliers;
-  }
-  summary.final_rms_px = summary.num_inliers ? std::sqrt(sq / summary.num_inliers) : 0;
+  summary.final_rms_px = rms_px(p, options, &summary.inlier, false, &summary.num_inliers);
   return summary;
 }
 
