@@ -212,6 +212,7 @@ void exposure_fields(V& v, O& e) {
   v("optimise", e.optimise);
   v("min_alpha", e.min_alpha);
   v("fit_step", e.fit_step);
+  v("start_iteration", e.start_iteration);
 }
 
 template <class V, class C>

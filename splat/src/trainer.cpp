@@ -46,6 +46,7 @@ void TrainerOptions::check() const {
   range_samples.check();
   if (!(exposure.min_alpha > 0 && exposure.min_alpha <= 1)) throw InputError("train.exposure.min_alpha must be in (0, 1]");
   if (!(exposure.fit_step > 0 && exposure.fit_step <= 1)) throw InputError("train.exposure.fit_step must be in (0, 1]");
+  if (exposure.start_iteration < 0) throw InputError("train.exposure.start_iteration must be >= 0");
   densify.check();
   if (!(mean_lr_final >= 0) || !std::isfinite(mean_lr_final)) throw InputError("train.lr.mean_final must be >= 0");
   if (mean_lr_max_steps < 1) throw InputError("train.lr.mean_max_steps must be >= 1");
@@ -186,7 +187,7 @@ StepResult Trainer::step() {
   --iteration_;  // fit_view counts the iteration
   FitPlan plan{lr.mean, iteration_ + 1 < stop};
   if (options_.mean_lr_per_range) plan.mean_lr_reference = ext;
-  plan.fit_exposure = options_.exposure.optimise;
+  plan.fit_exposure = options_.exposure.optimise && iteration_ + 1 >= scaled(options_.exposure.start_iteration);
   plan.exposure_min_alpha = options_.exposure.min_alpha;
   plan.exposure_fit_step = options_.exposure.fit_step;
   StepResult r = fit_view(vi, plan);

@@ -191,6 +191,26 @@ TEST(Exposure, TheTrainerFitsAViewThroughItsExposure) {
   EXPECT_GT(exact->evaluate(eval_views, CameraMode::kErp, 0).psnr, 50.0);
 }
 
+// step() fits no gains before ExposureOptions::start_iteration (scaled to the schedule).
+TEST(Exposure, StepFitsNoGainsBeforeTheStartIteration) {
+  TrainerOptions to;
+  to.render.threads = 2;
+  to.exposure.optimise = true;
+  to.exposure.min_alpha = 0.5f;
+  to.exposure.start_iteration = 300;
+  to.reference_iterations = 1000;
+  auto tr = testing::shell_trainer(to, 400, 0.9f);
+  View v = testing::shell_view(*tr, "v.png");
+  apply_exposure(exposure_of(0.5f, 0.8f, 1.3f), v.rgb.data(), v.rgb.size() / 3, v.rgb.data());
+  tr->add_view(v);
+  tr->set_schedule_length(10);  // start at iteration 3
+  EXPECT_FALSE(tr->step().exposure_fitted);
+  EXPECT_FALSE(tr->step().exposure_fitted);
+  EXPECT_FALSE(tr->views()[0].exposure_fit.has_value());
+  EXPECT_TRUE(tr->step().exposure_fitted);
+  EXPECT_TRUE(tr->views()[0].exposure_fit.has_value());
+}
+
 // --- The incremental mapper on the procedural room filmed with a changing exposure ----------
 
 constexpr int kW = 128;

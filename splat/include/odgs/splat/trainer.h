@@ -55,6 +55,9 @@ struct ExposureOptions {
   bool optimise = false;
   float min_alpha = 0.95f;
   float fit_step = 0.3f;
+  // step() fits no gains before this iteration (of reference_iterations, scaled): the map
+  // first takes the views' mean radiometry at identity gains.
+  long long start_iteration = 0;
 };
 
 struct TrainerOptions {

@@ -168,6 +168,7 @@ train:
     fit_step: 0.3               # a refit moves the view's log gains this fraction of the way to the new fit (the node too):
                                 # an exact refit (1) let oa-ego-A's views and map chase each other after an opacity reset
                                 # (README "Per-view exposure")
+    start_iteration: 0          # odgs train fits no gains before this iteration (of reference_iterations, scaled)
 
 # --- slam: the omnidirectional tracker (slam/, `odgs track`) ---------------------------
 # Error thresholds in "px" are equatorial pixels of the input ERP (2 pi / W radians);
