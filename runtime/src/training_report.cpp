@@ -152,23 +152,39 @@ Json densify_json(const splat::Trainer& trainer) {
               {"screen_gate_refused", trainer.screen_gate_refused()}};
 }
 
+namespace {
+
+// The training views' gains, all channels: their range and how many views were fitted.
+struct GainSummary {
+  double lo = 1e30, hi = -1e30;
+  std::size_t fitted = 0;
+};
+
+GainSummary gain_summary(const std::vector<splat::View>& views) {
+  GainSummary s;
+  for (const splat::View& v : views) {
+    s.fitted += v.exposure_fit.has_value();
+    for (const float g : v.exposure.gain()) s.lo = std::min<double>(s.lo, g), s.hi = std::max<double>(s.hi, g);
+  }
+  return s;
+}
+
+}  // namespace
+
 Json exposure_json(const splat::Trainer& trainer, bool optimised, const std::string& held_out,
                    const std::vector<std::pair<std::string, splat::Exposure>>* held_out_gains) {
   Json e;
   e["optimised"] = optimised;
   if (!optimised) return e;
-  double g_min = 1e30, g_max = -1e30;
-  std::size_t fitted = 0;
   Json gains = Json::object();
   for (const splat::View& v : trainer.views()) {
-    fitted += v.exposure_fit.has_value();
     const std::array<float, 3> g = v.exposure.gain();
-    for (const float x : g) g_min = std::min<double>(g_min, x), g_max = std::max<double>(g_max, x);
     gains[v.name] = Json::array({g[0], g[1], g[2]});
   }
+  const GainSummary s = gain_summary(trainer.views());
   e["views"] = trainer.views().size();
-  e["fitted_against_the_map"] = fitted;
-  e["gain_range"] = trainer.views().empty() ? Json(nullptr) : Json::array({g_min, g_max});
+  e["fitted_against_the_map"] = s.fitted;
+  e["gain_range"] = trainer.views().empty() ? Json(nullptr) : Json::array({s.lo, s.hi});
   const std::array<float, 3> mean_fit = trainer.mean_exposure_fit().gain();
   e["mean_fit_gain"] = Json::array({mean_fit[0], mean_fit[1], mean_fit[2]});
   e["gauge"] = "the views' geometric mean gain is 1: the map's colours are their mean exposure";
@@ -190,14 +206,9 @@ namespace {
 std::string exposure_line(const Trainer& trainer) {
   const auto& views = trainer.views();
   if (!trainer.options().exposure.optimise || views.empty()) return "fixed (train.exposure.optimise off)";
-  float lo = 1e30f, hi = -1e30f;
-  std::size_t fitted = 0;
-  for (const splat::View& v : views) {
-    fitted += v.exposure_fit.has_value();
-    for (const float g : v.exposure.gain()) lo = std::min(lo, g), hi = std::max(hi, g);
-  }
+  const GainSummary g = gain_summary(views);
   std::ostringstream s;
-  s << std::fixed << std::setprecision(3) << "per view: gains " << lo << " - " << hi << " (" << fitted << " of "
+  s << std::fixed << std::setprecision(3) << "per view: gains " << g.lo << " - " << g.hi << " (" << g.fitted << " of "
     << views.size() << " views fitted; held-out frames fitted at their poses)";
   return s.str();
 }

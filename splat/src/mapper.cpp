@@ -177,9 +177,10 @@ int IncrementalMapper::pick_view() {
 void IncrementalMapper::fit(int vi, float mean_lr, bool accumulate) {
   FitPlan plan{mean_lr, accumulate};
   if (options_.mean_lr_per_range) plan.mean_lr_reference = mean_lr_length();
-  plan.fit_exposure = options_.optimise_exposure;
-  plan.exposure_min_alpha = options_.confident_alpha;
-  plan.exposure_fit_step = trainer_.options().exposure.fit_step;  // train.exposure.fit_step
+  const ExposureOptions& exposure = trainer_.options().exposure;  // mapping_trainer_options
+  plan.fit_exposure = exposure.optimise;
+  plan.exposure_min_alpha = exposure.min_alpha;
+  plan.exposure_fit_step = exposure.fit_step;  // train.exposure.fit_step
   const StepResult r = trainer_.fit_view(vi, plan);
   MapperViewState& s = state_[vi];
   s.last_loss = r.loss;

@@ -1,5 +1,6 @@
 // The Trainer's per-view exposure (ExposureOptions): the views' gains, their gauge, and the
 // gains of views it never trained on. One place for `odgs train` and the incremental mapper.
+#include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -87,15 +88,21 @@ void Trainer::fit_evaluation_exposures(std::vector<View>* frames, std::vector<Vi
   for (View& v : *frames)
     v.exposure = fit_exposure_at(*v.camera, v.rgb, v.T_wc, options_.exposure.min_alpha).value_or(Exposure{});
   // A perspective view is a crop of its ERP frame: the same exposure (a training view never
-  // fitted, as in an evaluation without training, is fitted now).
+  // fitted, as in an evaluation without training, is fitted now, once per frame).
+  std::map<int, Exposure> of_frame;
   auto exposure_of_frame = [&](int frame) -> Exposure {
+    if (const auto it = of_frame.find(frame); it != of_frame.end()) return it->second;
+    Exposure e;
+    bool found = false;
     for (const View& v : views_)
-      if (v.frame == frame && v.is_erp())
-        return v.exposure_fit ? v.exposure
-                              : fit_exposure_at(*v.camera, v.rgb, v.T_wc, options_.exposure.min_alpha).value_or(Exposure{});
+      if (!found && v.frame == frame && v.is_erp()) {
+        e = v.exposure_fit ? v.exposure
+                           : fit_exposure_at(*v.camera, v.rgb, v.T_wc, options_.exposure.min_alpha).value_or(Exposure{});
+        found = true;
+      }
     for (const View& v : *frames)
-      if (v.frame == frame && v.is_erp()) return v.exposure;
-    return {};
+      if (!found && v.frame == frame && v.is_erp()) e = v.exposure, found = true;
+    return of_frame[frame] = e;
   };
   for (View& v : *persp) v.exposure = v.frame >= 0 ? exposure_of_frame(v.frame) : Exposure{};
 }
